@@ -1,0 +1,29 @@
+# The two commands a fresh machine needs: `make report` and `make test`.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: test report bench install clean
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	# torch is pinned here (a CPU build lies on these machines); pyproject keeps a range.
+	$(PY) -m pip install --quiet torch==2.13.0
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+report: $(STAMP)
+	$(PY) -m eval.paper --out reports/paper
+
+bench: $(STAMP)
+	$(PY) -m chute_env.bench
+
+clean:
+	rm -rf $(VENV) reports runs

@@ -1,0 +1,256 @@
+"""The compiled dynamics: Mars environment, canopy aerodynamics, wind, and the two models.
+
+* ``multibody_rhs``: the planar 9-DOF parachute-backshell-payload multibody (Eqs. 6-8), three rigid
+  bodies joined by massless spring risers, aerodynamics on the canopy, thrust on the backshell.
+* ``rigid_rhs``: the 3-DOF rigid-body model of Sec. IV (Eqs. 4-5) with thrust (Eq. 22).
+* ``integrate`` / ``integrate_batch``: fixed-step classical RK4 over n steps with thrust held
+  constant (zero-order hold), for one vehicle or a batch of N vehicles in one call.
+
+State and parameter layouts are in ``layout``.  Everything is float64 SI; no exceptions are raised
+here: a non-finite state stops the integration and is reported through the return code.
+"""
+
+import math
+
+import numpy as np
+
+from chute_env.physics import layout as L
+from chute_env.physics.jit import jit
+
+OK, NON_FINITE = 0, 1
+
+
+@jit
+def density(p, z):
+    """Eq. 9 (NASA Glenn Mars model): density [kg/m^3] at altitude z [m], times the dispersion."""
+    pressure_kpa = p[L.P0] * math.exp(-p[L.P_DECAY] * z)
+    if z > p[L.T_SWITCH]:
+        temperature_c = p[L.T_UP0] + p[L.T_UP_SLOPE] * z
+    else:
+        temperature_c = p[L.T_LO0] + p[L.T_LO_SLOPE] * z
+    return p[L.DENSITY_SCALE] * pressure_kpa / (p[L.GAS_R] * (temperature_c + 273.1))
+
+
+@jit
+def gravity(p, z):
+    """Eq. 11: vertical gravitational acceleration [m/s^2] (negative: z is up)."""
+    r = p[L.R_MARS] + z
+    return -p[L.GRAVITY_ON] * p[L.MU] / (r * r)
+
+
+@jit
+def wind_speed(w, table, z, t):
+    """Horizontal wind [m/s] at altitude z [m] and time t [s].
+
+    Altitude table (constant wind, shear profiles, frozen stochastic turbulence, linearly
+    interpolated on a uniform grid) + the altitude-band gust of Sec. II-D (linear ramps inside the
+    band) + the sinusoidal turbulence of Eq. 10.
+    """
+    x = (z - w[L.TABLE_Z0]) / w[L.TABLE_DZ]
+    last = table.shape[0] - 1
+    if x <= 0.0:
+        base = table[0]
+    elif x >= last:
+        base = table[last]
+    else:
+        i = int(x)
+        frac = x - i
+        base = table[i] + frac * (table[i + 1] - table[i])
+    gust = 0.0
+    top, bottom, ramp = w[L.GUST_TOP], w[L.GUST_BOTTOM], w[L.GUST_RAMP]
+    if w[L.GUST_SPEED] != 0.0 and bottom <= z <= top:
+        edge = min(top - z, z - bottom)
+        gust = w[L.GUST_SPEED] * (min(edge / ramp, 1.0) if ramp > 0.0 else 1.0)
+    sine = w[L.SINE_AMPLITUDE] * math.sin(w[L.SINE_OMEGA] * t + w[L.SINE_PHASE])
+    return base + gust + sine
+
+
+@jit
+def canopy_force(p, aero, z, vy, vz, wind, sin_t, cos_t):
+    """Aerodynamic force and moment on the canopy (Sec. II-A, Eq. 6).
+
+    (vy, vz): velocity of the point where the airspeed is taken; (sin_t, cos_t): canopy axis.
+    Drag along -V_air, lift perpendicular to it, M = q S D0 C_m.  Returns (F_y, F_z, M, rho).
+    """
+    rho = density(p, z)
+    vay = vy - wind
+    vaz = vz
+    speed = math.sqrt(vay * vay + vaz * vaz)
+    if p[L.AERO_ON] == 0.0 or speed < 1e-9:
+        return 0.0, 0.0, 0.0, rho
+    cos_g = vay / speed
+    sin_g = vaz / speed
+    # alpha = theta - gamma, from the sines and cosines of both angles
+    sin_a = sin_t * cos_g - cos_t * sin_g
+    cos_a = cos_t * cos_g + sin_t * sin_g
+    alpha = math.atan2(sin_a, cos_a)
+    last = aero.shape[1] - 1
+    x = (alpha + math.pi) * (last / (2.0 * math.pi))
+    i = min(int(x), last - 1)
+    frac = x - i
+    cd = aero[L.CD_ROW, i] + frac * (aero[L.CD_ROW, i + 1] - aero[L.CD_ROW, i])
+    cl = aero[L.CL_ROW, i] + frac * (aero[L.CL_ROW, i + 1] - aero[L.CL_ROW, i])
+    cm = aero[L.CM_ROW, i] + frac * (aero[L.CM_ROW, i + 1] - aero[L.CM_ROW, i])
+    qs = 0.5 * rho * speed * speed * p[L.SREF] * p[L.AERO_SCALE]
+    drag = qs * cd
+    lift = qs * cl
+    fy = -drag * cos_g - lift * sin_g
+    fz = -drag * sin_g + lift * cos_g
+    return fy, fz, qs * p[L.D0] * cm, rho
+
+
+@jit
+def riser_force(p, dy, dz, stiffness, length):
+    """Eq. 8: spring force factor f, so that the force on the lower body is -f (dy, dz).
+
+    (dy, dz) = lower hinge - upper hinge.  A zero-length riser is the vector spring F = k d (no
+    direction singularity).  Tension-only risers carry no load when shorter than nominal.
+    Returns (f, riser length).
+    """
+    rho = math.sqrt(dy * dy + dz * dz)
+    if length == 0.0:
+        return stiffness, rho
+    if rho < 1e-12 or (p[L.TENSION_ONLY] != 0.0 and rho < length):
+        return 0.0, rho
+    return stiffness * (1.0 - length / rho), rho
+
+
+@jit
+def multibody_rhs(s, p, aero, w, table, thrust, t, out):
+    """Eqs. 6-8: time derivative of the 18-element multibody state into ``out``.
+
+    Returns the two riser lengths [m] (upper, lower), for the compression diagnostics.
+    """
+    y1, z1, th1, vy1, vz1, w1 = s[0], s[1], s[2], s[3], s[4], s[5]
+    y2, z2, th2, vy2, vz2, w2 = s[6], s[7], s[8], s[9], s[10], s[11]
+    y3, z3, th3 = s[12], s[13], s[14]
+    c1, s1 = math.cos(th1), math.sin(th1)
+    c2, s2 = math.cos(th2), math.sin(th2)
+    c3, s3 = math.cos(th3), math.sin(th3)
+    l1a, l2a, l2b, l3b = p[L.L1A], p[L.L2A], p[L.L2B], p[L.L3B]
+
+    # Eq. 7: hinge offsets from each body's COM (down the chain along +axis)
+    r1a_y, r1a_z = l1a * c1, l1a * s1
+    r2a_y, r2a_z = -l2a * c2, -l2a * s2
+    r2b_y, r2b_z = l2b * c2, l2b * s2
+    r3b_y, r3b_z = -l3b * c3, -l3b * s3
+    # Eq. 8: riser a (canopy-backshell) and b (backshell-payload)
+    da_y, da_z = (y2 + r2a_y) - (y1 + r1a_y), (z2 + r2a_z) - (z1 + r1a_z)
+    fa, rho_a = riser_force(p, da_y, da_z, p[L.K_A], p[L.LEN_A])
+    db_y, db_z = (y3 + r3b_y) - (y2 + r2b_y), (z3 + r3b_z) - (z2 + r2b_z)
+    fb, rho_b = riser_force(p, db_y, db_z, p[L.K_B], p[L.LEN_B])
+    fa_y, fa_z = -fa * da_y, -fa * da_z  # riser a on the backshell (minus on the canopy)
+    fb_y, fb_z = -fb * db_y, -fb * db_z  # riser b on the payload (minus on the backshell)
+
+    # Canopy aerodynamics at the force point z_COP above the canopy COM (NOTES: Eq. 6 with the
+    # airspeed at that point, including omega x r, is the stable reading).
+    rc_y, rc_z = -p[L.Z_COP] * c1, -p[L.Z_COP] * s1
+    vp_y, vp_z = vy1, vz1
+    if p[L.AIRSPEED_AT_POINT] != 0.0:
+        vp_y, vp_z = vy1 - w1 * rc_z, vz1 + w1 * rc_y
+    wind = wind_speed(w, table, z1 + rc_z, t)
+    fy, fz, moment, rho = canopy_force(p, aero, z1 + rc_z, vp_y, vp_z, wind, s1, c1)
+    added_mass = p[L.AERO_ON] * p[L.ADDED_VOLUME] * rho  # Eq. 1
+    added_inertia = added_mass * p[L.ADDED_RADIUS2]  # Eq. 3 about the canopy COM
+
+    m1, m2, m3 = p[L.M1], p[L.M2], p[L.M3]
+    out[0], out[1], out[2] = vy1, vz1, w1
+    out[3] = (fy - fa_y) / (m1 + added_mass)
+    out[4] = (m1 * gravity(p, z1) + fz - fa_z) / (m1 + added_mass)
+    out[5] = (rc_y * fz - rc_z * fy + moment - (r1a_y * fa_z - r1a_z * fa_y)) / (
+        p[L.I1] + added_inertia)
+    # Backshell: both risers and the lateral thrust, perpendicular to its axis (Sec. IV-B)
+    out[6], out[7], out[8] = vy2, vz2, w2
+    out[9] = (fa_y - fb_y - thrust * s2) / m2
+    out[10] = (m2 * gravity(p, z2) + fa_z - fb_z + thrust * c2) / m2
+    out[11] = ((r2a_y * fa_z - r2a_z * fa_y) - (r2b_y * fb_z - r2b_z * fb_y)) / p[L.I2]
+    out[12], out[13], out[14] = s[15], s[16], s[17]
+    out[15] = fb_y / m3
+    out[16] = (m3 * gravity(p, z3) + fb_z) / m3
+    out[17] = (r3b_y * fb_z - r3b_z * fb_y) / p[L.I3]
+    return rho_a, rho_b
+
+
+@jit
+def rigid_rhs(s, p, aero, w, table, thrust, t, out):
+    """Eqs. 4-5 with thrust (Eq. 22): the 6-element rigid-body state derivative into ``out``.
+
+    Aerodynamics at the canopy (arm z_pc above the COM, airspeed including omega x r); gravity on the
+    gravitational mass only, added mass as inertia only (NOTES, Eq. 4); thrust at the backshell
+    (arm z_bs).  Returns (0, 0) to match the multibody's diagnostics.
+    """
+    th, vy, vz, om = s[2], s[3], s[4], s[5]
+    c, sn = math.cos(th), math.sin(th)
+    arm_pc, arm_bs = p[L.RB_ARM_PC], p[L.RB_ARM_BS]
+    rc_y, rc_z = -arm_pc * c, -arm_pc * sn
+    vp_y, vp_z = vy - om * rc_z, vz + om * rc_y
+    z_chute = s[1] + rc_z
+    wind = wind_speed(w, table, z_chute, t)
+    fy, fz, moment, rho = canopy_force(p, aero, z_chute, vp_y, vp_z, wind, sn, c)
+    added_mass = p[L.AERO_ON] * p[L.ADDED_VOLUME] * rho  # Eq. 1
+    added_inertia = added_mass * (p[L.ADDED_RADIUS2] + arm_pc * arm_pc)  # Eq. 3
+    tb_y, tb_z = -arm_bs * c, -arm_bs * sn
+    thrust_y, thrust_z = -thrust * sn, thrust * c
+    mass = p[L.RB_MASS] + added_mass
+    out[0], out[1], out[2] = vy, vz, om
+    out[3] = (fy + thrust_y) / mass
+    out[4] = (p[L.RB_MASS] * gravity(p, s[1]) + fz + thrust_z) / mass
+    out[5] = (rc_y * fz - rc_z * fy + moment + tb_y * thrust_z - tb_z * thrust_y) / (
+        p[L.RB_INERTIA] + added_inertia)
+    return 0.0, 0.0
+
+
+MULTIBODY, RIGID = 0, 1
+
+
+@jit
+def rhs(model, s, p, aero, w, table, thrust, t, out):
+    if model == RIGID:
+        return rigid_rhs(s, p, aero, w, table, thrust, t, out)
+    return multibody_rhs(s, p, aero, w, table, thrust, t, out)
+
+
+@jit
+def integrate(model, state, p, aero, w, table, thrust, t0, dt, n_steps, compression):
+    """Classical RK4: advance ``state`` in place by n_steps * dt [s], thrust [N] held constant.
+
+    ``model`` is MULTIBODY (18 states) or RIGID (6).  ``compression`` (2,) accumulates the largest
+    riser shortening below nominal length [m] seen at the step starts.  Returns OK or NON_FINITE
+    (the state is then left at the last finite step).
+    """
+    n = state.shape[0]
+    k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    tmp = np.empty(n)
+    half = 0.5 * dt
+    for step in range(n_steps):
+        t = t0 + step * dt
+        rho_a, rho_b = rhs(model, state, p, aero, w, table, thrust, t, k1)
+        if model == MULTIBODY:
+            compression[0] = max(compression[0], p[L.LEN_A] - rho_a)
+            compression[1] = max(compression[1], p[L.LEN_B] - rho_b)
+        for j in range(n):
+            tmp[j] = state[j] + half * k1[j]
+        rhs(model, tmp, p, aero, w, table, thrust, t + half, k2)
+        for j in range(n):
+            tmp[j] = state[j] + half * k2[j]
+        rhs(model, tmp, p, aero, w, table, thrust, t + half, k3)
+        for j in range(n):
+            tmp[j] = state[j] + dt * k3[j]
+        rhs(model, tmp, p, aero, w, table, thrust, t + dt, k4)
+        finite = True
+        for j in range(n):
+            tmp[j] = state[j] + dt / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])
+            finite = finite and math.isfinite(tmp[j])
+        if not finite:
+            return NON_FINITE
+        state[:] = tmp
+    return OK
+
+
+@jit
+def integrate_batch(model, states, p, aero, w, tables, thrust, t0, dt, n_steps, compression,
+                    status):
+    """N vehicles in one call: row i of every array is vehicle i (``aero`` is shared)."""
+    for i in range(states.shape[0]):
+        status[i] = integrate(model, states[i], p[i], aero, w[i], tables[i], thrust[i], t0[i],
+                              dt, n_steps, compression[i])

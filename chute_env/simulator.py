@@ -1,0 +1,174 @@
+"""Python-level handle on the compiled models: initial states, step-size selection, integration.
+
+The env, the paper reproduction and the tests all go through :class:`Simulator`, which packs the
+parameters once and then calls the kernel with float64 arrays only (one compiled signature).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from chute_env.aerodynamics import coefficient_table
+from chute_env.params import Dispersion, Vehicle, pack
+from chute_env.physics import kernel
+from chute_env.physics import layout as L
+from chute_env.wind import WindField
+
+RK4_STABILITY_LIMIT = 2.78  # |lambda| dt on the imaginary axis with margin (exact: 2 sqrt 2)
+# The linearised limit is taken at the hanging state; in flight (riser loads, gusts) the 5 m / 5 m
+# vehicle already diverges at 0.8 of it in the 20 m/s gust, so steps above this margin are refused.
+STABILITY_MARGIN = 0.7
+# Accuracy: the risers' axial modes are nearly undamped, so RK4's phase error accumulates over
+# the descent.  A step of this fraction of the stability limit keeps positions within 1 mm and
+# attitudes within 0.01 deg of a DOP853 reference over a whole descent (tests/test_verification).
+ACCURACY_FRACTION = 0.25
+MODELS = {"multibody": kernel.MULTIBODY, "rigid": kernel.RIGID}
+
+
+def initial_state(vehicle: Vehicle, canopy_altitude_m: float = 6000.0,
+                  descent_speed_m_s: float = 100.0, offset_m: float = 0.0) -> np.ndarray:
+    """Tables 5/6: all bodies hanging vertically (theta = -90 deg), moving straight down, risers
+    unstretched; the backshell and payload altitudes follow from the hinge geometry."""
+    pc, bs, pl, r = vehicle.parachute, vehicle.backshell, vehicle.payload, vehicle.risers
+    z1 = canopy_altitude_m
+    z2 = z1 - pc.hinge_distance_m - r.upper_length_m - bs.upper_hinge_m
+    z3 = z2 - bs.lower_hinge_m - r.lower_length_m - pl.hinge_m
+    state = np.zeros(L.N_STATE)
+    for body, z in enumerate((z1, z2, z3)):
+        state[body * L.BODY + L.Y] = offset_m
+        state[body * L.BODY + L.Z] = z
+        state[body * L.BODY + L.THETA] = -math.pi / 2
+        state[body * L.BODY + L.VZ] = -descent_speed_m_s
+    return state
+
+
+def rigid_initial_state(altitude_m: float, speed_m_s: float, flight_path_deg: float,
+                        attitude_deg: float | None = None, offset_m: float = 0.0) -> np.ndarray:
+    """COM state of the rigid-body model: speed along the flight-path angle, attitude = gamma."""
+    gamma = math.radians(flight_path_deg)
+    theta = gamma if attitude_deg is None else math.radians(attitude_deg)
+    return np.array([offset_m, altitude_m, theta, speed_m_s * math.cos(gamma),
+                     speed_m_s * math.sin(gamma), 0.0])
+
+
+def jacobian(model: str, state: np.ndarray, params: np.ndarray, aero: np.ndarray,
+             thrust_n: float = 0.0, wind: tuple[np.ndarray, np.ndarray] | None = None,
+             relative_step: float = 1e-6) -> np.ndarray:
+    """Central-difference Jacobian of the model's state derivative at ``state``."""
+    w, table = wind if wind is not None else WindField().build(None, 0.0, 1.0)
+    code = MODELS[model]
+    n = state.size
+    jac = np.empty((n, n))
+    plus, minus = np.empty(n), np.empty(n)
+    for j in range(n):
+        h = relative_step * max(1.0, abs(state[j]))
+        x = state.copy()
+        x[j] += h
+        kernel.rhs(code, x, params, aero, w, table, thrust_n, 0.0, plus)
+        x[j] -= 2 * h
+        kernel.rhs(code, x, params, aero, w, table, thrust_n, 0.0, minus)
+        jac[:, j] = (plus - minus) / (2 * h)
+    return jac
+
+
+def stable_step_limit_s(vehicle: Vehicle, canopy_altitude_m: float = 6000.0) -> float:
+    """RK4 stability limit [s] of the stiffest linearised mode of this riser geometry.
+
+    The riser modes are computed from the Jacobian of the multibody at the hanging state with the
+    risers loaded by the static weight (the lateral stiffness of a loaded riser is tension/length).
+    """
+    params = pack(vehicle)
+    aero = coefficient_table(vehicle.parachute)
+    state = hanging_state(vehicle, params, aero, canopy_altitude_m)
+    stiffest = np.max(np.abs(np.linalg.eigvals(jacobian("multibody", state, params, aero))))
+    return RK4_STABILITY_LIMIT / stiffest
+
+
+def hanging_state(vehicle: Vehicle, params: np.ndarray, aero: np.ndarray,
+                  canopy_altitude_m: float) -> np.ndarray:
+    """Vertical chain with each riser stretched by the weight hanging below it."""
+    state = initial_state(vehicle, canopy_altitude_m, 0.0)
+    g = -float(kernel.gravity(params, canopy_altitude_m)) or 3.7
+    k = vehicle.risers.stiffness_n_m
+    lower = vehicle.payload.mass_kg * g / k
+    upper = (vehicle.payload.mass_kg + vehicle.backshell.mass_kg) * g / k
+    state[L.BODY + L.Z] -= upper
+    state[2 * L.BODY + L.Z] -= upper + lower
+    return state
+
+
+def default_step_s(vehicle: Vehicle, control_period_s: float) -> tuple[float, int]:
+    """(physics step, substeps per control period): the largest step that divides the control
+    period into an integer number of substeps and is at most ACCURACY_FRACTION of the limit."""
+    limit = ACCURACY_FRACTION * stable_step_limit_s(vehicle)
+    substeps = max(1, math.ceil(control_period_s / limit - 1e-9))
+    return control_period_s / substeps, substeps
+
+
+class Simulator:
+    """One vehicle (multibody or rigid) with its packed parameters, state and wind.
+
+    ``dt_s`` defaults to the accuracy step of the riser geometry; a step beyond the RK4 stability
+    limit of the multibody's stiffest mode is rejected with a ValueError.
+    """
+
+    def __init__(self, vehicle: Vehicle | None = None, dt_s: float | None = None,
+                 model: str = "multibody", dispersion: Dispersion | None = None) -> None:
+        if model not in MODELS:
+            raise ValueError(f"model must be one of {sorted(MODELS)}, got {model!r}")
+        self.nominal_vehicle = vehicle or Vehicle()
+        self.model = model
+        self._code = MODELS[model]
+        limit = stable_step_limit_s(self.nominal_vehicle)
+        if dt_s is None:
+            dt_s = ACCURACY_FRACTION * limit
+        largest = STABILITY_MARGIN * limit
+        if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and 0 < dt_s <= largest):
+            raise ValueError(f"dt_s must be in (0, {largest:.4g}] s for this riser geometry "
+                             f"({STABILITY_MARGIN} x the RK4 stability limit of its stiffest "
+                             f"mode, {limit:.4g} s), got {dt_s!r}")
+        self.dt_s = float(dt_s)
+        self.step_limit_s = limit
+        self.aero = coefficient_table(self.nominal_vehicle.parachute)
+        self.set_dispersion(dispersion or Dispersion())
+        self.compression_m = np.zeros(2)
+        self.state = np.zeros(L.N_STATE if model == "multibody" else L.N_RIGID)
+        self.t_s = 0.0
+        self.set_wind(WindField(), None, 0.0, 10000.0)
+
+    def set_dispersion(self, dispersion: Dispersion) -> None:
+        self.dispersion = dispersion
+        self.vehicle = dispersion.apply(self.nominal_vehicle)
+        self.params = pack(self.vehicle, density_scale=dispersion.density,
+                           aero_scale=dispersion.drag)
+
+    def set_wind(self, wind: WindField, rng: np.random.Generator | None, z_min_m: float,
+                 z_max_m: float) -> None:
+        self.wind = wind
+        self.wind_params, self.wind_table = wind.build(rng, z_min_m, z_max_m)
+
+    def reset(self, state: np.ndarray, t_s: float = 0.0) -> None:
+        self.state = np.array(state, dtype=float)
+        self.t_s = float(t_s)
+        self.compression_m[:] = -np.inf
+
+    def advance(self, thrust_n: float, n_steps: int) -> int:
+        """Integrate n_steps physics steps with constant thrust [N]; returns the kernel status."""
+        status = kernel.integrate(self._code, self.state, self.params, self.aero,
+                                  self.wind_params, self.wind_table, float(thrust_n), self.t_s,
+                                  self.dt_s, n_steps, self.compression_m)
+        self.t_s += n_steps * self.dt_s
+        return status
+
+    def wind_at(self, z_m: float, t_s: float | None = None) -> float:
+        return float(kernel.wind_speed(self.wind_params, self.wind_table, z_m,
+                                       self.t_s if t_s is None else t_s))
+
+    def derivative(self, state: np.ndarray, thrust_n: float = 0.0, t_s: float = 0.0) -> np.ndarray:
+        out = np.empty_like(state)
+        kernel.rhs(self._code, np.asarray(state, dtype=float), self.params, self.aero,
+                   self.wind_params, self.wind_table, float(thrust_n), float(t_s), out)
+        return out

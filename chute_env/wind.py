@@ -1,0 +1,127 @@
+"""Horizontal wind inputs: constant, altitude profile (shear), gust, sinusoid, stochastic turbulence.
+
+A :class:`WindField` describes the wind of one descent.  :meth:`WindField.build` turns it into the
+kernel's inputs: a small parameter vector (gust, Eq. 10 sinusoid) and a table of wind against
+altitude on a uniform grid (constant + profile + turbulence).  Random samples are drawn only in
+``build``, from the generator the caller passes, so a seeded generator gives the same wind.
+
+Stochastic turbulence: no Mars standard exists (NOTES), so we use the first-order Dryden form as a
+frozen field in altitude: a stationary Gauss-Markov process with autocorrelation
+sigma^2 exp(-|dz| / length), sampled exactly (AR(1)) on the table grid.  The vehicle flies through
+it as it descends, so the field seen is the same whatever the guidance does.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import lfilter
+
+from chute_env.physics import layout as L
+
+TABLE_SPACING_M = 1.0
+
+
+def _finite(name: str, value: float, low: float = -math.inf, high: float = math.inf) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and low <= value <= high):
+        raise ValueError(f"{name} must be a finite number in [{low}, {high}], got {value!r}")
+
+
+@dataclass(frozen=True)
+class Gust:
+    """Altitude-band gust (Sec. II-D): speed inside [bottom, top], linear ramps of ``ramp_m``
+    inside the band's edges."""
+
+    speed_m_s: float = 20.0
+    top_m: float = 4000.0
+    bottom_m: float = 3900.0
+    ramp_m: float = 10.0
+
+    def __post_init__(self) -> None:
+        _finite("gust.speed_m_s", self.speed_m_s, -60.0, 60.0)
+        _finite("gust.bottom_m", self.bottom_m, 0.0, 20000.0)
+        _finite("gust.top_m", self.top_m, self.bottom_m, 20000.0)
+        _finite("gust.ramp_m", self.ramp_m, 0.0, 0.5 * (self.top_m - self.bottom_m))
+
+
+@dataclass(frozen=True)
+class Sinusoid:
+    """Eq. 10: V_w = A sin(omega t + phase), omega in rad/s (NOTES: the narrative needs rad/s)."""
+
+    amplitude_m_s: float = 2.4
+    omega_rad_s: float = 1.0
+    phase_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        _finite("turbulence.amplitude_m_s", self.amplitude_m_s, 0.0, 30.0)
+        _finite("turbulence.omega_rad_s", self.omega_rad_s, 0.0, 500.0)
+        _finite("turbulence.phase_rad", self.phase_rad, -2 * math.pi, 2 * math.pi)
+
+
+@dataclass(frozen=True)
+class Dryden:
+    """Stochastic turbulence: first-order Dryden-form field in altitude, sigma and length user-set
+    (Mars-scaled defaults: sigma = 2.4 m/s from the paper's Ref. 14)."""
+
+    intensity_m_s: float = 2.4
+    length_m: float = 100.0
+
+    def __post_init__(self) -> None:
+        _finite("turbulence.intensity_m_s", self.intensity_m_s, 0.0, 20.0)
+        _finite("turbulence.length_m", self.length_m, 5.0, 5000.0)
+
+    def sample(self, rng: np.random.Generator, points: int, spacing_m: float) -> np.ndarray:
+        phi = math.exp(-spacing_m / self.length_m)
+        noise = rng.standard_normal(points) * (self.intensity_m_s * math.sqrt(1.0 - phi * phi))
+        noise[0] *= 1.0 / math.sqrt(1.0 - phi * phi)  # start in the stationary distribution
+        return lfilter([1.0], [1.0, -phi], noise)
+
+
+@dataclass(frozen=True)
+class WindField:
+    """Horizontal wind of one descent (positive toward +y), sampled at the canopy force point.
+
+    ``profile``: optional (altitude_m, speed_m_s) knots, linearly interpolated (held constant
+    outside) and added to ``constant_m_s``: shear layers, jets, any measured profile.
+    """
+
+    constant_m_s: float = 0.0
+    profile: tuple[tuple[float, float], ...] | None = None
+    gust: Gust | None = None
+    turbulence: Sinusoid | Dryden | None = None
+
+    def __post_init__(self) -> None:
+        _finite("wind_m_s", self.constant_m_s, -60.0, 60.0)
+        if self.profile is not None:
+            altitudes = [float(a) for a, _ in self.profile]
+            if len(altitudes) < 2 or any(b <= a for a, b in zip(altitudes, altitudes[1:])):
+                raise ValueError("wind profile needs >= 2 knots with strictly increasing altitude")
+            for altitude, speed in self.profile:
+                _finite("wind profile altitude_m", altitude, 0.0, 20000.0)
+                _finite("wind profile speed_m_s", speed, -60.0, 60.0)
+
+    def build(self, rng: np.random.Generator | None, z_min_m: float, z_max_m: float,
+              spacing_m: float = TABLE_SPACING_M) -> tuple[np.ndarray, np.ndarray]:
+        """Kernel inputs (wind parameters, altitude table) covering [z_min_m, z_max_m]."""
+        points = int(math.ceil((z_max_m - z_min_m) / spacing_m)) + 1
+        altitude = z_min_m + spacing_m * np.arange(points)
+        table = np.full(points, float(self.constant_m_s))
+        if self.profile is not None:
+            knots = np.array(self.profile, dtype=float)
+            table += np.interp(altitude, knots[:, 0], knots[:, 1])
+        w = np.zeros(L.N_WIND)
+        if isinstance(self.turbulence, Dryden):
+            if rng is None:
+                raise ValueError("stochastic turbulence needs a random generator")
+            table += self.turbulence.sample(rng, points, spacing_m)
+        elif isinstance(self.turbulence, Sinusoid):
+            w[L.SINE_AMPLITUDE] = self.turbulence.amplitude_m_s
+            w[L.SINE_OMEGA] = self.turbulence.omega_rad_s
+            w[L.SINE_PHASE] = self.turbulence.phase_rad
+        if self.gust is not None:
+            w[L.GUST_SPEED], w[L.GUST_TOP] = self.gust.speed_m_s, self.gust.top_m
+            w[L.GUST_BOTTOM], w[L.GUST_RAMP] = self.gust.bottom_m, self.gust.ramp_m
+        w[L.TABLE_Z0], w[L.TABLE_DZ] = z_min_m, spacing_m
+        return w, table
