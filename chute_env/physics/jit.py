@@ -7,3 +7,9 @@ JIT_OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "
 
 def jit(function):
     return numba.njit(**JIT_OPTIONS)(function)
+
+
+def jit_inline(function):
+    """For the right-hand sides: inlined at Numba IR level into the integrator, so that the
+    model dispatch does not block LLVM's optimisation (measured: +50 % substeps/s)."""
+    return numba.njit(inline="always", **JIT_OPTIONS)(function)

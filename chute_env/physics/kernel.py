@@ -15,12 +15,12 @@ import math
 import numpy as np
 
 from chute_env.physics import layout as L
-from chute_env.physics.jit import jit
+from chute_env.physics.jit import jit, jit_inline
 
 OK, NON_FINITE = 0, 1
 
 
-@jit
+@jit_inline
 def density(p, z):
     """Eq. 9 (NASA Glenn Mars model): density [kg/m^3] at altitude z [m], times the dispersion."""
     pressure_kpa = p[L.P0] * math.exp(-p[L.P_DECAY] * z)
@@ -31,14 +31,14 @@ def density(p, z):
     return p[L.DENSITY_SCALE] * pressure_kpa / (p[L.GAS_R] * (temperature_c + 273.1))
 
 
-@jit
+@jit_inline
 def gravity(p, z):
     """Eq. 11: vertical gravitational acceleration [m/s^2] (negative: z is up)."""
     r = p[L.R_MARS] + z
     return -p[L.GRAVITY_ON] * p[L.MU] / (r * r)
 
 
-@jit
+@jit_inline
 def wind_speed(w, table, z, t):
     """Horizontal wind [m/s] at altitude z [m] and time t [s].
 
@@ -61,11 +61,12 @@ def wind_speed(w, table, z, t):
     if w[L.GUST_SPEED] != 0.0 and bottom <= z <= top:
         edge = min(top - z, z - bottom)
         gust = w[L.GUST_SPEED] * (min(edge / ramp, 1.0) if ramp > 0.0 else 1.0)
-    sine = w[L.SINE_AMPLITUDE] * math.sin(w[L.SINE_OMEGA] * t + w[L.SINE_PHASE])
-    return base + gust + sine
+    if w[L.SINE_AMPLITUDE] != 0.0:
+        gust += w[L.SINE_AMPLITUDE] * math.sin(w[L.SINE_OMEGA] * t + w[L.SINE_PHASE])
+    return base + gust
 
 
-@jit
+@jit_inline
 def canopy_force(p, aero, z, vy, vz, wind, sin_t, cos_t):
     """Aerodynamic force and moment on the canopy (Sec. II-A, Eq. 6).
 
@@ -99,7 +100,7 @@ def canopy_force(p, aero, z, vy, vz, wind, sin_t, cos_t):
     return fy, fz, qs * p[L.D0] * cm, rho
 
 
-@jit
+@jit_inline
 def riser_force(p, dy, dz, stiffness, length):
     """Eq. 8: spring force factor f, so that the force on the lower body is -f (dy, dz).
 
@@ -115,7 +116,7 @@ def riser_force(p, dy, dz, stiffness, length):
     return stiffness * (1.0 - length / rho), rho
 
 
-@jit
+@jit_inline
 def multibody_rhs(s, p, aero, w, table, thrust, t, out):
     """Eqs. 6-8: time derivative of the 18-element multibody state into ``out``.
 
@@ -171,7 +172,7 @@ def multibody_rhs(s, p, aero, w, table, thrust, t, out):
     return rho_a, rho_b
 
 
-@jit
+@jit_inline
 def rigid_rhs(s, p, aero, w, table, thrust, t, out):
     """Eqs. 4-5 with thrust (Eq. 22): the 6-element rigid-body state derivative into ``out``.
 
@@ -203,7 +204,7 @@ def rigid_rhs(s, p, aero, w, table, thrust, t, out):
 MULTIBODY, RIGID = 0, 1
 
 
-@jit
+@jit_inline
 def rhs(model, s, p, aero, w, table, thrust, t, out):
     if model == RIGID:
         return rigid_rhs(s, p, aero, w, table, thrust, t, out)
