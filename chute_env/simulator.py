@@ -24,7 +24,7 @@ STABILITY_MARGIN = 0.7
 # Accuracy: the risers' axial modes are nearly undamped, so RK4's phase error accumulates over
 # the descent.  A step of this fraction of the stability limit keeps positions within 1 mm and
 # attitudes within 0.01 deg of a DOP853 reference over a whole descent (tests/test_verification).
-ACCURACY_FRACTION = 0.25
+ACCURACY_FRACTION = 0.35
 MODELS = {"multibody": kernel.MULTIBODY, "rigid": kernel.RIGID}
 
 
