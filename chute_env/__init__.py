@@ -4,8 +4,8 @@ from gymnasium.envs.registration import register
 
 __version__ = "0.1.0"
 
-# 1000 control steps = 200 s at the default 5 Hz (a descent takes about 60-80 s).
-MAX_EPISODE_STEPS = 1000
+# 2000 control steps = 200 s at the default 10 Hz (a descent takes about 60-80 s).
+MAX_EPISODE_STEPS = 2000
 
 register(
     id="MarsParachute-v0",

@@ -8,8 +8,11 @@ Prints figures; asserts nothing.  Every ratio is against a baseline measured in 
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 import time
 
+import numba
 import numpy as np
 
 from chute_env.params import Vehicle
@@ -27,7 +30,8 @@ def _rate(run, units_per_call: int, seconds: float) -> float:
     return calls * units_per_call / (time.perf_counter() - start)
 
 
-def kernel_figures(seconds: float) -> dict[str, float]:
+def kernel_figures(seconds: float, threads: int = 1) -> dict[str, float]:
+    numba.set_num_threads(threads)
     vehicle = Vehicle()
     sim = Simulator(vehicle)
     wind = WindField(constant_m_s=5.0, gust=Gust(), turbulence=Dryden())
@@ -58,6 +62,59 @@ def kernel_figures(seconds: float) -> dict[str, float]:
     return figures
 
 
+def _episode_steps_per_s(env, actions: np.ndarray, seconds: float) -> float:
+    """Steps/s with pre-drawn uniform random actions (the same cost for every env measured)."""
+    env.reset(seed=0)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for action in actions:
+            _, _, terminated, truncated, _ = env.step(action)
+            if np.any(terminated) or np.any(truncated):
+                if not hasattr(env, "num_envs"):
+                    env.reset()
+        steps += len(actions) * getattr(env, "num_envs", 1)
+    return steps / (time.perf_counter() - start)
+
+
+def import_and_first_step_s() -> float:
+    """Wall time of `import chute_env; gym.make; reset; step` in a fresh interpreter."""
+    code = ("import time; t = time.perf_counter(); import gymnasium as gym, chute_env; "
+            "e = gym.make('MarsParachute-v0'); e.reset(seed=0); e.step(e.action_space.sample()); "
+            "print(time.perf_counter() - t)")
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # warm cache
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    return float(out.stdout.strip())
+
+
+def env_figures(seconds: float) -> None:
+    import gymnasium as gym
+
+    import chute_env  # noqa: F401  (registers MarsParachute-v0)
+
+    rng = np.random.default_rng(0)
+    ours = gym.make("MarsParachute-v0")
+    single = _episode_steps_per_s(ours, rng.uniform(-1, 1, (2000, 1)).astype(np.float32),
+                                  seconds)
+    print(f"MarsParachute-v0 steps/s (single env) : {single:12,.0f}")
+    try:
+        lander = gym.make("LunarLanderContinuous-v3")
+    except gym.error.DependencyNotInstalled:
+        print("LunarLanderContinuous-v3: not installed (pip install 'gymnasium[box2d]')")
+    else:
+        baseline = _episode_steps_per_s(lander, rng.uniform(-1, 1, (2000, 2)).astype(np.float32),
+                                        seconds)
+        print(f"LunarLanderContinuous-v3 steps/s     : {baseline:12,.0f}  "
+              f"(MarsParachute-v0 is {single / baseline:.2f} x)")
+    for threads in (1, 2):
+        vec = gym.make_vec("MarsParachute-v0", num_envs=64, threads=threads)
+        actions = rng.uniform(-1, 1, (200, 64, 1)).astype(np.float32)
+        _episode_steps_per_s(vec, actions[:5], 0.0)  # warm
+        rate = _episode_steps_per_s(vec, actions, seconds)
+        print(f"vector env, 64 envs, {threads} thread(s), agent-steps/s: {rate:12,.0f}  "
+              f"({rate / single:.2f} x single)")
+    print(f"import + first step (warm numba cache): {import_and_first_step_s():.2f} s")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=2.0, help="measuring time per figure")
@@ -70,8 +127,6 @@ def main(argv: list[str] | None = None) -> None:
         print(f"RK4 substeps/s per vehicle, N = {n:3d} : {per:12,.0f}  "
               f"({per / k['single']:.2f} x single)")
     if not args.skip_env:
-        from chute_env.bench_env import env_figures
-
         env_figures(args.seconds)
 
 

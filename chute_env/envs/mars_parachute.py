@@ -12,8 +12,8 @@ from gymnasium import spaces
 from chute_env.conditions import (Randomization, draw_conditions, merge_conditions,
                                   resolve_randomization, wind_field)
 from chute_env.envs.spec import (OBS_INDEX, OBS_LIMIT, OBS_SCALE, OBSERVATION_TABLE, PAYLOAD,
-                                 WIND_SCALE, NavigationNoise, RewardWeights, coerce,
-                                 observation_offset)
+                                 WIND_SCALE, NavigationNoise, RewardWeights, coerce, crossing,
+                                 observation_offset, reward_terms)
 from chute_env.params import STANDARD_GRAVITY_M_S2, Dispersion, Vehicle
 from chute_env.physics import kernel
 from chute_env.physics import layout as L
@@ -40,7 +40,7 @@ class MarsParachuteEnv(gym.Env):
     `Box(-1, 1, (1,), float32)`: lateral thrust as a fraction of T_max = 500 N, perpendicular to the
     backshell axis; positive pushes the backshell toward +y when it hangs vertically.  Out-of-range
     actions are clipped; a NaN or infinite action raises `ValueError`.  The thrust is held for one
-    control period (default 0.2 s, `control_rate_hz=5`); the physics integrates it with fixed-step
+    control period (default 0.1 s, `control_rate_hz=10`); the physics integrates it with fixed-step
     RK4 in `physics_substeps` substeps chosen from the stiffest riser mode.
 
     ## Observation Space
@@ -82,26 +82,26 @@ class MarsParachuteEnv(gym.Env):
 
     ## Episode End
     Termination: the payload reaches the hand-over altitude (1000 m); the final metrics are
-    interpolated to that altitude.  Truncation: the time limit (`max_episode_steps=1000`, 200 s at
+    interpolated to that altitude.  Truncation: the time limit (`max_episode_steps=2000`, 200 s at
     the default rate) or a numerical failure (`info["numerical_failure"]`; the last finite state is
     returned, never NaN).  The final `info` holds `miss_distance_m`, `lateral_speed_m_s`,
     `impulse_n_s`, `fuel_kg`, `max_attitude_excursion_deg` (per body), `saturated_time_s`,
     `is_success` and `conditions`.
 
     ## Arguments
-    `gym.make("MarsParachute-v0", randomization="train", control_rate_hz=5.0, physics_dt_s=None,
+    `gym.make("MarsParachute-v0", randomization="train", control_rate_hz=10.0, physics_dt_s=None,
     vehicle=None, canopy_altitude_m=6000.0, descent_speed_m_s=100.0, handover_altitude_m=1000.0,
     success_radius_m=100.0, observe_wind=False, navigation_noise=None, reward_weights=None,
     render_mode=None)`.
 
     ## Version History
-    - v0: initial release (multibody of AIAA 2019-0665, force-point airspeed, 5 Hz control).
+    - v0: initial release (multibody of AIAA 2019-0665, force-point airspeed, 10 Hz control).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
 
     def __init__(self, randomization: str | Randomization | None = "train",
-                 control_rate_hz: float = 5.0, physics_dt_s: float | None = None,
+                 control_rate_hz: float = 10.0, physics_dt_s: float | None = None,
                  vehicle: Vehicle | None = None, canopy_altitude_m: float = 6000.0,
                  descent_speed_m_s: float = 100.0, handover_altitude_m: float = 1000.0,
                  success_radius_m: float = 100.0, observe_wind: bool = False,
@@ -206,35 +206,23 @@ class MarsParachuteEnv(gym.Env):
         y, z, vy = s[PAYLOAD + L.Y], s[PAYLOAD + L.Z], s[PAYLOAD + L.VY]
         terminated = z <= self.handover_altitude_m
         truncated = status != kernel.OK
-        if terminated:  # interpolate to the hand-over altitude within the step
-            y0, z0, vy0 = before[PAYLOAD + L.Y], before[PAYLOAD + L.Z], before[PAYLOAD + L.VY]
-            f = (z0 - self.handover_altitude_m) / (z0 - z) if z0 != z else 1.0
-            y, vy = y0 + f * (y - y0), vy0 + f * (vy - vy0)
+        if terminated:
+            y, vy = (float(v) for v in crossing(before, s, self.handover_altitude_m))
         error = abs(y)
-        w = self.reward_weights
-        terms = {
-            "progress": w.progress * (self._error_m - error) / 100.0,
-            "propellant": -w.propellant * abs(thrust) * dt / self._exhaust_speed,
-            "attitude": -w.attitude * (deviation[0] ** 2 + deviation[1] ** 2
-                                       + deviation[2] ** 2) * dt,
-            "miss": 0.0, "lateral_speed": 0.0, "success": 0.0,
-        }
+        success = bool(terminated and error <= self.success_radius_m)
+        terms = reward_terms(self.reward_weights, self._error_m, error, abs(thrust) * dt,
+                             self._exhaust_speed,
+                             (deviation[0] ** 2 + deviation[1] ** 2 + deviation[2] ** 2) * dt,
+                             terminated, vy, success)
         self._error_m = error
         info = self._step_info(thrust)
         if terminated or truncated:
-            success = bool(terminated and error <= self.success_radius_m)
-            if terminated:
-                terms["miss"] = -w.miss * error / 100.0
-                terms["lateral_speed"] = -w.lateral_speed * abs(vy)
-                terms["success"] = w.success * success
             info.update(self._final_metrics(error, vy, success))
             info["numerical_failure"] = truncated
         info["reward_terms"] = terms
         if self.render_mode == "human":
             self.render()
-        reward = (terms["progress"] + terms["propellant"] + terms["attitude"] + terms["miss"]
-                  + terms["lateral_speed"] + terms["success"])
-        return self._observation(), reward, terminated, truncated, info
+        return self._observation(), sum(terms.values()), terminated, truncated, info
 
     # --- helpers ----------------------------------------------------------------------------
     def _observation(self) -> np.ndarray:

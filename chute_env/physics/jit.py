@@ -13,3 +13,8 @@ def jit_inline(function):
     """For the right-hand sides: inlined at Numba IR level into the integrator, so that the
     model dispatch does not block LLVM's optimisation (measured: +50 % substeps/s)."""
     return numba.njit(inline="always", **JIT_OPTIONS)(function)
+
+
+def jit_parallel(function):
+    """Loops over vehicles with ``numba.prange`` run on all threads (numba.set_num_threads)."""
+    return numba.njit(parallel=True, **JIT_OPTIONS)(function)

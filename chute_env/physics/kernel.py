@@ -15,7 +15,9 @@ import math
 import numpy as np
 
 from chute_env.physics import layout as L
-from chute_env.physics.jit import jit, jit_inline
+import numba
+
+from chute_env.physics.jit import jit, jit_inline, jit_parallel
 
 OK, NON_FINITE = 0, 1
 
@@ -64,6 +66,13 @@ def wind_speed(w, table, z, t):
     if w[L.SINE_AMPLITUDE] != 0.0:
         gust += w[L.SINE_AMPLITUDE] * math.sin(w[L.SINE_OMEGA] * t + w[L.SINE_PHASE])
     return base + gust
+
+
+@jit
+def wind_speed_batch(w, tables, z, t, out):
+    """wind_speed for N vehicles: row i of w and tables, altitude z[i], time t[i]."""
+    for i in range(z.shape[0]):
+        out[i] = wind_speed(w[i], tables[i], z[i], t[i])
 
 
 @jit_inline
@@ -248,10 +257,11 @@ def integrate(model, state, p, aero, w, table, thrust, t0, dt, n_steps, compress
     return OK
 
 
-@jit
+@jit_parallel
 def integrate_batch(model, states, p, aero, w, tables, thrust, t0, dt, n_steps, compression,
                     status):
-    """N vehicles in one call: row i of every array is vehicle i (``aero`` is shared)."""
-    for i in range(states.shape[0]):
+    """N vehicles in one call: row i of every array is vehicle i (``aero`` is shared).  The
+    vehicles are independent, so they are spread over numba's threads."""
+    for i in numba.prange(states.shape[0]):
         status[i] = integrate(model, states[i], p[i], aero, w[i], tables[i], thrust[i], t0[i],
                               dt, n_steps, compression[i])
