@@ -18,13 +18,16 @@ from chute_env.physics import layout as L
 from chute_env.wind import WindField
 
 RK4_STABILITY_LIMIT = 2.78  # |lambda| dt on the imaginary axis with margin (exact: 2 sqrt 2)
-# The linearised limit is taken at the hanging state; in flight (riser loads, gusts) the 5 m / 5 m
-# vehicle already diverges at 0.8 of it in the 20 m/s gust, so steps above this margin are refused.
+# The linearised limit is taken at the hanging state; in flight (riser loads, gusts, thrust) the
+# 5 m / 5 m vehicle already diverges at 0.8-0.9 of it in the 20 m/s gust, so steps above this
+# margin are refused.
 STABILITY_MARGIN = 0.7
 # Accuracy: the risers' axial modes are nearly undamped, so RK4's phase error accumulates over
 # the descent.  A step of this fraction of the stability limit keeps positions within 1 mm and
-# attitudes within 0.01 deg of a DOP853 reference over a whole descent (tests/test_verification).
-ACCURACY_FRACTION = 0.35
+# attitudes within 0.01 deg of a DOP853 reference over a whole descent (tests/test_physics.py;
+# 0.35 gives 1.3 mm).  At this step RK4 also damps the riser ringing numerically, which the
+# bilateral springs of the paper would not.
+ACCURACY_FRACTION = 0.25
 MODELS = {"multibody": kernel.MULTIBODY, "rigid": kernel.RIGID}
 
 

@@ -53,9 +53,6 @@ RHS_RTOL = 1e-10  # kernel derivative vs the reference's, relative to (1 + |refe
 FIT_ATOL = 1e-9  # least-squares fit of the table vs the Sec. IV coefficients
 POSITION_TOL_M = 1e-3  # compiled RK4 vs DOP853 over a whole descent: 1 mm ...
 ATTITUDE_TOL_DEG = 0.01  # ... and 0.01 deg
-# The step the 1 mm / 0.01 deg claim holds for on the Table 6 vehicle (simulator.py's comment
-# promises it for its ACCURACY_FRACTION; see test_gust_descent_default_step_attitude...).
-VERIFIED_ACCURACY_FRACTION = 0.25
 DOP853_RTOL = 1e-10
 DOP853_ATOL = 1e-9
 ENERGY_DRIFT_TOL = 1e-6  # relative, 60 s, conservative chain
@@ -284,16 +281,12 @@ def _descent_vs_dop853(vehicle, wind_field, ref_wind, thrust_of_chunk, chunk_s=0
     return times, kern, reference, pos_err, ang_err
 
 
-def accuracy_step_s(vehicle: Vehicle) -> float:
-    return VERIFIED_ACCURACY_FRACTION * stable_step_limit_s(vehicle)
-
-
 def test_gust_descent_matches_dop853():
-    """Table 6 vehicle, 20 m/s gust, 6000 m until the payload reaches 1000 m, at 0.25 x the
-    stability limit (5.77 ms)."""
+    """Table 6 vehicle, 20 m/s gust, 6000 m until the payload reaches 1000 m, at the Simulator's
+    default step (0.25 x the stability limit, 5.77 ms; the env's default, 5.56 ms, is smaller)."""
     vehicle = Vehicle()
     times, kern, reference, pos_err, ang_err = _descent_vs_dop853(
-        vehicle, GUST, lambda z, t: gust_wind(z), lambda k: 0.0, dt_s=accuracy_step_s(vehicle))
+        vehicle, GUST, lambda z, t: gust_wind(z), lambda k: 0.0)
     assert times[-1] > 55.0
     # the gust did something: the bodies swing by tens of degrees and drift laterally
     assert np.degrees(np.max(np.abs(reference[:, 8] + math.pi / 2))) > 10.0
@@ -302,33 +295,33 @@ def test_gust_descent_matches_dop853():
     assert ang_err < ATTITUDE_TOL_DEG
 
 
-def test_gust_descent_default_step_attitude_matches_dop853():
-    """Same gust descent at the Simulator's DEFAULT step.  Only the attitude is asserted: with
-    simulator.ACCURACY_FRACTION = 0.35 (8.07 ms) the position error is 1.29 mm, above the 1 mm
-    the simulator's comment promises (0.25 gives 0.54 mm) -- reported, not loosened."""
-    times, kern, reference, pos_err, ang_err = _descent_vs_dop853(
-        Vehicle(), GUST, lambda z, t: gust_wind(z), lambda k: 0.0)
-    assert ang_err < ATTITUDE_TOL_DEG
+def test_default_steps_are_within_the_verified_accuracy():
+    """The descents below use the Simulator's default step; the env's default must not be larger
+    (0.35 x the limit, 8.07 ms, gave 1.29 mm: the accuracy fraction is what these tests pin)."""
+    from chute_env.envs.mars_parachute import MarsParachuteEnv
+
+    vehicle = Vehicle()
+    assert Simulator(vehicle).dt_s == pytest.approx(0.25 * stable_step_limit_s(vehicle))
+    assert MarsParachuteEnv().sim.dt_s <= Simulator(vehicle).dt_s
 
 
 def test_constant_thrust_descent_matches_dop853():
-    """Table 6 vehicle, constant 400 N lateral thrust on the backshell, 0.25 x limit."""
+    """Table 6 vehicle, constant 400 N lateral thrust on the backshell, default step."""
     vehicle = Vehicle()
     times, kern, reference, pos_err, ang_err = _descent_vs_dop853(
-        vehicle, WindField(), None, lambda k: 400.0, dt_s=accuracy_step_s(vehicle))
+        vehicle, WindField(), None, lambda k: 400.0)
     assert np.max(reference[:, 6]) > 500.0  # drifted ~1 km toward +y (thrust sign, NOTES)
     assert pos_err < POSITION_TOL_M
     assert ang_err < ATTITUDE_TOL_DEG
 
 
 def test_piecewise_thrust_descent_matches_dop853():
-    """Table 6 vehicle, 0.25 x limit, thrust switching every ~1 s (two 0.5 s chunks) between
+    """Table 6 vehicle, default step, thrust switching every ~1 s (two 0.5 s chunks) between
     seeded values in [-500, 500] N, plus the gust.  DOP853 is restarted at every switch."""
     vehicle = Vehicle()
     levels = np.random.default_rng(7).uniform(-500.0, 500.0, size=200)
     times, kern, reference, pos_err, ang_err = _descent_vs_dop853(
-        vehicle, GUST, lambda z, t: gust_wind(z), lambda k: float(levels[k // 2]),
-        dt_s=accuracy_step_s(vehicle))
+        vehicle, GUST, lambda z, t: gust_wind(z), lambda k: float(levels[k // 2]))
     assert len(set(levels[: len(times) // 2])) > 20
     assert pos_err < POSITION_TOL_M
     assert ang_err < ATTITUDE_TOL_DEG

@@ -249,6 +249,7 @@ class MarsParachuteEnv(gym.Env):
         return {"miss_distance_m": float(miss_m), "lateral_speed_m_s": float(lateral_speed_m_s),
                 "impulse_n_s": self._impulse, "fuel_kg": self._impulse / self._exhaust_speed,
                 "max_attitude_excursion_deg": np.degrees(self._max_excursion),
+                "payload_excursion_deg": math.degrees(self._max_excursion[2]),
                 "saturated_time_s": self._saturated_s, "is_success": success,
                 "riser_compression_m": self.sim.compression_m.clip(0.0).copy(),
                 "conditions": self.conditions}

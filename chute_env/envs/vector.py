@@ -195,6 +195,7 @@ class MarsParachuteVectorEnv(VectorEnv):
                   "saturated_time_s": self.saturated_s.copy(), "is_success": success.copy(),
                   "numerical_failure": failed,
                   "max_attitude_excursion_deg": np.degrees(self.max_excursion),
+                  "payload_excursion_deg": np.degrees(self.max_excursion[:, 2]),
                   "riser_compression_m": self.compression.clip(0.0),
                   "conditions": np.array(self.conditions, dtype=object)}
         info = {}

@@ -1,0 +1,74 @@
+"""Stable-Baselines3 VecEnv over the native vector env (one batched-kernel call per step).
+
+SB3 expects same-step autoreset with the last observation in ``infos[i]["terminal_observation"]``
+and ``"TimeLimit.truncated"``; the native env's SAME_STEP mode gives exactly that.  The final
+metrics (miss distance, fuel, ...) are in ``infos[i]`` at the step an episode ends, so
+``VecMonitor(info_keywords=...)`` logs them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from chute_env.envs.vector import MarsParachuteVectorEnv
+
+MONITOR_KEYWORDS = ("miss_distance_m", "fuel_kg", "payload_excursion_deg", "is_success")
+
+
+class NativeVecEnv(VecEnv):
+    """``NativeVecEnv(num_envs, seed=..., **env_kwargs)``: MarsParachute-v0 for SB3."""
+
+    def __init__(self, num_envs: int = 8, seed: int | None = None, **env_kwargs: Any) -> None:
+        self.vector = MarsParachuteVectorEnv(num_envs=num_envs, **env_kwargs)
+        super().__init__(num_envs, self.vector.single_observation_space,
+                         self.vector.single_action_space)
+        self._seed = seed
+        self._actions: np.ndarray | None = None
+
+    def reset(self) -> np.ndarray:
+        obs, infos = self.vector.reset(seed=self._seed)
+        self._seed = None  # later resets continue each sub-env's stream
+        self.reset_infos = [{"conditions": c} for c in infos["conditions"]]
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self):
+        obs, rewards, terminated, truncated, infos = self.vector.step(self._actions)
+        dones = terminated | truncated
+        out: list[dict] = [{} for _ in range(self.num_envs)]
+        if dones.any():
+            final = infos["final_info"]
+            for i in np.flatnonzero(dones):
+                info = out[i]
+                info["terminal_observation"] = infos["final_obs"][i]
+                info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+                for key, value in final.items():
+                    if not key.startswith("_"):
+                        info[key] = value[i]
+        return obs, rewards.astype(np.float32), dones, out
+
+    def seed(self, seed: int | None = None):
+        self._seed = seed
+        return [None if seed is None else seed + i for i in range(self.num_envs)]
+
+    def close(self) -> None:
+        self.vector.close()
+
+    def get_attr(self, attr_name: str, indices=None) -> list:
+        return [getattr(self.vector.envs[i], attr_name) for i in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value, indices=None) -> None:
+        for i in self._get_indices(indices):
+            setattr(self.vector.envs[i], attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list:
+        return [getattr(self.vector.envs[i], method_name)(*method_args, **method_kwargs)
+                for i in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
