@@ -44,7 +44,7 @@ PAYLOAD_COLOR = (250, 247, 238)
 LANDER_COLOR = (200, 156, 58)
 HINGE_COLOR = (20, 20, 20)
 THRUST_COLOR = (0, 160, 255)
-WIND_COLOR = (24, 52, 140)
+WIND_COLOR = (120, 170, 255)
 TARGET_COLOR = (40, 140, 60)
 HANDOVER_COLOR = (200, 30, 30)
 PANEL_COLOR = (34, 24, 22)
@@ -52,6 +52,7 @@ TEXT_COLOR = (240, 232, 222)
 DIM_TEXT_COLOR = (170, 158, 148)
 BAND_COLOR = (56, 150, 72)
 MARKER_COLOR = (255, 210, 40)
+MARKER_IN_BAND_COLOR = (150, 255, 150)
 
 STRIP_RANGE_M = 1000.0  # the bottom strip spans +/- this lateral offset
 SUCCESS_RADIUS_M = 100.0  # the band drawn on the strip (the env's default success radius)
@@ -94,8 +95,8 @@ class Renderer:
         self._view_h = height - self._strip_h
         self.px_per_m = min(self._view_h, width) / (1.3 * self.vehicle_length_m)
         self._lw = max(1, round(0.18 * self.px_per_m))  # riser / outline width
-        self._font = _font(max(10, round(height / 48)))
-        self._small = _font(max(9, round(height / 58)))
+        self._font = _Text(max(10, round(height / 48)))
+        self._small = _Text(max(9, round(height / 58)))
         self._line_h = round(1.35 * max(10, round(height / 48)))
         self._background = self._make_background()
         self._centre = (0.0, 0.0)  # world point at the view centre in the last frame
@@ -124,10 +125,11 @@ class Renderer:
         if finite:
             self._draw_vehicle(d, s, thrust_n, max_thrust_n, handover_altitude_m)
         else:
-            msg = "state is not finite"
-            d.text((0.5 * (self.width - d.textlength(msg, font=self._font)), 0.5 * self._view_h),
-                   msg, fill=HANDOVER_COLOR, font=self._font)
-        self._draw_hud(d, s, thrust_n, max_thrust_n, handover_altitude_m, t_s)
+            self._font.draw(d, (0.5 * self.width, 0.5 * self._view_h), "state is not finite",
+                            HANDOVER_COLOR, align="centre")
+        img.paste(self._hud_panel, self._hud_xy)
+        img.paste(self._wind_panel, self._wind_xy)
+        self._draw_hud(d, s, thrust_n, handover_altitude_m, t_s)
         self._draw_wind(d, wind_m_s)
         self._draw_strip(d, s[12])
         return np.asarray(img)
@@ -157,7 +159,8 @@ class Renderer:
         hinge3 = P(y3 - self._l3b * c3, z3 - self._l3b * s3)
 
         # canopy: dome from rim to rim through the apex (away from the hinge), lines to the hinge
-        dome = [P(y1 - R * ca * s1 - h * sa * c1, z1 + R * ca * c1 - h * sa * s1) for ca, sa in _ARC]
+        dome = [P(y1 - R * ca * s1 - h * sa * c1, z1 + R * ca * c1 - h * sa * s1)
+                for ca, sa in _ARC]
         band = [P(y1 - R * ca * s1 - h * sa * c1, z1 + R * ca * c1 - h * sa * s1)
                 for ca, sa in _BAND_ARC]
         rim_a, rim_b = dome[0], dome[-1]
@@ -219,96 +222,130 @@ class Renderer:
         if 0 <= x < self.width:
             for v in range(0, self._view_h, 16):
                 d.line(((x, v), (x, min(v + 8, self._view_h - 1))), fill=TARGET_COLOR, width=2)
-            d.text((x + 4, self._view_h - self._line_h - 4), "target y = 0", fill=TARGET_COLOR,
-                   font=self._small)
+            self._small.draw(d, (x + 4, 4), "target y = 0", TARGET_COLOR)
         _, v = self.world_to_screen(0.0, handover_altitude_m)
         if 0 <= v < self._view_h:
             for x0 in range(0, self.width, 16):
                 d.line(((x0, v), (min(x0 + 8, self.width - 1), v)), fill=HANDOVER_COLOR,
                        width=2)
-            d.text((self.width - 4 - d.textlength("hand-over", font=self._small), v + 3),
-                   "hand-over", fill=HANDOVER_COLOR, font=self._small)
+            self._small.draw(d, (self.width - 4, v + 3), "hand-over altitude", HANDOVER_COLOR,
+                             align="right")
 
-    def _draw_hud(self, d: ImageDraw.ImageDraw, s: list, thrust_n: float, max_thrust_n: float,
+    def _draw_hud(self, d: ImageDraw.ImageDraw, s: list, thrust_n: float,
                   handover_altitude_m: float, t_s: float) -> None:
+        """The values of the HUD (its labels and units are part of the background)."""
         y3, z3, vy3, vz3 = s[12], s[13], s[15], s[16]
         tilt = [math.degrees(math.remainder(th + 0.5 * math.pi, 2.0 * math.pi))
                 if math.isfinite(th) else math.nan for th in (s[2], s[8], s[14])]
-        pct = 100.0 * thrust_n / max_thrust_n if max_thrust_n > 0 else 0.0
-        lines = (f"t          {t_s:8.1f} s",
-                 f"altitude   {z3:8.1f} m",
-                 f"above h/o  {z3 - handover_altitude_m:8.1f} m",
-                 f"offset y   {y3:+8.1f} m",
-                 f"speed      {math.hypot(vy3, vz3):8.1f} m/s",
-                 f"  vy {vy3:+6.1f}  vz {vz3:+7.1f}",
-                 f"thrust     {thrust_n:+8.0f} N ({pct:+4.0f}%)",
-                 f"tilt pc {tilt[0]:+5.1f} bs {tilt[1]:+5.1f} pl {tilt[2]:+5.1f} deg")
-        lh = self._line_h
-        w = max(d.textlength(line, font=self._font) for line in lines)
-        d.rectangle((4, 4, 12 + w, 8 + lh * len(lines)), fill=PANEL_COLOR)
-        for i, line in enumerate(lines):
-            d.text((8, 6 + i * lh), line, fill=TEXT_COLOR, font=self._font)
+        values = (f"{t_s:.1f}", f"{z3:.1f}", f"{z3 - handover_altitude_m:+.1f}", f"{y3:+.1f}",
+                  f"{math.hypot(vy3, vz3):.1f}", f"{vy3:+.1f}  {vz3:+.1f}", f"{thrust_n:+.0f}")
+        (x, v), lh, font = self._hud_value_xy, self._line_h, self._font
+        for i, text in enumerate(values):
+            font.draw(d, (x, v + i * lh), text, TEXT_COLOR, align="right")
+        x, v = self._tilt_value_xy
+        for i, angle in enumerate(tilt):
+            font.draw(d, (x, v + i * lh), f"{angle:+.1f}", TEXT_COLOR, align="right")
 
     def _draw_wind(self, d: ImageDraw.ImageDraw, wind_m_s: float) -> None:
         w = float(wind_m_s) if math.isfinite(wind_m_s) else 0.0
-        half = round(0.09 * self.width)
-        cx, top = self.width - 12 - half, 4
-        lh = self._line_h
-        d.rectangle((cx - half - 8, top, cx + half + 8, top + 2 * lh + 14), fill=PANEL_COLOR)
-        label = f"wind {wind_m_s:+.1f} m/s"
-        d.text((cx - 0.5 * d.textlength(label, font=self._font), top + 3), label,
-               fill=TEXT_COLOR, font=self._font)
-        v = top + lh + 12
+        cx, v, half = self._wind_centre[0], self._wind_centre[1], self._wind_half
+        self._font.draw(d, self._wind_text_xy, f"wind {wind_m_s:+.1f} m/s", TEXT_COLOR,
+                        align="centre")
         length = min(abs(w) / WIND_FULL_SCALE_M_S, 1.0) * 2 * half
         if length >= 3:
             sign = 1.0 if w > 0 else -1.0
             _arrow(d, (cx - 0.5 * sign * length, v), (cx + 0.5 * sign * length, v),
-                   (120, 170, 255), 3)
+                   WIND_COLOR, 3)
         else:
-            d.ellipse((cx - 2, v - 2, cx + 2, v + 2), fill=(120, 170, 255))
+            d.ellipse((cx - 2, v - 2, cx + 2, v + 2), fill=WIND_COLOR)
+
+    def _strip_x(self, y_m: float) -> float:
+        x0, x1 = 30, self.width - 30
+        return x0 + (y_m + STRIP_RANGE_M) / (2.0 * STRIP_RANGE_M) * (x1 - x0)
 
     def _draw_strip(self, d: ImageDraw.ImageDraw, y_payload: float) -> None:
-        top, W = self._view_h, self.width
-        d.rectangle((0, top, W, self.height), fill=PANEL_COLOR)
-        x0, x1 = 30, W - 30
+        """The payload marker on the offset strip (the strip itself is in the background)."""
+        if not math.isfinite(y_payload):
+            return
+        v = self._strip_axis
+        y = min(max(y_payload, -STRIP_RANGE_M), STRIP_RANGE_M)
+        x = self._strip_x(y)
+        if abs(y_payload) > STRIP_RANGE_M:  # off scale: an arrowhead at the end
+            sgn = 1.0 if y_payload > 0 else -1.0
+            d.polygon([(x + sgn * 10, v), (x, v - 7), (x, v + 7)], fill=HANDOVER_COLOR)
+        else:
+            inside = abs(y_payload) <= SUCCESS_RADIUS_M
+            d.polygon([(x, v), (x - 6, v - 11), (x + 6, v - 11)],
+                      fill=MARKER_IN_BAND_COLOR if inside else MARKER_COLOR, outline=PANEL_COLOR)
+
+    def _panel(self, rows: tuple, bottom: int, left: bool):
+        """A panel of (label, value template, unit) rows standing on ``bottom`` in a corner.
+
+        Returns the panel image (labels and units drawn), its position, and the position of
+        the right edge / top of the first value (values are drawn right-aligned per frame).
+        """
+        font, lh = self._font, self._line_h
+        label_w = max(font.width(r[0]) for r in rows)
+        value_w = max(font.width(r[1]) for r in rows)
+        unit_w = max(font.width(r[2]) for r in rows)
+        value_x = 5 + label_w + 8 + value_w
+        panel = Image.new("RGB", (value_x + 4 + unit_w + 6, 6 + lh * len(rows)), PANEL_COLOR)
+        d = ImageDraw.Draw(panel)
+        for i, (label, _, unit) in enumerate(rows):
+            font.draw(d, (5, 3 + i * lh), label, DIM_TEXT_COLOR)
+            font.draw(d, (value_x + 4, 3 + i * lh), unit, DIM_TEXT_COLOR)
+        xy = (4 if left else self.width - 4 - panel.width, bottom - 4 - panel.height)
+        return panel, xy, (xy[0] + value_x, xy[1] + 3)
+
+    def _make_background(self) -> Image.Image:
+        """Sky and offset strip (static), and the HUD and wind panels pasted in each frame."""
+        W, H, vh = self.width, self.height, self._view_h
+        v = np.linspace(0.0, 1.0, vh)[:, None]
+        v = np.floor(v * 32) / 32  # banded: few colours, small GIFs
+        sky = (1 - v) * np.array(SKY_TOP) + v * np.array(SKY_BOTTOM)
+        arr = np.empty((H, W, 3), np.uint8)
+        arr[:vh] = np.round(sky).astype(np.uint8)[:, None, :]
+        arr[vh:] = PANEL_COLOR
+        img = Image.fromarray(arr, "RGB")
+        d = ImageDraw.Draw(img)
+        small, lh = self._small, self._line_h
+
+        # HUD panel (bottom left of the view): labels | values (right-aligned, per frame) | units
+        rows = (("t", "0000.0", "s"), ("altitude", "00000.0", "m"),
+                ("above hand-over", "+00000.0", "m"), ("offset y", "+0000.0", "m"),
+                ("speed", "000.0", "m/s"), ("vy  vz", "+00.0  +000.0", "m/s"),
+                ("thrust", "+000", "N"))
+        self._hud_panel, self._hud_xy, self._hud_value_xy = self._panel(rows, vh, left=True)
+
+        # wind and attitude panel (bottom right): the wind value and arrow are drawn per frame
+        rows = (("", "", ""), ("", "", ""), ("tilt canopy", "+000.0", "deg"),
+                ("backshell", "+000.0", "deg"), ("payload", "+000.0", "deg"))
+        self._wind_panel, self._wind_xy, self._tilt_value_xy = self._panel(rows, vh, left=False)
+        cx = self._wind_xy[0] + self._wind_panel.width // 2
+        self._wind_text_xy = (cx, self._wind_xy[1] + 3)
+        self._wind_half = 0.5 * self._wind_panel.width - 12
+        self._wind_centre = (cx, self._wind_xy[1] + 3 + 1.5 * lh)
+        self._tilt_value_xy = (self._tilt_value_xy[0], self._tilt_value_xy[1] + 2 * lh)
+
+        # offset strip
+        top = vh
         axis_v = top + round(0.5 * self._strip_h)
-
-        def sx(y: float) -> float:
-            return x0 + (y + STRIP_RANGE_M) / (2.0 * STRIP_RANGE_M) * (x1 - x0)
-
-        band = SUCCESS_RADIUS_M
-        d.rectangle((sx(-band), axis_v - 7, sx(band), axis_v + 7), fill=BAND_COLOR)
-        d.line(((x0, axis_v), (x1, axis_v)), fill=DIM_TEXT_COLOR, width=1)
+        self._strip_axis = axis_v
+        sx = self._strip_x
+        d.rectangle((sx(-SUCCESS_RADIUS_M), axis_v - 7, sx(SUCCESS_RADIUS_M), axis_v + 7),
+                    fill=BAND_COLOR)
+        d.line(((sx(-STRIP_RANGE_M), axis_v), (sx(STRIP_RANGE_M), axis_v)),
+               fill=DIM_TEXT_COLOR, width=1)
         for y in (-1000, -500, 0, 500, 1000):
             x = sx(y)
             d.line(((x, axis_v - 4), (x, axis_v + 4)), fill=DIM_TEXT_COLOR, width=1)
         d.line(((sx(0.0), axis_v - 9), (sx(0.0), axis_v + 9)), fill=TEXT_COLOR, width=2)
-        small = self._small
-        d.text((4, top + 3), "lateral offset of the payload", fill=DIM_TEXT_COLOR, font=small)
-        for y, text in ((-1000, "-1000 m"), (0, "target"), (1000, "+1000 m")):
-            d.text((sx(y) - 0.5 * d.textlength(text, font=small), axis_v + 10), text,
-                   fill=DIM_TEXT_COLOR, font=small)
-        if not math.isfinite(y_payload):
-            return
-        inside = abs(y_payload) <= band
-        y = min(max(y_payload, -STRIP_RANGE_M), STRIP_RANGE_M)
-        x = sx(y)
-        if abs(y_payload) > STRIP_RANGE_M:  # off scale: an arrowhead at the end
-            sgn = 1.0 if y_payload > 0 else -1.0
-            d.polygon([(x + sgn * 10, axis_v), (x, axis_v - 7), (x, axis_v + 7)],
-                      fill=HANDOVER_COLOR)
-        else:
-            d.polygon([(x, axis_v), (x - 6, axis_v - 11), (x + 6, axis_v - 11)],
-                      fill=MARKER_COLOR if not inside else (140, 255, 140), outline=PANEL_COLOR)
-
-    def _make_background(self) -> Image.Image:
-        v = np.linspace(0.0, 1.0, self._view_h)[:, None]
-        v = np.floor(v * 32) / 32  # banded: few colours, small GIFs
-        sky = (1 - v) * np.array(SKY_TOP) + v * np.array(SKY_BOTTOM)
-        arr = np.empty((self.height, self.width, 3), np.uint8)
-        arr[: self._view_h] = np.round(sky).astype(np.uint8)[:, None, :]
-        arr[self._view_h:] = PANEL_COLOR
-        return Image.fromarray(arr, "RGB")
+        small.draw(d, (4, top + 3), "payload lateral offset (target y = 0, "
+                   f"success band +/-{SUCCESS_RADIUS_M:.0f} m)", DIM_TEXT_COLOR)
+        for y, text in ((-1000, "-1000 m"), (-500, "-500"), (0, "0"), (500, "+500"),
+                        (1000, "+1000 m")):
+            small.draw(d, (sx(y), axis_v + 10), text, DIM_TEXT_COLOR, align="centre")
+        return img
 
     # --- human mode -------------------------------------------------------------------------
     def show(self, frame: np.ndarray, fps: float) -> None:
@@ -316,7 +353,8 @@ class Renderer:
         import matplotlib
         import matplotlib.pyplot as plt
 
-        if self._fig is None or not plt.fignum_exists(self._fig.number):
+        new_window = self._fig is None or not plt.fignum_exists(self._fig.number)
+        if new_window:
             plt.ion()
             h, w = frame.shape[:2]
             fig = plt.figure(figsize=(w / 100, h / 100), dpi=100)
@@ -341,7 +379,12 @@ class Renderer:
                 self._warned_backend = True
             self._fig.canvas.draw_idle()
             return
-        plt.pause(1.0 / fps if fps and fps > 0 else 0.001)
+        # like plt.pause, without raising the window (and stealing focus) on every frame
+        canvas = self._fig.canvas
+        if new_window:
+            plt.show(block=False)
+        canvas.draw_idle()
+        canvas.start_event_loop(1.0 / fps if fps and fps > 0 else 0.001)
 
     def close(self) -> None:
         """Close the window of "human" mode, if one was opened."""
@@ -372,17 +415,60 @@ def _arrow(d: ImageDraw.ImageDraw, a: tuple[float, float], b: tuple[float, float
               fill=color)
 
 
-_FONTS: dict[int, ImageFont.ImageFont | ImageFont.FreeTypeFont] = {}
+class _Text:
+    """Fast text: glyphs rendered once and composed per string (numbers change every frame).
 
+    ``ImageDraw.text`` with a FreeType font costs ~0.2 ms a call, which alone would blow the frame
+    budget; composing cached glyph masks costs a few microseconds.  Kerning is ignored (the
+    bundled font has tabular digits, so numbers stay aligned).
+    """
 
-def _font(size: int):
-    """Pillow's bundled font at ``size`` (bitmap fallback on old Pillow or without FreeType)."""
-    if size not in _FONTS:
+    def __init__(self, size: int) -> None:
         try:
-            _FONTS[size] = ImageFont.load_default(size=size)
-        except (TypeError, AttributeError, OSError, ImportError):
-            _FONTS[size] = ImageFont.load_default()
-    return _FONTS[size]
+            self.font = ImageFont.load_default(size=size)
+        except (TypeError, AttributeError, OSError, ImportError):  # old Pillow, no FreeType
+            self.font = ImageFont.load_default()
+        box = self.font.getbbox("Ag|")
+        self.height = int(math.ceil(box[3])) + 2
+        self._glyphs: dict[str, tuple[np.ndarray, float]] = {}
+        self._strings: dict[str, tuple[Image.Image, int]] = {}
+
+    def _glyph(self, ch: str) -> tuple[np.ndarray, float]:
+        g = self._glyphs.get(ch)
+        if g is None:
+            advance = self.font.getlength(ch)
+            cell = Image.new("L", (int(math.ceil(advance)) + 3, self.height), 0)
+            ImageDraw.Draw(cell).text((1, 0), ch, fill=255, font=self.font)
+            g = self._glyphs[ch] = (np.asarray(cell), advance)
+        return g
+
+    def mask(self, text: str) -> tuple[Image.Image, int]:
+        """The text's mask (mode L) and its advance width in pixels."""
+        m = self._strings.get(text)
+        if m is None:
+            glyphs = [self._glyph(ch) for ch in text]
+            width = sum(a for _, a in glyphs)
+            out = np.zeros((self.height, int(math.ceil(width)) + 3), np.uint8)
+            x = 0.0
+            for cell, advance in glyphs:
+                i = int(round(x))
+                view = out[:, i:i + cell.shape[1]]
+                np.maximum(view, cell[:, :view.shape[1]], out=view)
+                x += advance
+            if len(self._strings) > 1024:
+                self._strings.clear()
+            m = self._strings[text] = (Image.fromarray(out, "L"), int(round(width)))
+        return m
+
+    def width(self, text: str) -> int:
+        return self.mask(text)[1]
+
+    def draw(self, d: ImageDraw.ImageDraw, xy: tuple[float, float], text: str,
+             fill: tuple[int, int, int], align: str = "left") -> None:
+        """Draw text with its top at xy[1], its left/centre/right at xy[0]."""
+        m, w = self.mask(text)
+        x = xy[0] - (w if align == "right" else 0.5 * w if align == "centre" else 0) - 1
+        d.bitmap((int(round(x)), int(round(xy[1]))), m, fill=fill)
 
 
 # --- files ------------------------------------------------------------------------------------
