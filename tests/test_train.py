@@ -1,0 +1,139 @@
+"""Training pipeline: tiny-budget runs, load-and-predict, resume, config validation."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import chute_env  # noqa: F401
+from agents.learned import PRETRAINED_DIR, LearnedAgent, pretrained
+from train.cli import main
+from train.config import ConfigError, load_config, parse_config
+
+TINY = ["--set", "env.num_envs=2", "--set", "algorithm.batch_size=64",
+        "--set", "training.eval_freq=256", "--set", "training.eval_episodes=2",
+        "--set", "training.checkpoint_freq=256", "--no-progress"]
+TINY_ALGO = {"ppo": ["--set", "algorithm.n_steps=128"],
+             "sac": ["--set", "algorithm.learning_starts=64", "--set", "algorithm.buffer_size=2000"]}
+
+
+def tiny_run(tmp_path: Path, algo: str, timesteps: int = 512, seed: int = 0,
+             extra: list[str] | None = None) -> Path:
+    out = tmp_path / f"{algo}_{seed}"
+    main(["--algo", algo, "--seed", str(seed), "--timesteps", str(timesteps), "--out", str(out),
+          *TINY, *TINY_ALGO[algo], *(extra or [])])
+    return out
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_train_then_load_then_predict(tmp_path, algo):
+    out = tiny_run(tmp_path, algo)
+    for name in ("config.yaml", "run.json", "evaluations.csv", "best_model.zip",
+                 "best_vecnormalize.pkl", "final_model.zip", "vecnormalize.pkl",
+                 "learning_curve.png", "monitor.monitor.csv"):
+        assert (out / name).exists(), name
+    assert list((out / "checkpoints").glob("model_*_steps.zip"))
+    assert list((out / "tensorboard").rglob("events.out.tfevents.*"))
+    run = json.loads((out / "run.json").read_text())
+    assert run["seed"] == 0 and run["timesteps_done"] == 512
+    assert run["packages"]["stable-baselines3"] and "python -m train" in run["command"]
+    assert 0 < run["env_time_share"] < 1 and run["env_steps_per_s"] > 0
+    rows = list(csv.DictReader(open(out / "evaluations.csv")))
+    assert [int(r["timesteps"]) for r in rows] == [256, 512]
+
+    agent = LearnedAgent(out)
+    env = gym.make("MarsParachute-v0", **agent.env_kwargs)
+    obs, _ = env.reset(seed=3)
+    action, state = agent.predict(obs)
+    assert action.shape == (1,) and state is None and -1 <= action[0] <= 1
+    batch, _ = agent.predict(np.stack([obs, obs]))
+    assert batch.shape == (2, 1)
+    np.testing.assert_array_equal(batch[0], action)  # deterministic, normalised alike
+
+
+def test_same_seed_same_first_evaluation(tmp_path):
+    first = tiny_run(tmp_path / "a", "ppo", timesteps=256)
+    second = tiny_run(tmp_path / "b", "ppo", timesteps=256)
+    rows = [list(csv.DictReader(open(out / "evaluations.csv")))[0] for out in (first, second)]
+    assert rows[0] == rows[1]
+
+
+def test_resume_from_checkpoint(tmp_path):
+    out = tiny_run(tmp_path, "ppo", timesteps=512)
+    # interrupted after the 256-step checkpoint: drop what came later, then resume to 768
+    for late in (out / "checkpoints").glob("model_512_steps.zip"):
+        late.unlink()
+    main(["--algo", "ppo", "--seed", "0", "--timesteps", "768", "--out", str(out), "--resume",
+          *TINY, *TINY_ALGO["ppo"]])
+    run = json.loads((out / "run.json").read_text())
+    assert run["timesteps_done"] == 768
+    assert run["resumed_from"] == [512]
+    assert (out / "monitor_resume1.monitor.csv").exists()
+    rows = list(csv.DictReader(open(out / "evaluations.csv")))
+    assert [int(r["timesteps"]) for r in rows][-1] == 768
+
+
+def test_resume_sac_restores_replay_buffer(tmp_path):
+    out = tiny_run(tmp_path, "sac", timesteps=256)
+    assert list((out / "checkpoints").glob("model_replay_buffer_*_steps.pkl"))
+    main(["--algo", "sac", "--seed", "0", "--timesteps", "384", "--out", str(out), "--resume",
+          *TINY, *TINY_ALGO["sac"]])
+    assert json.loads((out / "run.json").read_text())["timesteps_done"] == 384
+
+
+@pytest.mark.parametrize("raw, message", [
+    ({"algo": "ppo", "env": {"bogus": 1}}, "env.bogus"),
+    ({"algo": "ppo", "training": {"total_timesteps": "many"}}, "training.total_timesteps"),
+    ({"algo": "ppo", "algorithm": {"learning_rat": 1.0e-4}}, "algorithm.learning_rat"),
+    ({"algo": "ppo", "algorithm": {"n_steps": 12.5}}, "algorithm.n_steps"),
+    ({"algo": "sac", "algorithm": {"batch_size": "256"}}, "algorithm.batch_size"),
+    ({"algo": "ppo", "env": {"randomization": "windy"}}, "randomization"),
+    ({"algo": "ppo", "env": {"reward_weights": {"mis": 1.0}}}, "reward_weights"),
+    ({"algo": "dqn"}, "algo"),
+    ({"algo": "ppo", "extras": {}}, "extras"),
+])
+def test_config_validation_names_the_key(raw, message):
+    with pytest.raises(ConfigError, match=message):
+        parse_config(raw)
+
+
+def test_yaml_scientific_float_pitfall_is_caught(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("algo: ppo\nalgorithm:\n  learning_rate: 3e-4\n")  # PyYAML: a string
+    with pytest.raises(ConfigError, match="algorithm.learning_rate"):
+        load_config(path)
+
+
+def test_shipped_configs_are_valid():
+    for algo in ("ppo", "sac"):
+        assert load_config(f"{algo}.yaml").algo == algo
+
+
+def test_command_line_errors_are_clear(capsys):
+    with pytest.raises(SystemExit):
+        main(["--algo", "ppo", "--out", "x", "--set", "algorithm.gamma"])
+    assert "section.key=value" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["--algo", "sac", "--config", "ppo.yaml", "--out", "x"])
+    assert "does not match" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["ppo", "sac"])
+def test_shipped_agents_load_and_fly_one_episode(name):
+    if not (PRETRAINED_DIR / name).exists():
+        pytest.fail(f"shipped agent agents/pretrained/{name} is missing")
+    agent = pretrained(name)
+    env = gym.make("MarsParachute-v0", **agent.env_kwargs)
+    obs, _ = env.reset(seed=0, options={"nominal": True, "offset_m": 300.0, "wind_m_s": 5.0})
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action, _ = agent.predict(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+    assert terminated and info["is_success"]
+    assert (PRETRAINED_DIR / name / "learning_curve.png").exists()
+    assert sum(f.stat().st_size for f in (PRETRAINED_DIR / name).rglob("*")) < 5e6

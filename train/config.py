@@ -1,0 +1,164 @@
+"""Training configuration: one YAML per algorithm, validated before anything runs.
+
+A config has four sections:
+
+``algo``       ``ppo`` or ``sac``
+``env``        MarsParachute-v0 settings (keyword arguments of the env) plus ``num_envs``
+``training``   the pipeline: budget, evaluation, checkpoints, normalisation
+``algorithm``  keyword arguments of the Stable-Baselines3 algorithm class
+
+Unknown keys and wrong types fail with a message that names the key.  Single values can be
+overridden from the command line with ``--set section.key=value`` (YAML syntax for the value).
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+from stable_baselines3 import PPO, SAC
+
+ALGORITHMS = {"ppo": PPO, "sac": SAC}
+CONFIG_DIR = Path(__file__).parent / "configs"
+
+
+@dataclass
+class EnvSection:
+    randomization: str = "train"  # preset name of chute_env.conditions.PRESETS
+    control_rate_hz: float = 10.0
+    observe_wind: bool = False
+    reward_weights: dict = field(default_factory=dict)  # RewardWeights fields
+    navigation_noise: dict = field(default_factory=dict)  # NavigationNoise fields
+    num_envs: int = 8
+
+
+@dataclass
+class TrainingSection:
+    total_timesteps: int = 1_000_000
+    eval_freq: int = 50_000  # timesteps between evaluations
+    eval_episodes: int = 64  # held-out episodes per evaluation
+    eval_seed: int = 1_000_000  # base seed of the evaluation episodes (never used in training)
+    checkpoint_freq: int = 100_000  # timesteps between checkpoints
+    normalize_observations: bool = True
+    normalize_reward: bool = True
+    torch_threads: int = 1
+
+
+@dataclass
+class Config:
+    algo: str
+    env: EnvSection
+    training: TrainingSection
+    algorithm: dict
+
+    def to_dict(self) -> dict:
+        return {"algo": self.algo, "env": asdict(self.env), "training": asdict(self.training),
+                "algorithm": copy.deepcopy(self.algorithm)}
+
+    def env_kwargs(self) -> dict:
+        kwargs = asdict(self.env)
+        kwargs.pop("num_envs")
+        for key in ("reward_weights", "navigation_noise"):
+            kwargs[key] = kwargs[key] or None
+        return kwargs
+
+
+class ConfigError(ValueError):
+    pass
+
+
+def _typed_section(cls, values: Any, section: str):
+    if values is None:
+        values = {}
+    if not isinstance(values, dict):
+        raise ConfigError(f"config section '{section}' must be a mapping, got {values!r}")
+    known = {f.name: f for f in fields(cls)}
+    for key, value in values.items():
+        if key not in known:
+            raise ConfigError(f"unknown key '{section}.{key}'; allowed: {sorted(known)}")
+        default = cls().__dict__[key]
+        _check_type(f"{section}.{key}", value, type(default))
+    return cls(**values)
+
+
+def _check_type(name: str, value: Any, expected: type) -> None:
+    ok = isinstance(value, expected) and not (expected is int and isinstance(value, bool))
+    if expected is float and isinstance(value, int) and not isinstance(value, bool):
+        ok = True
+    if not ok:
+        raise ConfigError(f"'{name}' must be of type {expected.__name__}, got "
+                          f"{type(value).__name__} ({value!r})")
+
+
+def _check_algorithm(algo: str, values: Any) -> dict:
+    if not isinstance(values, dict):
+        raise ConfigError(f"config section 'algorithm' must be a mapping, got {values!r}")
+    parameters = inspect.signature(ALGORITHMS[algo].__init__).parameters
+    reserved = {"self", "policy", "env", "seed", "tensorboard_log", "verbose", "device",
+                "_init_setup_model"}
+    for key, value in values.items():
+        if key not in parameters or key in reserved:
+            allowed = sorted(set(parameters) - reserved)
+            raise ConfigError(f"unknown key 'algorithm.{key}' for {algo}; allowed: {allowed}")
+        default = parameters[key].default
+        if isinstance(default, (bool, int, float, str)) and default is not None:
+            _check_type(f"algorithm.{key}", value, type(default))
+    return dict(values)
+
+
+def parse_config(raw: Any) -> Config:
+    if not isinstance(raw, dict):
+        raise ConfigError(f"a config must be a mapping with sections algo, env, training, "
+                          f"algorithm; got {raw!r}")
+    unknown = set(raw) - {"algo", "env", "training", "algorithm"}
+    if unknown:
+        raise ConfigError(f"unknown config section(s) {sorted(unknown)}; allowed: "
+                          f"['algo', 'env', 'training', 'algorithm']")
+    algo = raw.get("algo")
+    if algo not in ALGORITHMS:
+        raise ConfigError(f"'algo' must be one of {sorted(ALGORITHMS)}, got {algo!r}")
+    config = Config(algo, _typed_section(EnvSection, raw.get("env"), "env"),
+                    _typed_section(TrainingSection, raw.get("training"), "training"),
+                    _check_algorithm(algo, raw.get("algorithm") or {}))
+    _check_env(config)
+    return config
+
+
+def _check_env(config: Config) -> None:
+    """Build the env settings once so that a bad preset or weight fails before training."""
+    from chute_env.envs.mars_parachute import MarsParachuteEnv
+
+    try:
+        MarsParachuteEnv(**config.env_kwargs())
+    except ValueError as error:
+        raise ConfigError(f"config section 'env': {error}") from None
+    if config.env.num_envs < 1:
+        raise ConfigError(f"'env.num_envs' must be >= 1, got {config.env.num_envs}")
+
+
+def apply_overrides(raw: dict, overrides: list[str]) -> dict:
+    """``section.key=value`` assignments (value parsed as YAML) onto a raw config mapping."""
+    raw = copy.deepcopy(raw)
+    for item in overrides:
+        if "=" not in item or "." not in item.split("=", 1)[0]:
+            raise ConfigError(f"override must look like section.key=value, got {item!r}")
+        path, value = item.split("=", 1)
+        section, key = path.split(".", 1)
+        raw.setdefault(section, {})
+        if not isinstance(raw[section], dict):
+            raise ConfigError(f"cannot override '{path}': '{section}' is not a section")
+        raw[section][key] = yaml.safe_load(value)
+    return raw
+
+
+def load_config(path: str | Path, overrides: list[str] | None = None) -> Config:
+    path = Path(path)
+    if not path.exists() and (CONFIG_DIR / path).exists():
+        path = CONFIG_DIR / path
+    with open(path) as handle:
+        raw = yaml.safe_load(handle)
+    return parse_config(apply_overrides(raw or {}, overrides or []))

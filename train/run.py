@@ -1,0 +1,225 @@
+"""The training pipeline: one run of PPO or SAC on MarsParachute-v0 into a self-describing folder.
+
+Run folder layout::
+
+    config.yaml          resolved configuration (after command-line overrides)
+    run.json             command line, seed, git revision, package versions, timing figures
+    monitor*.csv         per-episode training log (reward, length, miss, fuel, excursion, success)
+    evaluations.csv      periodic evaluation on held-out seeds
+    best_model.zip / best_vecnormalize.pkl     best evaluation (success rate, then reward)
+    final_model.zip / vecnormalize.pkl         end of training
+    checkpoints/         periodic model + normalisation (+ replay buffer) for --resume
+    tensorboard/         TensorBoard logs
+    learning_curve.png   success rate and miss distance against timesteps
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import platform
+import re
+import subprocess
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+from stable_baselines3.common.utils import set_random_seed
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+from chute_env.envs.sb3 import MONITOR_KEYWORDS, NativeVecEnv
+from train.config import ALGORITHMS, Config
+
+EVAL_FIELDS = ("timesteps", "mean_reward", "success_rate", "miss_p50_m", "miss_p95_m",
+               "fuel_p50_kg", "payload_excursion_p50_deg")
+
+
+class TimedVecEnv(NativeVecEnv):
+    """NativeVecEnv that accumulates the wall time spent inside the environment."""
+
+    env_seconds = 0.0
+
+    def step_wait(self):
+        start = time.perf_counter()
+        result = super().step_wait()
+        self.env_seconds += time.perf_counter() - start
+        return result
+
+
+def run_episodes(predict, env_kwargs: dict, episodes: int, seed: int,
+                 num_envs: int = 16) -> list[dict]:
+    """Final metrics (and return) of the first ``episodes`` episodes finished on a vector env
+    seeded ``seed``; ``predict(obs) -> actions`` sees raw observations."""
+    env = NativeVecEnv(min(num_envs, episodes), seed=seed, **env_kwargs)
+    obs = env.reset()
+    returns = np.zeros(env.num_envs)
+    results: list[dict] = []
+    while len(results) < episodes:
+        obs, rewards, dones, infos = env.step(predict(obs))
+        returns += rewards
+        for i in np.flatnonzero(dones):
+            results.append({**infos[i], "return": float(returns[i])})
+            returns[i] = 0.0
+    env.close()
+    return results[:episodes]
+
+
+def summarize(results: list[dict]) -> dict:
+    miss = np.array([r["miss_distance_m"] for r in results])
+    return {"mean_reward": float(np.mean([r["return"] for r in results])),
+            "success_rate": float(np.mean([r["is_success"] for r in results])),
+            "miss_p50_m": float(np.median(miss)), "miss_p95_m": float(np.percentile(miss, 95)),
+            "fuel_p50_kg": float(np.median([r["fuel_kg"] for r in results])),
+            "payload_excursion_p50_deg": float(np.median([r["payload_excursion_deg"]
+                                                          for r in results]))}
+
+
+class EvaluationCallback(BaseCallback):
+    """Every ``eval_freq`` timesteps: deterministic episodes on held-out seeds, a row of
+    evaluations.csv, TensorBoard scalars, and best-model saving (success rate, then reward)."""
+
+    def __init__(self, out: Path, env_kwargs: dict, config: Config) -> None:
+        super().__init__()
+        self.out, self.env_kwargs, self.training = out, env_kwargs, config.training
+        self.csv_path = out / "evaluations.csv"
+        self.best: tuple[float, float] = (-np.inf, -np.inf)
+        self.next_eval = 0
+        if self.csv_path.exists():  # resumed run: keep the history and the best so far
+            rows = list(csv.DictReader(open(self.csv_path)))
+            for row in rows:
+                self.best = max(self.best, (float(row["success_rate"]), float(row["mean_reward"])))
+
+    def _on_training_start(self) -> None:
+        freq = self.training.eval_freq
+        self.next_eval = (self.num_timesteps // freq + 1) * freq
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self.next_eval:
+            self.next_eval += self.training.eval_freq
+            self.evaluate()
+        return True
+
+    def evaluate(self) -> dict:
+        vecnormalize = self.model.get_vec_normalize_env()
+
+        def predict(obs):
+            if vecnormalize is not None:
+                obs = vecnormalize.normalize_obs(obs)
+            return self.model.predict(obs, deterministic=True)[0]
+
+        summary = {"timesteps": self.num_timesteps,
+                   **summarize(run_episodes(predict, self.env_kwargs, self.training.eval_episodes,
+                                            self.training.eval_seed))}
+        new_file = not self.csv_path.exists()
+        with open(self.csv_path, "a", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=EVAL_FIELDS)
+            if new_file:
+                writer.writeheader()
+            writer.writerow(summary)
+        for key, value in summary.items():
+            if key != "timesteps":
+                self.logger.record(f"eval/{key}", value)
+        score = (summary["success_rate"], summary["mean_reward"])
+        if score > self.best:
+            self.best = score
+            self.model.save(self.out / "best_model.zip")
+            if vecnormalize is not None:
+                vecnormalize.save(str(self.out / "best_vecnormalize.pkl"))
+        return summary
+
+
+def latest_checkpoint(out: Path) -> tuple[Path, int] | None:
+    found = []
+    for path in (out / "checkpoints").glob("model_*_steps.zip"):
+        match = re.search(r"model_(\d+)_steps", path.name)
+        if match:
+            found.append((int(match.group(1)), path))
+    if not found:
+        return None
+    steps, path = max(found)
+    return path, steps
+
+
+def describe_run(out: Path, config: Config, seed: int, argv: list[str] | None) -> dict:
+    packages = {}
+    for name in ("chute-env", "gymnasium", "stable-baselines3", "torch", "numpy", "scipy",
+                 "numba"):
+        try:
+            packages[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            packages[name] = None
+    try:
+        revision = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                                  cwd=Path(__file__).parent, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        revision = None
+    with open(out / "config.yaml", "w") as handle:
+        yaml.safe_dump(config.to_dict(), handle, sort_keys=False)
+    return {"command": "python -m train " + " ".join(argv if argv is not None else sys.argv[1:]),
+            "seed": seed, "git_revision": revision, "python": platform.python_version(),
+            "platform": platform.platform(), "packages": packages}
+
+
+def train(config: Config, seed: int, out: Path, resume: bool = False, progress: bool = True,
+          argv: list[str] | None = None) -> Path:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    run_path = out / "run.json"
+    previous = json.loads(run_path.read_text()) if resume and run_path.exists() else {}
+    description = describe_run(out, config, seed, argv)
+    description["resumed_from"] = previous.get("resumed_from", []) + (
+        [previous.get("timesteps_done", 0)] if resume else [])
+    set_random_seed(seed)
+    torch.set_num_threads(config.training.torch_threads)
+
+    env_kwargs = config.env_kwargs()
+    checkpoint = latest_checkpoint(out) if resume else None
+    base = TimedVecEnv(config.env.num_envs, seed=seed, **env_kwargs)
+    monitor_name = f"monitor_resume{len(description['resumed_from'])}" if resume else "monitor"
+    env = VecMonitor(base, filename=str(out / monitor_name), info_keywords=MONITOR_KEYWORDS)
+    algorithm = ALGORITHMS[config.algo]
+    gamma = config.algorithm.get("gamma", 0.99)
+    if checkpoint is not None:
+        path, steps = checkpoint
+        env = VecNormalize.load(str(path.parent / f"model_vecnormalize_{steps}_steps.pkl"), env)
+        model = algorithm.load(path, env=env, device="cpu",
+                               tensorboard_log=str(out / "tensorboard"))
+        buffer = path.parent / f"model_replay_buffer_{steps}_steps.pkl"
+        if buffer.exists():
+            model.load_replay_buffer(buffer)
+    else:
+        env = VecNormalize(env, norm_obs=config.training.normalize_observations,
+                           norm_reward=config.training.normalize_reward, gamma=gamma)
+        model = algorithm("MlpPolicy", env, seed=seed, device="cpu", verbose=0,
+                          tensorboard_log=str(out / "tensorboard"), **config.algorithm)
+    checkpoints = CheckpointCallback(
+        save_freq=max(1, config.training.checkpoint_freq // config.env.num_envs),
+        save_path=str(out / "checkpoints"), name_prefix="model",
+        save_replay_buffer=config.algo == "sac", save_vecnormalize=True)
+    evaluation = EvaluationCallback(out, env_kwargs, config)
+    remaining = config.training.total_timesteps - model.num_timesteps
+    start = time.perf_counter()
+    if remaining > 0:
+        model.learn(remaining, callback=CallbackList([checkpoints, evaluation]),
+                    progress_bar=progress, reset_num_timesteps=checkpoint is None,
+                    tb_log_name="run")
+    wall = time.perf_counter() - start
+    model.save(out / "final_model.zip")
+    env.save(str(out / "vecnormalize.pkl"))
+    if not (out / "best_model.zip").exists():
+        evaluation.evaluate()
+    description.update({
+        "timesteps_done": int(model.num_timesteps), "wall_s_this_session": wall,
+        "env_steps_per_s": (remaining / wall) if remaining > 0 else None,
+        "env_time_share": (base.env_seconds / wall) if remaining > 0 else None})
+    run_path.write_text(json.dumps(description, indent=2))
+    from train.curves import plot_learning_curve
+
+    plot_learning_curve(out)
+    env.close()
+    return out
