@@ -59,7 +59,7 @@ def coefficient_table(chute: Parachute | None = None, points: int = TABLE_POINTS
 
 
 def linear_fit(chute: Parachute | None = None) -> dict[str, float]:
-    """Straight-line least-squares fits of the table over +-20 deg (must return Sec. IV's values)."""
+    """Straight-line least-squares fits of the table over +-20 deg (= Sec. IV's values)."""
     grid = np.linspace(-math.pi, math.pi, TABLE_POINTS)
     inside = np.abs(grid) <= math.radians(DATA_LIMIT_DEG) + 1e-12
     table = coefficient_table(chute)[:, inside]

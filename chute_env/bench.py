@@ -45,20 +45,7 @@ def kernel_figures(seconds: float, threads: int = 1) -> dict[str, float]:
 
     figures = {"single": _rate(single, steps, seconds)}
     for n in (1, 64, 256):
-        states = np.tile(start, (n, 1))
-        params = np.tile(sim.params, (n, 1))
-        w = np.tile(sim.wind_params, (n, 1))
-        tables = np.tile(sim.wind_table, (n, 1))
-        thrust, t0 = np.full(n, 250.0), np.zeros(n)
-        compression, status = np.zeros((n, 2)), np.zeros(n, dtype=np.int64)
-        batch_steps = max(10, steps // n)
-
-        def batch():
-            states[:] = start
-            kernel.integrate_batch(kernel.MULTIBODY, states, params, sim.aero, w, tables,
-                                   thrust, t0, sim.dt_s, batch_steps, compression, status)
-
-        figures[f"batch{n}"] = _rate(batch, n * batch_steps, seconds)
+        figures[f"batch{n}"] = _batch_rate(sim, start, n, max(10, steps // n), seconds)
     return figures
 
 
@@ -113,6 +100,22 @@ def env_figures(seconds: float) -> None:
         print(f"vector env, 64 envs, {threads} thread(s), agent-steps/s: {rate:12,.0f}  "
               f"({rate / single:.2f} x single)")
     print(f"import + first step (warm numba cache): {import_and_first_step_s():.2f} s")
+
+
+def _batch_rate(sim: Simulator, start: np.ndarray, n: int, steps: int, seconds: float) -> float:
+    """Substeps/s per vehicle of one integrate_batch call over n copies of the vehicle."""
+    states = np.tile(start, (n, 1))
+    params, w = np.tile(sim.params, (n, 1)), np.tile(sim.wind_params, (n, 1))
+    tables = np.tile(sim.wind_table, (n, 1))
+    thrust, t0 = np.full(n, 250.0), np.zeros(n)
+    compression, status = np.zeros((n, 2)), np.zeros(n, dtype=np.int64)
+
+    def batch():
+        states[:] = start
+        kernel.integrate_batch(kernel.MULTIBODY, states, params, sim.aero, w, tables, thrust, t0,
+                               sim.dt_s, steps, compression, status)
+
+    return _rate(batch, n * steps, seconds)
 
 
 def main(argv: list[str] | None = None) -> None:

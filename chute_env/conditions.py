@@ -30,7 +30,7 @@ from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
-from chute_env.params import Dispersion
+from chute_env.params import Dispersion, check_fields
 from chute_env.wind import Dryden, Gust, Sinusoid, WindField
 
 SEED_LIMIT = 2**31 - 1
@@ -60,11 +60,7 @@ class DispersionSpread:
     isp: float = 0.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not (isinstance(value, (int, float)) and 0.0 <= value <= 0.45):
-                raise ValueError(f"DispersionSpread.{f.name} must be a 3-sigma fraction in "
-                                 f"[0, 0.45], got {value!r}")
+        check_fields(self, "DispersionSpread", 0.0, 0.45)
 
 
 @dataclass(frozen=True)

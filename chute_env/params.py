@@ -18,18 +18,30 @@ from chute_env.physics import layout as L
 STANDARD_GRAVITY_M_S2 = 9.80665  # for Isp in seconds (ISO 80000-3)
 
 
+def check_fields(obj: object, prefix: str, low: float, high: float = math.inf) -> None:
+    """Every field of a dataclass of numbers must be finite and in [low, high]."""
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, bool) or not (isinstance(value, (int, float))
+                                           and math.isfinite(value) and low <= value <= high):
+            raise ValueError(f"{prefix}.{f.name} must be a finite number in [{low}, {high}], "
+                             f"got {value!r}")
+
+
 def _check_positive(obj: object, *names: str) -> None:
     for name in names:
         value = getattr(obj, name)
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ValueError(f"{type(obj).__name__}.{name} must be a finite number > 0, got {value!r}")
+            raise ValueError(f"{type(obj).__name__}.{name} must be a finite number > 0, "
+                             f"got {value!r}")
 
 
 def _check_nonnegative(obj: object, *names: str) -> None:
     for name in names:
         value = getattr(obj, name)
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-            raise ValueError(f"{type(obj).__name__}.{name} must be a finite number >= 0, got {value!r}")
+            raise ValueError(f"{type(obj).__name__}.{name} must be a finite number >= 0, "
+                             f"got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -235,11 +247,7 @@ class Dispersion:
     isp: float = 1.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not (isinstance(value, (int, float)) and 0.5 <= value <= 1.5):
-                raise ValueError(f"Dispersion.{f.name} must be a scale factor in [0.5, 1.5], "
-                                 f"got {value!r}")
+        check_fields(self, "Dispersion", 0.5, 1.5)
 
     def apply(self, vehicle: Vehicle) -> Vehicle:
         def scaled(body, mass_name="mass_kg", inertia_name="inertia_kg_m2"):

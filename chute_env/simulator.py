@@ -7,7 +7,6 @@ parameters once and then calls the kernel with float64 arrays only (one compiled
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 

@@ -1,4 +1,4 @@
-"""Horizontal wind inputs: constant, altitude profile (shear), gust, sinusoid, stochastic turbulence.
+"""Horizontal wind inputs: constant, altitude profile (shear), gust, sinusoid, turbulence.
 
 A :class:`WindField` describes the wind of one descent.  :meth:`WindField.build` turns it into the
 kernel's inputs: a small parameter vector (gust, Eq. 10 sinusoid) and a table of wind against

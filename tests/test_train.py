@@ -19,7 +19,8 @@ TINY = ["--set", "env.num_envs=2", "--set", "algorithm.batch_size=64",
         "--set", "training.eval_freq=256", "--set", "training.eval_episodes=2",
         "--set", "training.checkpoint_freq=256", "--no-progress"]
 TINY_ALGO = {"ppo": ["--set", "algorithm.n_steps=128"],
-             "sac": ["--set", "algorithm.learning_starts=64", "--set", "algorithm.buffer_size=2000"]}
+             "sac": ["--set", "algorithm.learning_starts=64",
+                     "--set", "algorithm.buffer_size=2000"]}
 
 
 def tiny_run(tmp_path: Path, algo: str, timesteps: int = 512, seed: int = 0,

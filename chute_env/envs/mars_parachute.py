@@ -9,11 +9,27 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from chute_env.conditions import (Randomization, draw_conditions, merge_conditions,
-                                  resolve_randomization, wind_field)
-from chute_env.envs.spec import (OBS_INDEX, OBS_LIMIT, OBS_SCALE, OBSERVATION_TABLE, PAYLOAD,
-                                 WIND_SCALE, NavigationNoise, RewardWeights, coerce, crossing,
-                                 observation_offset, reward_terms)
+from chute_env.conditions import (
+    Randomization,
+    draw_conditions,
+    merge_conditions,
+    resolve_randomization,
+    wind_field,
+)
+from chute_env.envs.spec import (
+    OBS_INDEX,
+    OBS_LIMIT,
+    OBS_SCALE,
+    OBSERVATION_TABLE,
+    PAYLOAD,
+    WIND_SCALE,
+    NavigationNoise,
+    RewardWeights,
+    coerce,
+    crossing,
+    observation_offset,
+    reward_terms,
+)
 from chute_env.params import STANDARD_GRAVITY_M_S2, Dispersion, Vehicle
 from chute_env.physics import kernel
 from chute_env.physics import layout as L
@@ -44,7 +60,8 @@ class MarsParachuteEnv(gym.Env):
     RK4 in `physics_substeps` substeps chosen from the stiffest riser mode.
 
     ## Observation Space
-    `Box(-10, 10, (10,), float32)` (11 with `observe_wind=True`): each quantity divided by its scale.
+    `Box(-10, 10, (10,), float32)` (11 with `observe_wind=True`): each quantity divided by its
+    scale.
 
     | index | observation                                        | unit  | scale |
     |-------|----------------------------------------------------|-------|-------|

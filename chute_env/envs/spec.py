@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from chute_env.params import check_fields
 from chute_env.physics import layout as L
 
 # Observation: (quantity, unit, scale).  obs[i] = quantity / scale, clipped to +-OBS_LIMIT.
@@ -67,11 +68,7 @@ class NavigationNoise:
     rate_rad_s: float = 0.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"navigation_noise.{f.name} must be a finite number >= 0, "
-                                 f"got {value!r}")
+        check_fields(self, "navigation_noise", 0.0)
 
     @property
     def enabled(self) -> bool:
@@ -95,11 +92,7 @@ class RewardWeights:
     attitude: float = 0.05  # per rad^2 s of attitude excursion, summed over the three bodies
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"reward_weights.{f.name} must be a finite number >= 0, "
-                                 f"got {value!r}")
+        check_fields(self, "reward_weights", 0.0)
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -18,8 +18,16 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from chute_env.envs.mars_parachute import STATE_KEYS, MarsParachuteEnv
-from chute_env.envs.spec import (OBS_INDEX, OBS_LIMIT, OBS_SCALE, PAYLOAD, WIND_SCALE, crossing,
-                                 observation_offset, reward_terms)
+from chute_env.envs.spec import (
+    OBS_INDEX,
+    OBS_LIMIT,
+    OBS_SCALE,
+    PAYLOAD,
+    WIND_SCALE,
+    crossing,
+    observation_offset,
+    reward_terms,
+)
 from chute_env.physics import kernel
 from chute_env.physics import layout as L
 
@@ -125,7 +133,8 @@ class MarsParachuteVectorEnv(VectorEnv):
     def step(self, actions):
         a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs)
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"actions must be finite (values in [-1, 1], clipped), got {actions!r}")
+            raise ValueError(f"actions must be finite (values in [-1, 1], clipped), "
+                             f"got {actions!r}")
         a = np.clip(a, -1.0, 1.0)
         thrust = a * self.max_thrust_n
         before = self.states.copy()

@@ -12,11 +12,10 @@ here: a non-finite state stops the integration and is reported through the retur
 
 import math
 
+import numba
 import numpy as np
 
 from chute_env.physics import layout as L
-import numba
-
 from chute_env.physics.jit import jit, jit_inline, jit_parallel
 
 OK, NON_FINITE = 0, 1
@@ -185,8 +184,8 @@ def multibody_rhs(s, p, aero, w, table, thrust, t, out):
 def rigid_rhs(s, p, aero, w, table, thrust, t, out):
     """Eqs. 4-5 with thrust (Eq. 22): the 6-element rigid-body state derivative into ``out``.
 
-    Aerodynamics at the canopy (arm z_pc above the COM, airspeed including omega x r); gravity on the
-    gravitational mass only, added mass as inertia only (NOTES, Eq. 4); thrust at the backshell
+    Aerodynamics at the canopy (arm z_pc above the COM, airspeed including omega x r); gravity on
+    the gravitational mass only, added mass as inertia only (NOTES, Eq. 4); thrust at the backshell
     (arm z_bs).  Returns (0, 0) to match the multibody's diagnostics.
     """
     th, vy, vz, om = s[2], s[3], s[4], s[5]
