@@ -28,6 +28,7 @@ only with the env option ``observe_wind=True``).
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -41,19 +42,23 @@ from agents.gains import (
     default_pid_gains,
     wind_feedforward_n_per_m_s,
 )
+from chute_env.envs.mars_parachute import MarsParachuteEnv
 from chute_env.envs.spec import OBS_SCALE, WIND_SCALE
 from chute_env.params import Vehicle, pack
 from chute_env.physics import kernel
 
 NOMINAL_MAX_THRUST_N = 500.0  # Sec. V-B, T_max: action = T / 500 N
-DEFAULT_CONTROL_PERIOD_S = 0.2  # the env's default control_rate_hz = 5
+# The env's default control period (1 / its control_rate_hz default), read from its signature
+DEFAULT_CONTROL_PERIOD_S = 1.0 / float(
+    inspect.signature(MarsParachuteEnv.__init__).parameters["control_rate_hz"].default)
 DEFAULT_HANDOVER_ALTITUDE_M = 1000.0  # the env default: obs[2] is the altitude above it
 Y_SCALE_M, VY_SCALE_M_S, Z_SCALE_M, VZ_SCALE_M_S = (float(v) for v in OBS_SCALE[:4])
 WIND_INDEX = len(OBS_SCALE)  # obs[10] with observe_wind=True
-# The integrator runs only inside the pinpoint-landing radius (the env's success_radius_m): from
-# a large initial offset an always-on integral must overshoot (zero steady-state bias requires
+# Conditional integration: the integrator runs only while the payload is quasi-steady laterally
+# (|Vy| <= this gate).  A bias (wind drag) shows as a standing offset, not as an approach; from an
+# initial offset an always-on integral must overshoot (zero steady-state bias needs
 # integral(y dt) = 0 over the whole response), which costs more than it gains in a 60 s descent.
-DEFAULT_INTEGRAL_BAND_M = 100.0
+DEFAULT_INTEGRAL_SPEED_GATE_M_S = 0.5
 
 
 def _batch(observation: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -134,14 +139,15 @@ class PID(Baseline):
     Gains default to ``agents.gains.pid_gains``: Table 4's eigenpair kept and a third, real
     closed-loop eigenvalue at -``integral_pole_rad_s`` for the integrator.  The integral is
     accumulated once per ``predict`` call (rectangular rule over ``control_period_s``, which must
-    match the env's control period: 1 / control_rate_hz).
+    match the env's control period, 1 / control_rate_hz; default: the env's default period).
 
-    Anti-windup (conditional integration): the error is integrated only while |y| <=
-    ``integral_band_m`` (default 100 m, the pinpoint-landing radius: from a large initial offset an
-    always-on integral must overshoot); an update is discarded when the command, with it, is
-    saturated and the update pushes further into saturation; the integral term is clamped to
-    +-T_max.  The integrators live in the returned ``state`` (shape (n,), m s), so one PID serves a
-    vectorised env.
+    Anti-windup (conditional integration): the error is integrated only while the payload is
+    quasi-steady, |Vy| <= ``integral_gate_m_s`` (default 0.5 m/s: a wind bias shows as a standing
+    offset, while integrating during the approach from an initial offset only winds up), and
+    |y| <= ``integral_band_m`` (default: no band); an update is discarded when the command, with
+    it, is saturated and the update pushes further into saturation; the integral term is clamped
+    to +-T_max.  The integrators live in the returned ``state`` (shape (n,), m s), so one PID
+    serves a vectorised env.
 
     Default design (``integral_pole_rad_s`` = Table 4's omega): closed-loop poles at Table 4's pair
     and at -omega, i.e. K_p = 5.31 N/m, K_d = 53.0 N s/m, K_i = 0.133 N/(m s); the report's
@@ -154,7 +160,8 @@ class PID(Baseline):
                  ki_n_m_s: float | None = None, control_period_s: float = DEFAULT_CONTROL_PERIOD_S,
                  integral_pole_rad_s: float = TABLE4_OMEGA_RAD_S,
                  max_thrust_n: float = NOMINAL_MAX_THRUST_N, vehicle: Vehicle | None = None,
-                 integral_band_m: float = DEFAULT_INTEGRAL_BAND_M) -> None:
+                 integral_gate_m_s: float = DEFAULT_INTEGRAL_SPEED_GATE_M_S,
+                 integral_band_m: float = math.inf) -> None:
         super().__init__(max_thrust_n)
         if not (math.isfinite(control_period_s) and control_period_s > 0.0):
             raise ValueError(f"control_period_s must be > 0, got {control_period_s!r}")
@@ -164,8 +171,11 @@ class PID(Baseline):
         self.kd_n_s_m = float(gains.kd_n_s_m if kd_n_s_m is None else kd_n_s_m)
         self.ki_n_m_s = float(gains.ki_n_m_s if ki_n_m_s is None else ki_n_m_s)
         self.control_period_s = float(control_period_s)
-        if not integral_band_m > 0.0:
-            raise ValueError(f"integral_band_m must be > 0, got {integral_band_m!r}")
+        for name, value in (("integral_gate_m_s", integral_gate_m_s),
+                            ("integral_band_m", integral_band_m)):
+            if not value > 0.0:
+                raise ValueError(f"{name} must be > 0, got {value!r}")
+        self.integral_gate_m_s = float(integral_gate_m_s)
         self.integral_band_m = float(integral_band_m)
 
     @classmethod
@@ -195,7 +205,7 @@ class PID(Baseline):
         y, vy = obs[:, 0] * Y_SCALE_M, obs[:, 1] * VY_SCALE_M_S
         base = -self.kp_n_m * y - self.kd_n_s_m * vy + self.feedforward_n(obs)
         t_max = self.max_thrust_n
-        active = np.abs(y) <= self.integral_band_m
+        active = (np.abs(y) <= self.integral_band_m) & (np.abs(vy) <= self.integral_gate_m_s)
         candidate = integral + np.where(active, y, 0.0) * self.control_period_s
         if self.ki_n_m_s > 0.0:  # integral term clamped to +-T_max
             limit = t_max / self.ki_n_m_s
@@ -232,9 +242,10 @@ class FeedForwardPID(PID):
                  max_thrust_n: float = NOMINAL_MAX_THRUST_N, vehicle: Vehicle | None = None,
                  feedforward_n_per_m_s: float | None = None,
                  handover_altitude_m: float = DEFAULT_HANDOVER_ALTITUDE_M,
-                 integral_band_m: float = DEFAULT_INTEGRAL_BAND_M) -> None:
+                 integral_gate_m_s: float = DEFAULT_INTEGRAL_SPEED_GATE_M_S,
+                 integral_band_m: float = math.inf) -> None:
         super().__init__(kp_n_m, kd_n_s_m, ki_n_m_s, control_period_s, integral_pole_rad_s,
-                         max_thrust_n, vehicle, integral_band_m)
+                         max_thrust_n, vehicle, integral_gate_m_s, integral_band_m)
         vehicle = vehicle or Vehicle()
         point = LinearisationPoint()
         self.feedforward_n_per_m_s = float(wind_feedforward_n_per_m_s(vehicle, point)
