@@ -1,0 +1,296 @@
+"""``python -m eval``: any policy against the PD on a frozen scenario suite, in one command.
+
+Example (what ``make report`` runs)::
+
+    python -m eval --policies pd,ppo,sac --suite train-heldout --episodes 500 --workers 2 \\
+        --out reports/eval
+
+writes to ``--out``:
+
+``episodes.csv``   one row per (policy, episode): miss distance at the hand-over altitude, signed
+                   final offset, final lateral speed, propellant and impulse, peak and RMS
+                   attitude excursion per body, time saturated, success, numerical failure
+``summary.json``   per policy: success rate with its Wilson 95 % interval, miss distance
+                   mean / median / p95 / max / CVaR(10 %), propellant median and mean, attitude
+                   excursion median and p95 per body, env settings; paired differences against
+                   the reference (the PD) with bootstrap 95 % intervals; suite identity
+                   (name, version, sha256), command, versions, timing
+``suite.json``     the exact conditions flown (a suite file: ``--suite DIR/suite.json`` replays)
+``report.md``      the tables and figures (``figures/*.png``)
+``report.html``    the same, self-contained (images embedded), for a browser without network
+
+Outputs are written to a temporary folder beside ``--out`` and moved into place at the end: a
+run that fails (an invalid suite, an unknown policy, an error in a worker) leaves no partial
+report.  See ``eval.suites`` (suites), ``eval.runner`` (policies, workers, determinism),
+``eval.metrics`` (statistics) and ``eval.report`` (figures).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import shlex
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from eval import metrics
+from eval.runner import BACKENDS, resolve_policies
+from eval.suites import SUITE_NAMES, SuiteError, load_suite, write_suite
+
+DEFAULT_POLICIES = "pd,ppo,sac"
+DEFAULT_SUITE = "train-heldout"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m eval",
+        description="Evaluate policies on a frozen scenario suite with common random numbers "
+                    "(every policy flies exactly the same episodes) and write episodes.csv, "
+                    "summary.json, report.md and a self-contained report.html.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Example: python -m eval --policies pd,ppo,sac --suite train-heldout "
+               "--episodes 500 --workers 2 --out reports/eval")
+    parser.add_argument(
+        "--policies", default=DEFAULT_POLICIES,
+        help="comma-separated policies: pd, pid, ff (PID + wind feed-forward, flown with "
+             "observe_wind=True), zero (no thrust), ppo / sac (the shipped agents in "
+             "agents/pretrained/), or a path to a training run folder (python -m train --out "
+             f"DIR). The reference (--reference) is added when missing. Default: "
+             f"{DEFAULT_POLICIES}")
+    parser.add_argument(
+        "--suite", default=DEFAULT_SUITE,
+        help=f"a named frozen suite ({', '.join(SUITE_NAMES)}), a JSON file of per-episode "
+             "conditions (a list of condition dicts with the keys of env.reset(options=...); "
+             "missing keys are nominal), or preset:NAME (--episodes drawn from a randomization "
+             f"preset with base seed --seed). Default: {DEFAULT_SUITE}")
+    parser.add_argument(
+        "--episodes", type=int, default=None,
+        help="fly the first N episodes of the suite (default: all of them)")
+    parser.add_argument(
+        "--seed", type=int, default=0,
+        help="seed of the bootstrap resampling, and the base seed of a preset:NAME suite "
+             "(episode i drawn as env.reset(seed=SEED + i) would; seeds below 1,100,000 "
+             "overlap the training and training-evaluation streams). Default: 0")
+    parser.add_argument(
+        "--workers", type=int, default=os.cpu_count() or 1,
+        help="worker processes (or Ray CPUs); results are identical for any number. "
+             "Default: the number of CPUs")
+    parser.add_argument(
+        "--backend", choices=BACKENDS, default="local",
+        help="local: a process pool on this machine (default); ray: Ray tasks (pip install "
+             "'chute-env[ray]'), on a local Ray started here or on --ray-address")
+    parser.add_argument(
+        "--ray-address", default=None,
+        help="address of a running Ray cluster (default: start a local one with --workers CPUs)")
+    parser.add_argument(
+        "--reference", default="pd",
+        help="policy the paired differences are taken against. Default: pd")
+    parser.add_argument(
+        "--trajectories", type=int, default=3,
+        help="representative episodes to plot (spread over the reference's miss distances), "
+             "besides the worst episode of each policy. Default: 3")
+    parser.add_argument("--out", default="reports/eval", type=Path,
+                        help="output folder (replaced as a whole). Default: reports/eval")
+    parser.add_argument("--no-report", action="store_true",
+                        help="write episodes.csv, summary.json and suite.json only (no figures)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def _fail(parser: argparse.ArgumentParser, message: str) -> None:
+    parser.exit(2, f"{parser.prog}: error: {message}\n")
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Run the evaluation; returns the summary dict (tests call this directly)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.episodes is not None and args.episodes < 1:
+        _fail(parser, f"--episodes must be >= 1, got {args.episodes}")
+    if args.workers < 1:
+        _fail(parser, f"--workers must be >= 1, got {args.workers}")
+    if args.trajectories < 0:
+        _fail(parser, f"--trajectories must be >= 0, got {args.trajectories}")
+    # Everything is validated before anything runs or is written.
+    try:
+        suite = load_suite(args.suite, args.episodes, args.seed)
+    except SuiteError as error:
+        _fail(parser, f"invalid suite: {error}")
+    tokens = [t for t in args.policies.split(",") if t.strip()]
+    if not tokens:
+        _fail(parser, "--policies is empty")
+    try:
+        specs = resolve_policies(tokens)
+        reference = resolve_policies([args.reference])[0]
+    except ValueError as error:
+        _fail(parser, str(error))
+    if reference.name not in [s.name for s in specs]:
+        specs.insert(0, reference)
+    if args.backend == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            _fail(parser, "--backend ray needs Ray: pip install 'chute-env[ray]'")
+
+    command = "python -m eval " + shlex.join(argv)
+    return evaluate(suite, specs, reference.name, args, command)
+
+
+def evaluate(suite, specs, reference: str, args, command: str) -> dict:
+    from eval.runner import run_policies
+
+    n = len(suite.episodes)
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n * len(specs), unit="episode", desc="evaluating", file=sys.stderr)
+    start = time.perf_counter()
+    try:
+        results = run_policies(specs, suite.episodes, args.workers, args.backend,
+                               progress=bar.update if bar else None,
+                               ray_address=args.ray_address)
+    finally:
+        if bar is not None:
+            bar.close()
+    wall_s = time.perf_counter() - start
+    for rows in results:
+        for row in rows:
+            row["label"] = suite.labels[row["episode"]]
+    by_name = {spec.name: rows for spec, rows in zip(specs, results)}
+    ref_rows = by_name[reference]
+    policies = {}
+    for k, spec in enumerate(specs):
+        entry = metrics.summarize(by_name[spec.name])
+        entry.update({"kind": spec.kind, "description": spec.description,
+                      "env_kwargs": _env_settings(spec), "trained_on": spec.trained_on,
+                      "source": spec.target})
+        if spec.name != reference:
+            entry["paired_vs_reference"] = metrics.paired_differences(
+                ref_rows, by_name[spec.name], seed=args.seed + 1000 * k)
+        policies[spec.name] = entry
+    summary = {
+        "suite": {"name": suite.name, "version": suite.version, "sha256": suite.sha256,
+                  "source": suite.source if suite.source != "named" else "eval/suites/"
+                  f"{suite.name}.json", "description": suite.description, "episodes": n},
+        "reference": reference,
+        "policies": policies,
+        "command": command,
+        "versions": versions(any(s.kind == "learned" for s in specs)),
+        "timing": {"backend": args.backend, "workers": args.workers, "wall_s": wall_s,
+                   "episodes": n * len(specs), "episodes_per_s": n * len(specs) / wall_s},
+        "definitions": {
+            "miss_distance_m": "|payload y| at the hand-over altitude (1000 m), interpolated",
+            "success": "miss distance <= 100 m at the hand-over altitude",
+            "miss_cvar10_m": "mean of the worst ceil(10 %) miss distances",
+            "success_ci95": "Wilson score interval (scipy.stats.binomtest)",
+            "paired_vs_reference": "mean of (policy - reference) over the same episodes, "
+                                   "BCa bootstrap 95 % interval (scipy.stats.bootstrap)",
+            "excursion": "attitude from vertical |theta + 90 deg|: peak per episode, RMS over "
+                         "the control steps"},
+    }
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        write_suite(suite, staging / "suite.json")
+        write_episodes(staging / "episodes.csv", specs, by_name)
+        (staging / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        if not args.no_report:
+            from eval.report import write_report
+
+            write_report(staging, suite, specs, by_name, summary, args)
+        _replace_dir(staging, out)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    print(f"{n} episodes x {len(specs)} policies in {wall_s:.1f} s "
+          f"({n * len(specs) / wall_s:.0f} episodes/s, {args.workers} worker(s)); "
+          f"report in {out}", file=sys.stderr)
+    for name, entry in policies.items():
+        print(f"  {name:>10}: success {entry['success_rate']:.1%}  miss p50 "
+              f"{entry['miss_p50_m']:.1f} m  p95 {entry['miss_p95_m']:.1f} m  fuel p50 "
+              f"{entry['fuel_p50_kg']:.2f} kg", file=sys.stderr)
+    return summary
+
+
+def _env_settings(spec) -> dict:
+    """The env settings a policy flew with (env defaults for what it does not set)."""
+    settings = {"control_rate_hz": 10.0, "observe_wind": False}
+    settings.update(spec.env_kwargs)
+    return settings
+
+
+def _replace_dir(staging: Path, out: Path) -> None:
+    if out.exists():
+        old = out.with_name(f".{out.name}.old-{os.getpid()}")
+        out.rename(old)
+        staging.rename(out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        staging.rename(out)
+
+
+EPISODE_COLUMNS = ("policy", "episode", "label", "miss_distance_m", "final_offset_m",
+                   "lateral_speed_m_s", "fuel_kg", "impulse_n_s",
+                   "peak_attitude_parachute_deg", "peak_attitude_backshell_deg",
+                   "peak_attitude_payload_deg", "rms_attitude_parachute_deg",
+                   "rms_attitude_backshell_deg", "rms_attitude_payload_deg", "saturated_time_s",
+                   "success", "numerical_failure", "timed_out", "descent_time_s", "steps")
+
+
+def write_episodes(path: Path, specs, by_name: dict) -> None:
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(EPISODE_COLUMNS)
+        for spec in specs:
+            for row in by_name[spec.name]:
+                writer.writerow([spec.name if c == "policy" else _cell(row[c])
+                                 for c in EPISODE_COLUMNS])
+
+
+def _cell(value):
+    if isinstance(value, bool):
+        return int(value)
+    if isinstance(value, float):
+        return repr(value)
+    return value
+
+
+def versions(learned: bool) -> dict:
+    import platform
+    import subprocess
+
+    import gymnasium
+    import matplotlib
+    import numba
+    import numpy
+    import scipy
+
+    import chute_env
+
+    out = {"python": platform.python_version(), "chute_env": chute_env.__version__,
+           "numpy": numpy.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
+           "gymnasium": gymnasium.__version__, "matplotlib": matplotlib.__version__}
+    if learned:
+        import stable_baselines3
+        import torch
+
+        out["stable_baselines3"] = stable_baselines3.__version__
+        out["torch"] = torch.__version__
+    root = Path(__file__).resolve().parent.parent
+    try:
+        revision = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                                  text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=root, capture_output=True, text=True, timeout=10).stdout
+        out["git_revision"] = (revision + ("+dirty" if dirty.strip() else "")) or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        out["git_revision"] = "unknown"
+    return out

@@ -1,0 +1,128 @@
+"""Per-policy statistics of the episode metrics and paired differences against a reference.
+
+Every interval comes from ``scipy.stats``: the success rate's Wilson score interval
+(``binomtest(k, n).proportion_ci(method="wilson")``) and bootstrap intervals of the mean paired
+difference (``scipy.stats.bootstrap``, BCa, seeded).  Definitions:
+
+* ``miss_pXX_m``: ``numpy.percentile`` (linear interpolation) of the miss distance;
+* ``miss_cvar10_m``: conditional value at risk at 10 %: the mean of the worst ceil(0.1 n) miss
+  distances (the expected miss in the worst decile);
+* paired difference of a metric: ``policy - reference`` on the same episode, averaged over the
+  episodes (negative miss difference: the policy lands closer than the reference).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+from scipy import stats
+
+from chute_env.envs.mars_parachute import BODY_NAMES
+
+SUCCESS_RADIUS_M = 100.0  # the env's default success_radius_m (pinpoint landing)
+CVAR_FRACTION = 0.10
+CONFIDENCE = 0.95
+BOOTSTRAP_RESAMPLES = 4999
+# metric -> (episode column, unit) for the paired differences against the reference
+PAIRED_METRICS = {
+    "miss_distance_m": ("miss_distance_m", "m"),
+    "success": ("success", "probability"),
+    "fuel_kg": ("fuel_kg", "kg"),
+    "payload_excursion_deg": ("peak_attitude_payload_deg", "deg"),
+    "abs_lateral_speed_m_s": ("abs_lateral_speed_m_s", "m/s"),
+}
+
+
+def column(rows: list[dict], key: str) -> np.ndarray:
+    if key == "abs_lateral_speed_m_s":
+        return np.abs(np.array([r["lateral_speed_m_s"] for r in rows], dtype=float))
+    return np.array([r[key] for r in rows], dtype=float)
+
+
+def cvar(values: np.ndarray, fraction: float = CVAR_FRACTION) -> float:
+    """Mean of the worst (largest) ceil(fraction n) values."""
+    v = np.sort(np.asarray(values, dtype=float))
+    k = max(1, math.ceil(fraction * v.size))
+    return float(v[-k:].mean())
+
+
+def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    ci = stats.binomtest(int(successes), int(n)).proportion_ci(confidence_level=confidence,
+                                                               method="wilson")
+    return float(ci.low), float(ci.high)
+
+
+def summarize(rows: list[dict]) -> dict:
+    """Statistics of one policy's episodes (see the module docstring)."""
+    n = len(rows)
+    if n == 0:
+        raise ValueError("no episodes to summarize")
+    miss = column(rows, "miss_distance_m")
+    fuel = column(rows, "fuel_kg")
+    successes = int(sum(bool(r["success"]) for r in rows))
+    low, high = wilson_interval(successes, n)
+    out = {
+        "episodes": n,
+        "successes": successes,
+        "success_rate": successes / n,
+        "success_ci95": [low, high],
+        "miss_mean_m": float(miss.mean()),
+        "miss_p50_m": float(np.percentile(miss, 50)),
+        "miss_p95_m": float(np.percentile(miss, 95)),
+        "miss_max_m": float(miss.max()),
+        "miss_cvar10_m": cvar(miss),
+        "fuel_p50_kg": float(np.percentile(fuel, 50)),
+        "fuel_mean_kg": float(fuel.mean()),
+        "impulse_mean_n_s": float(column(rows, "impulse_n_s").mean()),
+        "lateral_speed_abs_p50_m_s": float(np.percentile(column(rows, "abs_lateral_speed_m_s"),
+                                                         50)),
+        "saturated_time_mean_s": float(column(rows, "saturated_time_s").mean()),
+        "numerical_failures": int(sum(bool(r["numerical_failure"]) for r in rows)),
+        "timed_out": int(sum(bool(r["timed_out"]) for r in rows)),
+    }
+    for body in BODY_NAMES:
+        peak = column(rows, f"peak_attitude_{body}_deg")
+        rms = column(rows, f"rms_attitude_{body}_deg")
+        out[f"{body}_excursion_p50_deg"] = float(np.percentile(peak, 50))
+        out[f"{body}_excursion_p95_deg"] = float(np.percentile(peak, 95))
+        out[f"{body}_rms_p50_deg"] = float(np.percentile(rms, 50))
+    return out
+
+
+def mean_interval(values: np.ndarray, seed: int, confidence: float = CONFIDENCE,
+                  resamples: int = BOOTSTRAP_RESAMPLES) -> tuple[float, float]:
+    """Bootstrap (BCa) interval of the mean; a constant sample gives the point interval."""
+    values = np.asarray(values, dtype=float)
+    if values.size < 2 or np.all(values == values[0]):
+        return float(values.mean()), float(values.mean())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # BCa's degenerate-sample warnings: handled below
+        result = stats.bootstrap((values,), np.mean, confidence_level=confidence,
+                                 n_resamples=resamples, method="BCa",
+                                 random_state=np.random.default_rng(seed), vectorized=True)
+    low, high = result.confidence_interval
+    if not (math.isfinite(low) and math.isfinite(high)):  # BCa undefined: percentile instead
+        result = stats.bootstrap((values,), np.mean, confidence_level=confidence,
+                                 n_resamples=resamples, method="percentile",
+                                 random_state=np.random.default_rng(seed), vectorized=True)
+        low, high = result.confidence_interval
+    return float(low), float(high)
+
+
+def paired_differences(reference: list[dict], other: list[dict], seed: int = 0) -> dict:
+    """``other - reference`` per episode, for each metric of :data:`PAIRED_METRICS`: the mean
+    difference, its bootstrap 95 % interval, and how often ``other`` is lower / higher."""
+    ref_index = [r["episode"] for r in reference]
+    if ref_index != [r["episode"] for r in other]:
+        raise ValueError("paired differences need the same episodes for both policies")
+    out = {}
+    for k, (name, (key, unit)) in enumerate(PAIRED_METRICS.items()):
+        d = column(other, key) - column(reference, key)
+        low, high = mean_interval(d, seed + k)
+        out[name] = {"mean": float(d.mean()), "ci95": [low, high], "unit": unit,
+                     "median": float(np.median(d)),
+                     "lower_fraction": float(np.mean(d < 0)),
+                     "higher_fraction": float(np.mean(d > 0))}
+    return out

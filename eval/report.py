@@ -1,0 +1,434 @@
+"""The evaluation report: figures, ``report.md`` and a self-contained ``report.html``.
+
+Both documents are rendered from one list of blocks (headings, paragraphs, tables, figures,
+code), so they always say the same thing.  The HTML embeds its images as base64 PNG data URIs and
+has no script and no external resource: it opens offline in any browser.
+
+Trajectory plots re-fly the few plotted episodes with the trajectory recorded (cheaper than
+storing every trajectory); the re-flown miss distances are checked against the table.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from chute_env.envs.mars_parachute import BODY_NAMES
+from eval.metrics import SUCCESS_RADIUS_M, column
+
+FIGURE_DPI = 100
+STYLES = ("-", "--", "-.", ":")
+COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f")
+
+
+# --- document blocks ----------------------------------------------------------------------------
+@dataclass
+class Heading:
+    text: str
+    level: int = 2
+
+
+@dataclass
+class Para:
+    text: str
+
+
+@dataclass
+class Table:
+    header: list[str]
+    rows: list[list[str]]
+
+
+@dataclass
+class Figure:
+    path: str  # relative to the report folder
+    caption: str
+
+
+@dataclass
+class Code:
+    text: str
+
+
+def render_markdown(title: str, blocks: list) -> str:
+    out = [f"# {title}", ""]
+    for b in blocks:
+        if isinstance(b, Heading):
+            out += ["#" * b.level + " " + b.text, ""]
+        elif isinstance(b, Para):
+            out += [b.text, ""]
+        elif isinstance(b, Table):
+            out.append("| " + " | ".join(b.header) + " |")
+            out.append("|" + "|".join("---" for _ in b.header) + "|")
+            out += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |"
+                    for row in b.rows]
+            out.append("")
+        elif isinstance(b, Figure):
+            out += [f"![{b.caption.split('.')[0]}]({b.path})", "", f"*{b.caption}*", ""]
+        elif isinstance(b, Code):
+            out += ["```", b.text, "```", ""]
+    return "\n".join(out)
+
+
+_CSS = """
+body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 2em auto;
+       max-width: 1100px; padding: 0 1em; color: #222; line-height: 1.45; }
+h1 { font-size: 1.6em; } h2 { margin-top: 1.8em; border-bottom: 1px solid #ddd; }
+table { border-collapse: collapse; margin: 1em 0; font-size: 0.9em; }
+th, td { border: 1px solid #ccc; padding: 0.3em 0.6em; text-align: right; }
+th { background: #f3f3f3; } td:first-child, th:first-child { text-align: left; }
+figure { margin: 1.5em 0; } figure img { max-width: 100%; border: 1px solid #eee; }
+figcaption { font-size: 0.9em; color: #444; }
+pre { background: #f6f6f6; padding: 0.8em; overflow-x: auto; white-space: pre-wrap; }
+"""
+
+
+def render_html(title: str, blocks: list, folder: Path) -> str:
+    e = html.escape
+    out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
+           '<meta name="viewport" content="width=device-width, initial-scale=1">',
+           '<link rel="icon" href="data:,">', f"<title>{e(title)}</title>",
+           f"<style>{_CSS}</style>", "</head>", "<body>", f"<h1>{e(title)}</h1>"]
+    for b in blocks:
+        if isinstance(b, Heading):
+            out.append(f"<h{b.level}>{e(b.text)}</h{b.level}>")
+        elif isinstance(b, Para):
+            out.append(f"<p>{_inline(b.text)}</p>")
+        elif isinstance(b, Table):
+            out.append("<table>")
+            out.append("<tr>" + "".join(f"<th>{_inline(h)}</th>" for h in b.header) + "</tr>")
+            out += ["<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in row) + "</tr>"
+                    for row in b.rows]
+            out.append("</table>")
+        elif isinstance(b, Figure):
+            data = base64.b64encode((folder / b.path).read_bytes()).decode("ascii")
+            out.append(f'<figure><img src="data:image/png;base64,{data}" '
+                       f'alt="{e(b.caption.split(".")[0])}"><figcaption>{_inline(b.caption)}'
+                       "</figcaption></figure>")
+        elif isinstance(b, Code):
+            out.append(f"<pre><code>{e(b.text)}</code></pre>")
+    out += ["</body>", "</html>", ""]
+    return "\n".join(out)
+
+
+def _inline(text: str) -> str:
+    """Markdown `code` and **bold** spans to HTML (everything else escaped)."""
+    parts = html.escape(text).split("`")
+    text = "".join(f"<code>{p}</code>" if i % 2 else p for i, p in enumerate(parts))
+    parts = text.split("**")
+    return "".join(f"<b>{p}</b>" if i % 2 else p for i, p in enumerate(parts))
+
+
+# --- figures ------------------------------------------------------------------------------------
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=FIGURE_DPI)
+    _pyplot().close(fig)
+
+
+def dispersion_figure(path: Path, names: list[str], by_name: dict, winds: np.ndarray) -> None:
+    plt = _pyplot()
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.6), gridspec_kw={"width_ratios": [3, 2]})
+    for k, name in enumerate(names):
+        rows = by_name[name]
+        offset = column(rows, "final_offset_m")
+        wind = winds[[r["episode"] for r in rows]]
+        ax1.scatter(wind, offset, s=9, alpha=0.6, color=COLORS[k % len(COLORS)], label=name,
+                    edgecolors="none")
+        jitter = np.random.default_rng(k).uniform(-0.3, 0.3, offset.size)
+        ax2.scatter(offset, k + jitter, s=7, alpha=0.5, color=COLORS[k % len(COLORS)],
+                    edgecolors="none")
+    for ax, horizontal in ((ax1, True), (ax2, False)):
+        span = (ax.axhspan if horizontal else ax.axvspan)(-SUCCESS_RADIUS_M, SUCCESS_RADIUS_M,
+                                                          color="#2ca02c", alpha=0.12, lw=0)
+        span.set_label(f"±{SUCCESS_RADIUS_M:.0f} m (success)")
+    ax1.set_yscale("symlog", linthresh=SUCCESS_RADIUS_M)
+    ax1.set_xlabel("episode's constant wind [m/s]")
+    ax1.set_ylabel("final lateral offset of the payload at 1000 m [m]")
+    ax1.axhline(0.0, color="k", lw=0.6)
+    ax1.legend(fontsize=8, loc="best", markerscale=2)
+    ax1.set_title("landing dispersion against the wind")
+    ax2.set_xscale("symlog", linthresh=SUCCESS_RADIUS_M)
+    ax2.set_yticks(range(len(names)), names)
+    ax2.set_xlabel("final lateral offset [m]")
+    ax2.axvline(0.0, color="k", lw=0.6)
+    ax2.set_title("final offsets per policy")
+    _save(fig, path)
+
+
+def cdf_figure(path: Path, names: list[str], by_name: dict) -> None:
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.6))
+    for k, name in enumerate(names):
+        miss = np.sort(column(by_name[name], "miss_distance_m"))
+        p = np.arange(1, miss.size + 1) / miss.size
+        ax.step(np.maximum(miss, 1e-2), p, where="post", color=COLORS[k % len(COLORS)],
+                label=name)
+    ax.axvline(SUCCESS_RADIUS_M, color="k", ls="--", lw=0.8,
+               label=f"{SUCCESS_RADIUS_M:.0f} m success radius")
+    ax.set_xscale("log")
+    ax.set_xlabel("miss distance at 1000 m [m]")
+    ax.set_ylabel("fraction of episodes")
+    ax.set_ylim(0, 1.01)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("CDF of the miss distance")
+    _save(fig, path)
+
+
+def fuel_figure(path: Path, names: list[str], by_name: dict) -> None:
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.6))
+    for k, name in enumerate(names):
+        rows = by_name[name]
+        ax.scatter(np.maximum(column(rows, "miss_distance_m"), 1e-2), column(rows, "fuel_kg"),
+                   s=9, alpha=0.6, color=COLORS[k % len(COLORS)], label=name, edgecolors="none")
+    ax.axvline(SUCCESS_RADIUS_M, color="k", ls="--", lw=0.8)
+    ax.set_xscale("log")
+    ax.set_xlabel("miss distance at 1000 m [m]")
+    ax.set_ylabel("propellant [kg]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, markerscale=2)
+    ax.set_title("propellant against miss distance")
+    _save(fig, path)
+
+
+def attitude_figure(path: Path, names: list[str], by_name: dict) -> None:
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 3, figsize=(11, 6.2), sharey="row")
+    for row, (kind, label) in enumerate((("peak", "peak excursion [deg]"),
+                                         ("rms", "RMS excursion [deg]"))):
+        for b, body in enumerate(BODY_NAMES):
+            ax = axes[row, b]
+            data = [column(by_name[n], f"{kind}_attitude_{body}_deg") for n in names]
+            parts = ax.boxplot(data, whis=(5, 95), showfliers=True, patch_artist=True,
+                               flierprops={"markersize": 2, "alpha": 0.4})
+            for k, patch in enumerate(parts["boxes"]):
+                patch.set_facecolor(COLORS[k % len(COLORS)])
+                patch.set_alpha(0.45)
+            ax.set_xticks(range(1, len(names) + 1), names, fontsize=8)
+            ax.grid(alpha=0.3, axis="y")
+            if b == 0:
+                ax.set_ylabel(label)
+            if row == 0:
+                ax.set_title(body)
+    fig.suptitle("attitude excursion from vertical |theta + 90 deg| "
+                 "(box: quartiles, whiskers: 5-95 %)")
+    _save(fig, path)
+
+
+def trajectory_figure(path: Path, title: str, traces: dict[str, dict]) -> None:
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4.2))
+    for k, (name, tr) in enumerate(traces.items()):
+        style = {"color": COLORS[k % len(COLORS)], "ls": STYLES[k % len(STYLES)], "label": name}
+        axes[0].plot(tr["y_m"], tr["z_m"], **style)
+        axes[1].plot(tr["t_s"], tr["thrust_n"], lw=0.9, **style)
+        axes[2].plot(tr["t_s"], np.degrees(tr["attitude_payload_rad"]), lw=0.9, **style)
+    axes[0].axvspan(-SUCCESS_RADIUS_M, SUCCESS_RADIUS_M, color="#2ca02c", alpha=0.12, lw=0)
+    axes[0].axvline(0.0, color="k", lw=0.6)
+    axes[0].set_xlabel("payload lateral offset y [m]")
+    axes[0].set_ylabel("payload altitude [m]")
+    axes[1].set_xlabel("t [s]")
+    axes[1].set_ylabel("commanded lateral thrust [N]")
+    axes[2].set_xlabel("t [s]")
+    axes[2].set_ylabel("payload attitude from vertical [deg]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    _save(fig, path)
+
+
+# --- selection ----------------------------------------------------------------------------------
+def select_trajectories(names: list[str], by_name: dict, reference: str,
+                        representative: int) -> list[tuple[int, str]]:
+    """(episode, why) pairs: ``representative`` episodes at evenly spaced quantiles of the
+    reference's miss distance, then the worst episode of each policy (duplicates merged)."""
+    chosen: dict[int, list[str]] = {}
+    ref = by_name[reference]
+    miss = column(ref, "miss_distance_m")
+    order = np.argsort(miss, kind="stable")
+    for k in range(representative):
+        q = (k + 0.5) / representative
+        i = ref[int(order[min(int(q * len(order)), len(order) - 1)])]["episode"]
+        chosen.setdefault(i, []).append(f"{reference} miss at its {100 * q:.0f}th percentile")
+    for name in names:
+        rows = by_name[name]
+        worst = rows[int(np.argmax(column(rows, "miss_distance_m")))]["episode"]
+        chosen.setdefault(worst, []).append(f"worst episode of {name}")
+    return [(i, "; ".join(why)) for i, why in chosen.items()]
+
+
+# --- the report ---------------------------------------------------------------------------------
+def _f(x: float, digits: int = 1) -> str:
+    return "—" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _ci(entry: dict, digits: int = 1, scale: float = 1.0) -> str:
+    low, high = entry["ci95"]
+    return (f"{_f(scale * entry['mean'], digits)} [{_f(scale * low, digits)}, "
+            f"{_f(scale * high, digits)}]")
+
+
+def write_report(folder: Path, suite, specs, by_name: dict, summary: dict, args) -> None:
+    from eval.runner import run_policies
+
+    folder = Path(folder)
+    figures = folder / "figures"
+    figures.mkdir(exist_ok=True)
+    names = [s.name for s in specs]
+    reference = summary["reference"]
+    policies = summary["policies"]
+    winds = np.array([c["wind_m_s"] for c in suite.episodes])
+    s = summary["suite"]
+
+    dispersion_figure(figures / "dispersion.png", names, by_name, winds)
+    cdf_figure(figures / "miss_cdf.png", names, by_name)
+    fuel_figure(figures / "fuel_vs_miss.png", names, by_name)
+    attitude_figure(figures / "attitude.png", names, by_name)
+
+    picks = select_trajectories(names, by_name, reference, args.trajectories)
+    traces = run_policies(specs, suite.episodes, workers=1, indices=sorted(i for i, _ in picks),
+                          record=True)
+    mismatch = []
+    for spec, rows in zip(specs, traces):
+        table = {r["episode"]: r for r in by_name[spec.name]}
+        for r in rows:
+            if abs(r["miss_distance_m"] - table[r["episode"]]["miss_distance_m"]) > 1e-6:
+                mismatch.append(f"{spec.name} episode {r['episode']}")
+    trace_by = {spec.name: {r["episode"]: r for r in rows} for spec, rows in zip(specs, traces)}
+    trajectory_blocks = []
+    for i, why in picks:
+        misses = ", ".join(f"{n} {trace_by[n][i]['miss_distance_m']:.1f} m" for n in names)
+        title = f"episode {i}: {suite.labels[i]}"
+        path = f"figures/trajectory_{i}.png"
+        trajectory_figure(folder / path, title,
+                          {n: trace_by[n][i]["trajectory"] for n in names})
+        trajectory_blocks.append(Figure(path, f"Episode {i} ({why}): {suite.labels[i]}. "
+                                              f"Miss distance: {misses}."))
+
+    blocks: list = []
+    blocks.append(Para(
+        f"Suite **{s['name']}** (version {s['version']}, {s['episodes']} episodes, sha256 "
+        f"`{s['sha256']}`, from `{s['source']}`): {s['description'] or 'user suite'}. "
+        f"Every policy flew exactly the same episodes (common random numbers: each reset gets "
+        f"the episode's complete condition dict, including gust, turbulence seed and "
+        f"dispersions). Reference for the paired differences: **{reference}**."))
+    blocks.append(Heading("Summary"))
+    header = ["policy", "episodes", "success [95 % CI]", "miss mean [m]", "miss p50 [m]",
+              "miss p95 [m]", "miss max [m]", "CVaR10 [m]", "fuel p50 [kg]", "fuel mean [kg]",
+              "payload exc. p50 [deg]", "num. failures"]
+    rows = []
+    for n in names:
+        p = policies[n]
+        low, high = p["success_ci95"]
+        rows.append([n, str(p["episodes"]),
+                     f"{100 * p['success_rate']:.1f} % [{100 * low:.1f}, {100 * high:.1f}]",
+                     _f(p["miss_mean_m"]), _f(p["miss_p50_m"]), _f(p["miss_p95_m"]),
+                     _f(p["miss_max_m"]), _f(p["miss_cvar10_m"]), _f(p["fuel_p50_kg"], 2),
+                     _f(p["fuel_mean_kg"], 2), _f(p["payload_excursion_p50_deg"]),
+                     str(p["numerical_failures"])])
+    blocks.append(Table(header, rows))
+    blocks.append(Para("Success: miss distance ≤ 100 m at the hand-over altitude (1000 m); "
+                       "interval: Wilson score. CVaR10: mean miss of the worst 10 % of "
+                       "episodes. Fuel: hydrazine mass from the impulse and the episode's Isp."))
+    others = [n for n in names if n != reference]
+    if others:
+        blocks.append(Heading(f"Paired differences against {reference}"))
+        blocks.append(Para(f"Per episode, policy minus {reference} on the same conditions, "
+                           "averaged; brackets: BCa bootstrap 95 % interval of the mean "
+                           "(scipy.stats.bootstrap). Negative miss, fuel and excursion "
+                           "differences favour the policy; a positive success difference "
+                           "does. 'closer' is the fraction of episodes where the policy's miss "
+                           "is smaller."))
+        rows = []
+        for n in others:
+            d = policies[n]["paired_vs_reference"]
+            rows.append([n, _ci(d["miss_distance_m"]),
+                         _ci(d["success"], 1, 100.0),
+                         _ci(d["fuel_kg"], 2), _ci(d["payload_excursion_deg"]),
+                         _ci(d["abs_lateral_speed_m_s"], 2),
+                         f"{100 * d['miss_distance_m']['lower_fraction']:.0f} %"])
+        blocks.append(Table(["policy", "Δ miss [m]", "Δ success [pp]", "Δ fuel [kg]",
+                             "Δ payload exc. [deg]", "Δ |lateral speed| [m/s]", "closer"],
+                            rows))
+    blocks.append(Heading("Attitude excursion per body"))
+    rows = []
+    for n in names:
+        p = policies[n]
+        rows.append([n] + [f"{_f(p[f'{b}_excursion_p50_deg'])} / "
+                           f"{_f(p[f'{b}_excursion_p95_deg'])} / {_f(p[f'{b}_rms_p50_deg'])}"
+                           for b in BODY_NAMES])
+    blocks.append(Table(["policy"] + [f"{b}: peak p50 / p95 / RMS p50 [deg]"
+                                      for b in BODY_NAMES], rows))
+    blocks.append(Heading("Policies and their env settings"))
+    rows = []
+    for spec in specs:
+        p = policies[spec.name]
+        settings = ", ".join(f"{k}={v}" for k, v in sorted(p["env_kwargs"].items()))
+        rows.append([spec.name, spec.description, settings,
+                     spec.trained_on or "—"])
+    blocks.append(Table(["policy", "what", "env settings", "trained on"], rows))
+    blocks.append(Para("Each policy flies with its own env settings (a learned agent with those "
+                       "it was trained with; the baselines with the env defaults). The "
+                       "conditions come from the suite, never from the env's randomization."))
+
+    blocks.append(Heading("Landing dispersion"))
+    blocks.append(Figure(
+        "figures/dispersion.png",
+        "Landing dispersion. The model is planar, so the landing footprint is one-dimensional: "
+        "left, each episode's signed final lateral offset of the payload at 1000 m against the "
+        "episode's constant wind (the dominant disturbance); right, the offsets of each policy "
+        "as a strip. Green band: the ±100 m success region. The offset axis is linear inside "
+        "±100 m and logarithmic outside (symlog), so both the band and the tails show."))
+    blocks.append(Heading("Miss distance"))
+    blocks.append(Figure("figures/miss_cdf.png",
+                         "Empirical CDF of the miss distance per policy (log axis); the dashed "
+                         "line is the 100 m success radius: its height is the success rate."))
+    blocks.append(Heading("Propellant against miss distance"))
+    blocks.append(Figure("figures/fuel_vs_miss.png",
+                         "Propellant used against the miss distance, one point per episode."))
+    blocks.append(Heading("Attitude excursions"))
+    blocks.append(Figure("figures/attitude.png",
+                         "Distributions of the peak (top) and RMS over the control steps "
+                         "(bottom) attitude excursion from vertical, per body and policy."))
+    blocks.append(Heading("Trajectories"))
+    blocks.append(Para("Representative episodes (spread over the reference's miss distances) and "
+                       "the worst episode of each policy, re-flown with the trajectory recorded: "
+                       "payload path (lateral offset against altitude), commanded thrust, and "
+                       "payload attitude."))
+    if mismatch:
+        blocks.append(Para("**Warning**: the re-flown trajectories differ from the table for "
+                           + ", ".join(mismatch) + "."))
+    blocks += trajectory_blocks
+
+    v = summary["versions"]
+    t = summary["timing"]
+    blocks.append(Heading("Reproduce"))
+    blocks.append(Para("Regenerate this report with:"))
+    blocks.append(Code(summary["command"]))
+    blocks.append(Para(f"Suite `{s['name']}` version {s['version']}, sha256 `{s['sha256']}` "
+                       f"(the conditions flown are in `suite.json`). Versions: "
+                       + ", ".join(f"{k} {val}" for k, val in v.items()) + "."))
+    blocks.append(Para(f"Run time: {t['episodes']} episodes in {t['wall_s']:.1f} s "
+                       f"({t['episodes_per_s']:.0f} episodes/s, backend {t['backend']}, "
+                       f"{t['workers']} worker(s))."))
+
+    title = f"Evaluation on the {s['name']} suite: {', '.join(names)}"
+    (folder / "report.md").write_text(render_markdown(title, blocks))
+    (folder / "report.html").write_text(render_html(title, blocks, folder))

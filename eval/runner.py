@@ -1,0 +1,376 @@
+"""Run policies on a suite's episodes: common random numbers, any number of workers, same result.
+
+Policies
+--------
+:func:`resolve_policy` turns a name into a :class:`PolicySpec`: the classical baselines of
+``agents.baselines`` (``pd``, ``pid``, ``ff`` / ``ff_pid`` (wind feed-forward, flown with
+``observe_wind=True``), ``zero``), the shipped learned agents ``ppo`` / ``sac``
+(``agents/pretrained/NAME``), or a path to a training run folder (``agents.learned.LearnedAgent``).
+A spec is small and picklable; the policy itself is built inside the worker that flies it.
+
+Env settings
+------------
+Each policy flies with its own env settings: a learned agent with the ``env_kwargs`` it was
+trained with (e.g. ``control_rate_hz=5``), the baselines with the env defaults (10 Hz).  The
+``randomization`` setting is replaced by ``"nominal"``: every episode is reset with its suite's
+*complete* condition dict, so nothing is drawn from the env's stream and every policy meets the
+same offset, winds, gust, turbulence seed and dispersions (common random numbers).
+
+Execution and determinism
+-------------------------
+The episodes are cut into fixed chunks of ``CHUNK_EPISODES`` consecutive suite indices; a chunk is
+the unit of work of a worker process (or a Ray task).  A chunk is flown in a native vector env
+(``MarsParachuteVectorEnv``, one batched-kernel call per control step) of constant width
+``BATCH_WIDTH``: a slot whose episode ends is reloaded with the chunk's next episode; slots without
+one keep flying a discarded nominal descent, so every ``predict`` call sees the same batch shape.
+The kernel and the baselines act row by row, and a constant batch shape keeps a network's
+per-row arithmetic fixed, so an episode's result depends on (policy, conditions) only, never on
+the worker, the number of workers or the backend.  Results are returned sorted by episode index.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from chute_env.envs.mars_parachute import BODY_NAMES
+from chute_env.envs.spec import PAYLOAD
+from chute_env.physics import layout as L
+
+CHUNK_EPISODES = 32  # episodes per work unit (fixed: it is part of the determinism contract)
+BATCH_WIDTH = 16  # vehicles flown side by side in one vector env
+BACKENDS = ("local", "ray")
+FEEDFORWARD_NAMES = ("ff", "ff_pid", "ff-pid", "feedforward", "feedforward_pid")
+LEARNED_NAMES = ("ppo", "sac")
+PAYLOAD_Y, PAYLOAD_Z = PAYLOAD + L.Y, PAYLOAD + L.Z
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """What a worker needs to build a policy and its env.
+
+    ``kind``: "baseline" (``target`` = key of ``agents.baselines.BASELINES``) or "learned"
+    (``target`` = run folder).  ``env_kwargs``: MarsParachute-v0 settings it flies with
+    (``randomization`` excluded, see the module docstring).  ``trained_on``: the randomization a
+    learned agent was trained with (for the report)."""
+
+    name: str
+    kind: str
+    target: str
+    env_kwargs: dict = field(default_factory=dict)
+    description: str = ""
+    trained_on: str | None = None
+
+    def build(self):
+        if self.kind == "baseline":
+            from agents.baselines import make_baseline
+
+            control_rate = self.env_kwargs.get("control_rate_hz")
+            kwargs = {}
+            if self.target in ("pid", "ff_pid") and control_rate is not None:
+                kwargs["control_period_s"] = 1.0 / float(control_rate)
+            return make_baseline(self.target, **kwargs)
+        import torch
+
+        from agents.learned import LearnedAgent
+
+        torch.set_num_threads(1)  # one core per worker; also fixes the reduction order
+        return LearnedAgent(self.target)
+
+
+def _learned_spec(name: str, run_dir: Path, description: str) -> PolicySpec:
+    import yaml
+
+    from agents.learned import LearnedAgent
+
+    # LearnedAgent.env_kwargs without loading the network here (the workers load it).
+    config_path = run_dir / "config.yaml"
+    if not config_path.is_file():
+        raise ValueError(f"policy {name!r}: {run_dir} is not a run folder (no config.yaml)")
+    if not any((run_dir / f"{m}_model.zip").is_file() for m in ("best",)):
+        raise ValueError(f"policy {name!r}: no best_model.zip in {run_dir}")
+    stub = LearnedAgent.__new__(LearnedAgent)
+    stub.config = yaml.safe_load(config_path.read_text())
+    env_kwargs = dict(stub.env_kwargs)
+    trained_on = env_kwargs.pop("randomization", None)
+    algo = stub.config.get("algo", "?")
+    return PolicySpec(name, "learned", str(run_dir.resolve()), env_kwargs,
+                      f"{algo.upper()} agent, run folder {description}",
+                      str(trained_on) if trained_on is not None else None)
+
+
+def resolve_policy(token: str) -> PolicySpec:
+    """A policy by name (``pd``, ``pid``, ``ff``, ``zero``, ``ppo``, ``sac``) or run folder."""
+    from agents.baselines import ALIASES, BASELINES
+
+    key = token.strip().lower()
+    if key in FEEDFORWARD_NAMES:
+        return PolicySpec("ff_pid", "baseline", "ff_pid", {"observe_wind": True},
+                          "PID + wind feed-forward (privileged wind observation)")
+    key = ALIASES.get(key, key)
+    if key in BASELINES:
+        descriptions = {"pd": "PD guidance, Eq. 20, gains from Table 4's eigenpair",
+                        "pid": "PID (PD + banded integral with anti-windup)",
+                        "zero": "no thrust (unguided descent)"}
+        return PolicySpec(key, "baseline", key, {}, descriptions.get(key, key))
+    if key in LEARNED_NAMES and not Path(token).exists():
+        from agents.learned import PRETRAINED_DIR
+
+        run_dir = PRETRAINED_DIR / key
+        if not run_dir.is_dir():
+            raise ValueError(f"policy {token!r}: no shipped agent at {run_dir}; pass a run "
+                             f"folder instead (python -m train ... --out DIR)")
+        return _learned_spec(key, run_dir, f"agents/pretrained/{key}")
+    path = Path(token)
+    if path.is_dir():
+        return _learned_spec(path.resolve().name, path, str(path))
+    raise ValueError(f"unknown policy {token!r}: use one of {sorted(BASELINES)}, 'ff', "
+                     f"{list(LEARNED_NAMES)} or a run folder")
+
+
+def resolve_policies(tokens: Iterable[str]) -> list[PolicySpec]:
+    """Specs for a list of names; duplicate display names get a ``#2`` suffix."""
+    specs, seen = [], {}
+    for token in tokens:
+        spec = resolve_policy(token)
+        count = seen.get(spec.name, 0) + 1
+        seen[spec.name] = count
+        if count > 1:
+            spec = PolicySpec(f"{spec.name}#{count}", spec.kind, spec.target, spec.env_kwargs,
+                              spec.description, spec.trained_on)
+        specs.append(spec)
+    return specs
+
+
+# --- flying a chunk ------------------------------------------------------------------------------
+_CACHE: dict = {}  # per process: PolicySpec -> (policy, vector env)
+
+
+def _policy_and_env(spec: PolicySpec):
+    key = (spec.name, spec.kind, spec.target, repr(sorted(spec.env_kwargs.items())))
+    if key not in _CACHE:
+        from chute_env.envs.vector import MarsParachuteVectorEnv
+
+        env = MarsParachuteVectorEnv(num_envs=BATCH_WIDTH, randomization="nominal",
+                                     **spec.env_kwargs)
+        env.reset(seed=0)
+        _CACHE[key] = (spec.build(), env)
+    return _CACHE[key]
+
+
+def _load_slot(env, slot: int, conditions: dict) -> None:
+    """Start ``conditions`` in one slot of the vector env.
+
+    The native vector env resets all its sub-envs with the same options; this reloads one slot
+    with its own (``reset`` of that sub-env, then the env's copy into row ``slot``).  The test
+    ``test_runner_matches_single_env`` checks the result against the public single env."""
+    env.envs[slot].reset(options=conditions)
+    env._load(slot)
+
+
+def run_chunk(spec: PolicySpec, chunk: list[tuple[int, dict]],
+              record: bool = False) -> list[dict]:
+    """Fly the chunk's ``(index, conditions)`` episodes; one metrics dict per episode, in index
+    order.  With ``record``, each dict also holds the trajectory (``"trajectory"``: arrays per
+    control step)."""
+    policy, env = _policy_and_env(spec)
+    width = env.num_envs
+    queue = list(chunk)[::-1]
+    slot_episode = [-1] * width
+    slot_conditions: list[dict | None] = [None] * width
+    sumsq = np.zeros((width, L.N_BODIES))
+    steps = np.zeros(width, dtype=np.int64)
+    starts = np.ones(width, dtype=bool)
+    traces: list[list | None] = [None] * width
+    for slot in range(width):
+        if queue:
+            slot_episode[slot], slot_conditions[slot] = queue.pop()
+            _load_slot(env, slot, slot_conditions[slot])
+    env._update_wind()
+    obs = env._observations()
+    dt, handover = env.envs[0].control_period_s, env.envs[0].handover_altitude_m
+    if record:
+        traces = [[_trace_row(env, s, 0.0)] if slot_episode[s] >= 0 else None
+                  for s in range(width)]
+    results = []
+    state = None
+    while any(e >= 0 for e in slot_episode):
+        actions, state = policy.predict(obs, state=state, episode_start=starts,
+                                        deterministic=True)
+        starts = np.zeros(width, dtype=bool)
+        before = env.states.copy()
+        obs, _, terminated, truncated, info = env.step(actions)
+        theta = info["state"]["theta_rad"]
+        sumsq += (theta + 0.5 * math.pi) ** 2
+        steps += 1
+        if record:
+            for s in range(width):
+                if traces[s] is not None:
+                    traces[s].append(_trace_info(info, s, actions))
+        done = np.flatnonzero(terminated | truncated)
+        reload = False
+        for slot in done:
+            slot = int(slot)
+            if slot_episode[slot] >= 0:
+                result = _episode_metrics(info, slot, before, sumsq[slot], int(steps[slot]), dt,
+                                          handover, bool(terminated[slot]))
+                result["episode"] = slot_episode[slot]
+                if record:
+                    result["trajectory"] = _stack(traces[slot])
+                results.append(result)
+            sumsq[slot], steps[slot], starts[slot] = 0.0, 0, True
+            slot_episode[slot], slot_conditions[slot], traces[slot] = -1, None, None
+            if queue:
+                slot_episode[slot], slot_conditions[slot] = queue.pop()
+                _load_slot(env, slot, slot_conditions[slot])
+                reload = True
+                if record:
+                    traces[slot] = [_trace_row(env, slot, 0.0)]
+        if reload:
+            env._update_wind()
+            obs = env._observations()
+    results.sort(key=lambda r: r["episode"])
+    return results
+
+
+def _episode_metrics(info: dict, slot: int, before: np.ndarray, sumsq: np.ndarray, steps: int,
+                     dt: float, handover_m: float, terminated: bool) -> dict:
+    final = info["final_info"]
+    miss = float(final["miss_distance_m"][slot])
+    if terminated:  # signed offset at the hand-over crossing: the env's interpolation
+        y0, z0 = before[slot, PAYLOAD_Y], before[slot, PAYLOAD_Z]
+        y1, z1 = info["state"]["y_m"][slot, 2], info["state"]["z_m"][slot, 2]
+        f = min(max((z0 - handover_m) / max(z0 - z1, 1e-12), 0.0), 1.0)
+        offset = y0 + f * (y1 - y0)
+    else:
+        offset = info["state"]["y_m"][slot, 2]
+    failed = bool(final["numerical_failure"][slot])
+    peak = np.asarray(final["max_attitude_excursion_deg"][slot], dtype=float)
+    rms = np.degrees(np.sqrt(sumsq / max(steps, 1)))
+    out = {"miss_distance_m": miss, "final_offset_m": float(offset),
+           "lateral_speed_m_s": float(final["lateral_speed_m_s"][slot]),
+           "fuel_kg": float(final["fuel_kg"][slot]),
+           "impulse_n_s": float(final["impulse_n_s"][slot]),
+           "saturated_time_s": float(final["saturated_time_s"][slot]),
+           "success": bool(final["is_success"][slot]), "numerical_failure": failed,
+           "timed_out": bool(not terminated and not failed),
+           "descent_time_s": steps * dt, "steps": steps}
+    for b, body in enumerate(BODY_NAMES):
+        out[f"peak_attitude_{body}_deg"] = float(peak[b])
+    for b, body in enumerate(BODY_NAMES):
+        out[f"rms_attitude_{body}_deg"] = float(rms[b])
+    return out
+
+
+def _trace_row(env, slot: int, thrust_n: float) -> tuple:
+    s = env.states[slot].reshape(L.N_BODIES, L.BODY)
+    return (float(env.t_s[slot]), s[2, L.Y], s[2, L.Z], s[2, L.VY], thrust_n,
+            *(s[:, L.THETA] + 0.5 * math.pi), float(env.wind_m_s[slot]))
+
+
+def _trace_info(info: dict, slot: int, actions) -> tuple:
+    st = info["state"]
+    return (float(info["t_s"][slot]), st["y_m"][slot, 2], st["z_m"][slot, 2],
+            st["vy_m_s"][slot, 2], float(info["thrust_n"][slot]),
+            *(st["theta_rad"][slot] + 0.5 * math.pi), float(info["wind_m_s"][slot]))
+
+
+TRACE_FIELDS = ("t_s", "y_m", "z_m", "vy_m_s", "thrust_n", *(f"attitude_{b}_rad"
+                                                             for b in BODY_NAMES), "wind_m_s")
+
+
+def _stack(rows: list) -> dict:
+    a = np.asarray(rows, dtype=float)
+    return {name: a[:, k] for k, name in enumerate(TRACE_FIELDS)}
+
+
+def _run_task(task: tuple) -> tuple:
+    """Worker entry point: (policy index, spec, chunk, record) -> (policy index, results)."""
+    index, spec, chunk, record = task
+    return index, run_chunk(spec, chunk, record)
+
+
+def _threads_env() -> None:
+    # One core per worker: numpy/torch thread pools would fight each other over 2 cores.
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
+# --- many chunks ---------------------------------------------------------------------------------
+def chunks(episodes: list[dict], indices: Iterable[int] | None = None,
+           size: int = CHUNK_EPISODES) -> list[list[tuple[int, dict]]]:
+    """(index, conditions) pairs cut into consecutive chunks of ``size``."""
+    pairs = [(i, episodes[i]) for i in (range(len(episodes)) if indices is None else indices)]
+    return [pairs[k:k + size] for k in range(0, len(pairs), size)]
+
+
+def run_policies(specs: list[PolicySpec], episodes: list[dict], workers: int = 1,
+                 backend: str = "local", progress: Callable[[int], None] | None = None,
+                 indices: Iterable[int] | None = None, record: bool = False,
+                 chunk_size: int = CHUNK_EPISODES, ray_address: str | None = None
+                 ) -> list[list[dict]]:
+    """Every policy on every episode (or on ``indices``).  Returns, per spec, the episodes'
+    metrics sorted by index; ``progress(n)`` is called as n more episodes finish."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if not (isinstance(workers, int) and workers >= 1):
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    parts = chunks(episodes, indices, chunk_size)
+    tasks = [(p, spec, chunk, record) for p, spec in enumerate(specs) for chunk in parts]
+    results: list[list[dict]] = [[] for _ in specs]
+
+    def collect(index: int, rows: list[dict]) -> None:
+        results[index].extend(rows)
+        if progress is not None:
+            progress(len(rows))
+
+    if backend == "ray":
+        _run_ray(tasks, workers, collect, ray_address)
+    elif workers == 1 or len(tasks) == 1:
+        for task in tasks:
+            collect(*_run_task(task))
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        _threads_env()
+        # spawn: fresh interpreters (no inherited numba/torch thread pools); the numba kernels
+        # come from the on-disk cache.
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context,
+                                 initializer=_threads_env) as pool:
+            futures = [pool.submit(_run_task, task) for task in tasks]
+            for future in as_completed(futures):
+                collect(*future.result())
+    for rows in results:
+        rows.sort(key=lambda r: r["episode"])
+    return results
+
+
+def _run_ray(tasks: list[tuple], workers: int, collect, address: str | None) -> None:
+    try:
+        import ray
+    except ImportError as error:
+        raise RuntimeError("--backend ray needs Ray: pip install 'chute-env[ray]'") from error
+    started = False
+    if not ray.is_initialized():
+        if address:
+            ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1)(_run_task)
+        pending = [remote.remote(task) for task in tasks]
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            for ref in ready:
+                collect(*ray.get(ref))
+    finally:
+        if started:
+            ray.shutdown()
