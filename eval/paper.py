@@ -68,8 +68,9 @@ FIG5_PAYLOAD_PEAK_DEG = 40.0  # Sec. V-A: shorter L_bs-pl, payload "up to 40 deg
 GUST_DECAY_DELAY_S = 10.0  # damping measure: RMS excursion from 10 s after the gust
 RISER_CASES = ((0.0, 5.0), (5.0, 5.0), (10.0, 5.0), (0.0, 10.0), (0.0, 20.0))  # Figs. 4, 5
 TURBULENCE_AMPLITUDE_M_S = 2.4  # Sec. II-D, sigma of Ref. 14
-TURBULENCE_OMEGAS_RAD_S = (0.1, 0.3, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0, 7.0, 8.0,
-                           9.0, 10.0, 12.0, 15.0, 20.0, 30.0, 40.82)
+TURBULENCE_OMEGAS_RAD_S = (0.1, 0.3, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5, 2.75, 3.0,
+                           3.25, 3.5, 4.0, 5.0, 6.0, 7.0, 7.5, 8.0, 8.5, 9.0, 9.5, 10.0, 12.0,
+                           15.0, 20.0, 30.0, 40.82)  # rad/s (NOTES); 40.82: the Kolmogorov limit
 FIG6_OFFSETS_M = (100.0, 300.0, 500.0, 700.0, 900.0)
 FIG6_T_D_S = {100.0: 21.49, 300.0: 21.66, 500.0: 24.42, 700.0: 28.44, 900.0: 32.81}  # Fig. 6
 # Sec. V-B: residual error and lateral speed at the target altitude, propellant
@@ -358,6 +359,7 @@ def reproduce(rate_hz: float = DEFAULT_CONTROL_RATE_HZ) -> tuple[dict, dict]:
         "wind_feedforward_n_per_m_s": wind_feedforward_n_per_m_s(),
         "baselines": baseline_rows,
         "fig7_peak_excursion_deg": fig7.peak_excursion_deg,
+        "fig6_descent_s": [float(e.final["t_s"]) for e in fig6.values()],
         "config": {
             "control_rate_hz": rate_hz,
             "physics_dt_s": {"table5_0m_5m": riser[(0.0, 5.0)].physics_dt_s,
@@ -706,7 +708,7 @@ def write_report(out: Path, r: dict, figures: list[str], runtime_s: float, argv:
         "",
     ]
     rows = []
-    for row in r["fig6"]:
+    for row, descent in zip(r["fig6"], r["fig6_descent_s"], strict=True):
         off = row["offset_m"]
         td = FIG6_T_D_S[off]
         final = FIG6_FINAL.get(off)
@@ -717,7 +719,7 @@ def write_report(out: Path, r: dict, figures: list[str], runtime_s: float, argv:
             f"{row['impulse_n_s']:.0f}",
             f"{row['fuel_kg']:.2f}" + (f" (paper {FIG6_FUEL_KG[off]:g})" if off in FIG6_FUEL_KG
                                        else ""),
-            f"{row['saturated_s']:.1f}"])
+            f"{row['saturated_s']:.1f} of {descent:.1f}"])
     lines += [
         _table(["y0 [m]", "t_d paper [s]", "t_d ours", "diff", "final offset [m]",
                 "final Vy [m/s]", "impulse [N s]", "propellant [kg]", "saturated [s]"], rows),
