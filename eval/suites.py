@@ -22,6 +22,7 @@ suite                     episodes
                           8 m/s (measured Mars descent winds, NOTES)
 ``train-heldout``         the ``train`` preset on seeds never used in training
 ``stress``                the ``stress`` preset: strong winds, shear, gusts, wide dispersions
+                          (shear capped at 3 m/s/km: the env's wind profile cannot fly more)
 ``ood``                   out of distribution: even episodes winds of 15-22 m/s, odd
                           episodes offsets of 900-1500 m (each beyond the ``train`` ranges)
 ========================= ===================================================================
@@ -53,9 +54,11 @@ from chute_env.conditions import (
     draw_conditions,
     nominal_conditions,
     validate_conditions,
+    wind_field,
 )
 
 SUITES_DIR = Path(__file__).parent / "suites"
+HANDOVER_ALTITUDE_M = 1000.0  # the env default (the shear profile is referenced to it)
 CONDITION_KEYS = tuple(nominal_conditions())  # offset_m, wind_m_s, ..., noise_seed
 PAPER_GUST = {"speed_m_s": 20.0, "top_m": 4000.0, "bottom_m": 3900.0, "ramp_m": 10.0}  # Sec. II-D
 
@@ -123,9 +126,15 @@ DRAWN_SUITES: dict[str, DrawnSuite] = {
         "train preset on seeds never used in training (training: 0..num_envs-1; "
         "training-time evaluation: 1,000,000 + i)",
         (("train", PRESETS["train"]),), base_seed=2_000_000, count=1000),
+    # The env builds the shear as a wind profile up to 20 km whose speed must stay within
+    # +-60 m/s, i.e. |shear| <= 3.16 m/s/km; the stress preset draws up to 6 and about a quarter
+    # of its resets fail.  Until the env lifts that limit the suite caps the shear at 3 m/s/km
+    # (raise it, with the version, once the env flies the whole preset).
     "stress": DrawnSuite(
-        "stress preset: strong winds, shear, gusts, turbulence and wide dispersions",
-        (("stress", PRESETS["stress"]),), base_seed=4_000_000, count=500),
+        "stress preset (shear capped at 3 m/s/km, the env's current limit): strong winds, "
+        "shear, gusts, turbulence and wide dispersions",
+        (("stress", _capped("stress", shear_m_s_per_km=(0.0, 3.0))),),
+        base_seed=4_000_000, count=500),
     "ood": DrawnSuite(
         "out of distribution: even episodes winds 15-22 m/s, odd episodes offsets 900-1500 m "
         "(train preset otherwise)",
@@ -180,6 +189,7 @@ def draw_suite(name: str, spec: DrawnSuite) -> Suite:
         tag, randomization = spec.randomizations[i % len(spec.randomizations)]
         c = validate_conditions(draw_conditions(np.random.default_rng(spec.base_seed + i),
                                                 randomization))
+        check_flyable(c, i)
         episodes.append(c)
         labels.append(_label(c, tag))
     generator = {"kind": "draw_conditions", "base_seed": spec.base_seed, "count": spec.count,
@@ -249,9 +259,21 @@ def complete_conditions(entry, index: int) -> dict:
                 raise SuiteError(f"episode {index}: key {key!r}: {error}", index, key) from None
     merged = {**base, **{k: v for k, v in entry.items() if k != "nominal"}}
     try:
-        return validate_conditions(merged)
+        conditions = validate_conditions(merged)
     except (ValueError, TypeError, KeyError) as error:  # pragma: no cover - per key above
         raise SuiteError(f"episode {index}: {error}", index) from None
+    check_flyable(conditions, index)
+    return conditions
+
+
+def check_flyable(c: dict, index: int) -> None:
+    """The env must be able to build the episode's wind field (some limits live only there)."""
+    for key in ("shear_m_s_per_km", "gust", "turbulence"):
+        try:
+            wind_field({**nominal_conditions(), key: c[key]}, HANDOVER_ALTITUDE_M)
+        except ValueError as error:
+            raise SuiteError(f"episode {index}: key {key!r}: the env cannot fly it: {error}",
+                             index, key) from None
 
 
 def parse_suite(data, name: str, source: str) -> Suite:

@@ -1,0 +1,429 @@
+"""python -m eval: frozen suites, common random numbers, metrics, validation, reports, workers."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import chute_env  # noqa: F401  (registers MarsParachute-v0)
+from agents.baselines import PD, PID
+from chute_env.conditions import PRESETS, validate_conditions
+from chute_env.envs.mars_parachute import BODY_NAMES, MarsParachuteEnv
+from eval import metrics, runner
+from eval.cli import EPISODE_COLUMNS, main
+from eval.suites import (
+    DRAWN_SUITES,
+    SUITE_NAMES,
+    SUITES_DIR,
+    SuiteError,
+    generate_suite,
+    load_suite,
+    load_suite_file,
+    suite_hash,
+)
+
+REQUIRED_SUMMARY = ("success_rate", "miss_p50_m", "miss_p95_m", "fuel_p50_kg",
+                    "payload_excursion_p50_deg", "episodes")
+
+
+@pytest.fixture(scope="module")
+def heldout():
+    return load_suite("train-heldout", 24)
+
+
+@pytest.fixture(scope="module")
+def learned_run(tmp_path_factory) -> Path:
+    """A run folder like python -m train writes (untrained PPO, 5 Hz, with VecNormalize)."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    out = tmp_path_factory.mktemp("run") / "tiny_ppo"
+    out.mkdir()
+    env_settings = {"randomization": "train", "control_rate_hz": 5.0, "observe_wind": False,
+                    "reward_weights": {}, "navigation_noise": {}, "num_envs": 2}
+    (out / "config.yaml").write_text(yaml.safe_dump({"algo": "ppo", "env": env_settings}))
+    venv = VecNormalize(DummyVecEnv([lambda: MarsParachuteEnv(control_rate_hz=5.0)]))
+    venv.seed(0)
+    venv.reset()
+    for _ in range(50):
+        venv.step(np.array([[0.3]]))
+    model = PPO("MlpPolicy", venv, seed=0, device="cpu", n_steps=64, batch_size=64,
+                policy_kwargs={"net_arch": [32, 32]})
+    model.save(out / "best_model.zip")
+    with open(out / "best_vecnormalize.pkl", "wb") as handle:
+        pickle.dump(venv, handle)
+    return out
+
+
+# --- suites -------------------------------------------------------------------------------------
+def test_shipped_suites_equal_their_generator():
+    for name in SUITE_NAMES:
+        shipped = json.loads((SUITES_DIR / f"{name}.json").read_text())
+        generated = generate_suite(name).to_json()
+        assert shipped == generated, f"{name}.json drifted: run python -m eval.suites {name}"
+        assert shipped["sha256"] == suite_hash(shipped["episodes"])
+        assert load_suite(name).sha256 == shipped["sha256"]
+    assert len(load_suite("train-heldout").episodes) >= 500
+    assert {len(load_suite(n).episodes) for n in ("nominal", "stress", "ood")} == {500}
+
+
+def test_drawn_episode_is_the_env_first_reset_on_its_seed():
+    """Suite episode i = what MarsParachute-v0 draws at reset(seed=base + i)."""
+    spec = DRAWN_SUITES["train-heldout"]
+    suite = load_suite("train-heldout")
+    env = MarsParachuteEnv(randomization="train")
+    for i in (0, 1, 517):
+        _, info = env.reset(seed=spec.base_seed + i)
+        assert validate_conditions(info["conditions"]) == suite.episodes[i]
+
+
+def test_suite_seeds_never_used_in_training():
+    """Training seeds sub-env k with seed + k (small seeds); its evaluation uses 1,000,000 + k."""
+    ranges = sorted((s.base_seed, s.base_seed + s.count) for s in DRAWN_SUITES.values())
+    assert ranges[0][0] >= 2_000_000
+    assert all(a[1] <= b[0] for a, b in zip(ranges, ranges[1:]))  # disjoint
+
+
+def test_named_suites_have_their_distributions():
+    paper = load_suite("paper")
+    assert [c["offset_m"] for c in paper.episodes[:9]] == [100.0 * k for k in range(1, 10)]
+    assert all(c["wind_m_s"] == 0.0 for c in paper.episodes[:9])
+    assert (paper.episodes[9]["offset_m"], paper.episodes[9]["wind_m_s"]) == (500.0, 26.0)
+    assert paper.episodes[10]["gust"] == {"speed_m_s": 20.0, "top_m": 4000.0,
+                                          "bottom_m": 3900.0, "ramp_m": 10.0}
+    nominal = load_suite("nominal").episodes
+    assert max(abs(c["wind_m_s"]) for c in nominal) <= 8.0
+    assert max(abs(c["gust"]["speed_m_s"]) for c in nominal if c["gust"]) <= 8.0
+    ood = load_suite("ood").episodes
+    assert all(15.0 <= abs(c["wind_m_s"]) <= 22.0 for c in ood[0::2])
+    assert all(900.0 <= abs(c["offset_m"]) <= 1500.0 for c in ood[1::2])
+    assert max(abs(c["wind_m_s"]) for c in load_suite("train-heldout").episodes) <= \
+        PRESETS["train"].wind_m_s[1]
+
+
+def _write(path: Path, data) -> Path:
+    path.write_text(json.dumps(data))
+    return path
+
+
+@pytest.mark.parametrize("episodes, index, key", [
+    ([{}, {"offset_m": 10.0}, {"windd": 3.0}], 2, "windd"),
+    ([{"wind_m_s": 1.0}, {"wind_m_s": 99.0}], 1, "wind_m_s"),
+    ([{"gust": {"speed_m_s": 5.0, "top_m": 3000.0}}], 0, "gust"),
+    ([{}, {}, {}, {"dispersion": {"density": -1.0}}], 3, "dispersion"),
+    ([{"turbulence": {"intensity_m_s": 1.0, "length_m": 100.0, "seed": -4}}], 0, "turbulence"),
+    ([{"offset_m": "far"}], 0, "offset_m"),
+    ([{"nominal": False, "offset_m": 3.0}], 0, "nominal"),
+    ([{"offset_m": 1.0}, 7], 1, None),
+])
+def test_invalid_suite_names_episode_and_key(tmp_path, episodes, index, key):
+    path = _write(tmp_path / "bad.json", episodes)
+    with pytest.raises(SuiteError) as caught:
+        load_suite_file(path)
+    assert caught.value.index == index and caught.value.key == key
+    assert f"episode {index}" in str(caught.value)
+    if key:
+        assert repr(key) in str(caught.value)
+
+
+def test_invalid_suite_file_level_errors(tmp_path):
+    for content, fragment in (("[", "not valid JSON"), ("[]", "non-empty"),
+                              ('{"offset": 1}', "'episodes'"),
+                              ('[{"offset_m": NaN}]', "non-finite")):
+        path = tmp_path / "bad.json"
+        path.write_text(content)
+        with pytest.raises(SuiteError, match=fragment):
+            load_suite_file(path)
+    shipped = json.loads((SUITES_DIR / "paper.json").read_text())
+    shipped["episodes"][3]["offset_m"] = 123.0  # edited without its hash
+    with pytest.raises(SuiteError, match="sha256"):
+        load_suite_file(_write(tmp_path / "edited.json", shipped))
+    with pytest.raises(SuiteError, match="neither a named suite"):
+        load_suite("no-such-suite")
+
+
+def test_cli_rejects_invalid_suite_and_writes_nothing(tmp_path, capsys):
+    path = _write(tmp_path / "bad.json", [{"offset_m": 5.0}, {"offset_m": 5.0, "wind_m_s": 90}])
+    out = tmp_path / "report"
+    with pytest.raises(SystemExit) as caught:
+        main(["--policies", "pd", "--suite", str(path), "--out", str(out), "--no-progress"])
+    assert caught.value.code == 2
+    err = capsys.readouterr().err
+    assert "episode 1" in err and "'wind_m_s'" in err
+    assert not out.exists() and list(tmp_path.iterdir()) == [path]
+    with pytest.raises(SystemExit):
+        main(["--policies", "pd,nonsense", "--suite", "paper", "--out", str(out)])
+    assert not out.exists()
+
+
+def test_user_suite_missing_keys_are_nominal(tmp_path):
+    suite = load_suite_file(_write(tmp_path / "mine.json",
+                                   {"name": "mine", "episodes": [{"offset_m": 250.0}]}))
+    assert suite.name == "mine"
+    assert suite.episodes[0] == validate_conditions({**generate_suite("paper").episodes[0],
+                                                     "offset_m": 250.0})
+
+
+# --- common random numbers and the runner -------------------------------------------------------
+def test_paired_conditions_identical_across_policies(monkeypatch, heldout, learned_run):
+    """Every policy's env is reset with the suite's complete dict; the env flies exactly it."""
+    seen: dict[str, list[dict]] = {}
+    current = [""]
+    original = runner._load_slot
+
+    def spy(env, slot, conditions):
+        original(env, slot, conditions)
+        seen.setdefault(current[0], []).append(env.envs[slot].conditions)
+
+    monkeypatch.setattr(runner, "_load_slot", spy)
+    specs = runner.resolve_policies(["pd", "zero", str(learned_run)])
+    episodes = heldout.episodes[:6]
+    for spec in specs:
+        current[0] = spec.name
+        runner.run_chunk(spec, list(enumerate(episodes)))
+    assert set(seen) == {"pd", "zero", "tiny_ppo"}
+    for name, flown in seen.items():
+        assert flown == episodes, name
+
+
+def test_result_depends_only_on_policy_and_conditions(heldout, learned_run):
+    """The same episode in different slots, chunks and batch-mates gives the same result."""
+    episode = heldout.episodes[5]
+    for token in ("pd", "pid", str(learned_run)):
+        spec = runner.resolve_policy(token)
+        alone = runner.run_chunk(spec, [(0, episode)])[0]
+        crowd = [(k, heldout.episodes[k]) for k in range(10)] + [(99, episode)]
+        mixed = {r["episode"]: r for r in runner.run_chunk(spec, crowd)}
+        assert mixed[99] | {"episode": 0} == alone, token
+        assert mixed[5] | {"episode": 0} == alone, token
+
+
+def test_runner_matches_single_env_and_hand_computed_metrics(heldout):
+    """Metrics of the runner against an episode flown and measured by hand on the single env."""
+    for k in (0, 3):
+        conditions = heldout.episodes[k]
+        env, pd = MarsParachuteEnv(), PD()
+        obs, _ = env.reset(options=conditions)
+        sq, steps, saturated, impulse = np.zeros(3), 0, 0.0, 0.0
+        peak = np.zeros(3)
+        y_prev, z_prev = None, None
+        while True:
+            action, _ = pd.predict(obs)
+            s_before = env.sim.state.copy()
+            y_prev, z_prev = s_before[12], s_before[13]
+            obs, _, terminated, truncated, info = env.step(action)
+            deviation = info["state"]["theta_rad"] + math.pi / 2
+            sq += deviation ** 2
+            peak = np.maximum(peak, np.abs(deviation))
+            steps += 1
+            a = float(np.clip(action[0], -1, 1))
+            saturated += 0.1 if abs(a) >= 1.0 else 0.0
+            impulse += abs(a * env.sim.vehicle.thrusters.max_thrust_n) * 0.1
+            if terminated or truncated:
+                break
+        y1, z1 = info["state"]["y_m"][2], info["state"]["z_m"][2]
+        f = (z_prev - 1000.0) / (z_prev - z1)
+        signed = y_prev + f * (y1 - y_prev)
+        got = runner.run_chunk(runner.resolve_policy("pd"), [(k, conditions)])[0]
+        assert got["miss_distance_m"] == pytest.approx(abs(signed), abs=1e-9)
+        assert got["final_offset_m"] == pytest.approx(signed, abs=1e-9)
+        assert got["miss_distance_m"] == info["miss_distance_m"]
+        assert got["lateral_speed_m_s"] == info["lateral_speed_m_s"]
+        assert got["impulse_n_s"] == pytest.approx(impulse, rel=1e-12)
+        assert got["fuel_kg"] == pytest.approx(
+            impulse / (env.sim.vehicle.thrusters.isp_s * 9.80665), rel=1e-12)
+        assert got["saturated_time_s"] == pytest.approx(saturated, abs=1e-9)
+        assert got["steps"] == steps and got["descent_time_s"] == pytest.approx(0.1 * steps)
+        assert got["success"] == (abs(signed) <= 100.0) and not got["numerical_failure"]
+        for b, body in enumerate(BODY_NAMES):
+            assert got[f"peak_attitude_{body}_deg"] == pytest.approx(math.degrees(peak[b]))
+            assert got[f"rms_attitude_{body}_deg"] == pytest.approx(
+                math.degrees(math.sqrt(sq[b] / steps)), rel=1e-12)
+
+
+def test_stateful_pid_matches_single_env(heldout):
+    env, pid = MarsParachuteEnv(), PID()
+    obs, _ = env.reset(options=heldout.episodes[2])
+    state, start = None, np.array([True])
+    while True:
+        action, state = pid.predict(obs[None], state=state, episode_start=start)
+        start = np.array([False])
+        obs, _, terminated, truncated, info = env.step(action[0])
+        if terminated or truncated:
+            break
+    crowd = [(k, heldout.episodes[k]) for k in range(8)]
+    got = runner.run_chunk(runner.resolve_policy("pid"), crowd)[2]
+    assert got["miss_distance_m"] == info["miss_distance_m"]
+    assert got["fuel_kg"] == info["fuel_kg"]
+
+
+def test_worker_count_invariance(heldout, learned_run):
+    specs = runner.resolve_policies(["pd", str(learned_run)])
+    one = runner.run_policies(specs, heldout.episodes, workers=1)
+    two = runner.run_policies(specs, heldout.episodes, workers=2, chunk_size=5)
+    assert one == two
+    assert [r["episode"] for r in two[0]] == list(range(len(heldout.episodes)))
+
+
+@pytest.mark.slow
+def test_ray_backend_matches_local(heldout):
+    ray = pytest.importorskip("ray", reason="Ray is not installed: pip install 'chute-env[ray]'")
+    specs = runner.resolve_policies(["pd", "zero"])
+    episodes = heldout.episodes[:12]
+    local = runner.run_policies(specs, episodes, workers=1)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = runner.run_policies(specs, episodes, workers=2, backend="ray", chunk_size=4)
+    finally:
+        ray.shutdown()
+    assert remote == local
+
+
+def test_policy_resolution(learned_run):
+    ff = runner.resolve_policy("ff")
+    assert ff.env_kwargs == {"observe_wind": True} and ff.target == "ff_pid"
+    learned = runner.resolve_policy(str(learned_run))
+    assert learned.kind == "learned" and learned.env_kwargs["control_rate_hz"] == 5.0
+    assert "randomization" not in learned.env_kwargs and learned.trained_on == "train"
+    assert [s.name for s in runner.resolve_policies(["pd", "pd"])] == ["pd", "pd#2"]
+    with pytest.raises(ValueError, match="unknown policy"):
+        runner.resolve_policy("nonsense")
+
+
+# --- statistics ---------------------------------------------------------------------------------
+def _rows(miss, fuel=None, success=None):
+    n = len(miss)
+    fuel = fuel if fuel is not None else [1.0] * n
+    rows = []
+    for i, m in enumerate(miss):
+        row = {"episode": i, "miss_distance_m": m, "fuel_kg": fuel[i], "impulse_n_s": 2200.0 * fuel[i],
+               "lateral_speed_m_s": -0.5, "saturated_time_s": 0.0,
+               "success": m <= 100.0 if success is None else success[i],
+               "numerical_failure": False, "timed_out": False}
+        for body in BODY_NAMES:
+            row[f"peak_attitude_{body}_deg"] = 10.0 + i
+            row[f"rms_attitude_{body}_deg"] = 2.0
+        rows.append(row)
+    return rows
+
+
+def test_summary_statistics_by_hand():
+    miss = [float(v) for v in range(10, 210, 10)]  # 10, 20, ..., 200: 10 successes of 20
+    s = metrics.summarize(_rows(miss))
+    assert s["episodes"] == 20 and s["success_rate"] == 0.5
+    # Wilson score interval, z = 1.959964: (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1+z^2/n)
+    z, n, p = 1.959963984540054, 20, 0.5
+    centre, half = (p + z * z / (2 * n)), z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    assert s["success_ci95"] == pytest.approx([(centre - half) / (1 + z * z / n),
+                                               (centre + half) / (1 + z * z / n)])
+    assert s["miss_mean_m"] == pytest.approx(105.0)
+    assert s["miss_p50_m"] == pytest.approx(105.0)
+    assert s["miss_p95_m"] == pytest.approx(190.5)  # linear: 10 + 0.95 * 19 * 10
+    assert s["miss_max_m"] == 200.0
+    assert s["miss_cvar10_m"] == pytest.approx(195.0)  # mean of the worst 2
+    assert s["payload_excursion_p50_deg"] == pytest.approx(19.5)
+    assert s["payload_excursion_p95_deg"] == pytest.approx(10 + 0.95 * 19)
+    assert metrics.cvar(np.arange(1.0, 101.0)) == pytest.approx(95.5)
+    assert metrics.cvar(np.array([3.0, 1.0])) == 3.0
+
+
+def test_paired_differences():
+    ref = _rows([50.0, 80.0, 120.0, 300.0])
+    same = metrics.paired_differences(ref, ref)
+    assert same["miss_distance_m"]["mean"] == 0.0 and same["miss_distance_m"]["ci95"] == [0, 0]
+    better = _rows([40.0, 60.0, 90.0, 150.0])
+    d = metrics.paired_differences(ref, better, seed=3)
+    assert d["miss_distance_m"]["mean"] == pytest.approx(-52.5)
+    low, high = d["miss_distance_m"]["ci95"]
+    assert low <= -52.5 <= high and high < 0  # all four differences are negative
+    assert d["success"]["mean"] == pytest.approx(0.25)
+    assert d["miss_distance_m"]["lower_fraction"] == 1.0
+    assert metrics.paired_differences(ref, better, seed=3) == d  # seeded
+    with pytest.raises(ValueError, match="same episodes"):
+        metrics.paired_differences(ref, better[:3])
+
+
+# --- end to end ---------------------------------------------------------------------------------
+def test_end_to_end_report(tmp_path, learned_run):
+    out = tmp_path / "report"
+    summary = main(["--policies", f"pid,zero,{learned_run}", "--suite", "paper", "--workers", "1",
+                    "--trajectories", "2", "--out", str(out), "--no-progress"])
+    names = ["pd", "pid", "zero", "tiny_ppo"]  # the reference is added first
+    assert list(summary["policies"]) == names
+    on_disk = json.loads((out / "summary.json").read_text())
+    assert on_disk == json.loads(json.dumps(summary))
+    for name in names:
+        assert all(key in on_disk["policies"][name] for key in REQUIRED_SUMMARY)
+        assert on_disk["policies"][name]["episodes"] == 11
+    assert "paired_vs_reference" not in on_disk["policies"]["pd"]
+    assert on_disk["policies"]["zero"]["fuel_p50_kg"] == 0.0
+    assert on_disk["policies"]["tiny_ppo"]["env_kwargs"]["control_rate_hz"] == 5.0
+    assert on_disk["suite"]["sha256"] == load_suite("paper").sha256
+    assert "python -m eval --policies" in on_disk["command"]
+
+    with open(out / "episodes.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert tuple(rows[0]) == EPISODE_COLUMNS and len(rows) == 44
+    pd_rows = [r for r in rows if r["policy"] == "pd"]
+    assert [int(r["episode"]) for r in pd_rows] == list(range(11))
+    # The PD corrects 100 m in still air within a few metres (the paper: about 1 m).
+    assert float(pd_rows[0]["miss_distance_m"]) < 10.0
+
+    md = (out / "report.md").read_text()
+    html = (out / "report.html").read_text()
+    for fragment in ("## Summary", "| pd |", "Paired differences against pd", "dispersion.png",
+                     "miss_cdf.png", "fuel_vs_miss.png", "attitude.png", "trajectory_",
+                     on_disk["suite"]["sha256"], "python -m eval"):
+        assert fragment in md, fragment
+    assert html.count("data:image/png;base64,") >= 6
+    assert "<table>" in html and "http://" not in html and "https://" not in html
+    assert not list(tmp_path.glob(".report.partial-*"))
+
+    # suite.json replays the same episodes
+    replay = load_suite_file(out / "suite.json")
+    assert replay.sha256 == on_disk["suite"]["sha256"]
+
+
+def test_help_explains_every_option(capsys):
+    with pytest.raises(SystemExit) as caught:
+        main(["--help"])
+    assert caught.value.code == 0
+    text = capsys.readouterr().out
+    for option in ("--policies", "--suite", "--episodes", "--seed", "--workers", "--backend",
+                   "--ray-address", "--reference", "--trajectories", "--out", "--no-report",
+                   "--no-progress", "train-heldout", "preset:NAME"):
+        assert option in text, option
+
+
+def test_preset_suite_and_episode_subset(tmp_path):
+    suite = load_suite("preset:train", episodes=3, seed=7_000_000)
+    env = MarsParachuteEnv(randomization="train")
+    _, info = env.reset(seed=7_000_001)
+    assert suite.episodes[1] == validate_conditions(info["conditions"])
+    head = load_suite("train-heldout", 5)
+    assert head.episodes == load_suite("train-heldout").episodes[:5]
+    with pytest.raises(SuiteError, match="needs --episodes"):
+        load_suite("preset:stress")
+
+
+def test_suite_rejects_what_the_env_cannot_fly(tmp_path):
+    from chute_env.conditions import nominal_conditions, wind_field
+
+    try:
+        wind_field({**nominal_conditions(), "shear_m_s_per_km": 5.0}, 1000.0)
+    except ValueError:
+        path = _write(tmp_path / "shear.json", [{}, {"shear_m_s_per_km": 5.0}])
+        with pytest.raises(SuiteError, match="cannot fly") as caught:
+            load_suite_file(path)
+        assert (caught.value.index, caught.value.key) == (1, "shear_m_s_per_km")
+    else:
+        pytest.skip("the env now flies a 5 m/s/km shear: raise the stress suite's shear cap")
+    for name in SUITE_NAMES:  # every shipped episode can be flown
+        load_suite(name)
