@@ -303,8 +303,8 @@ def _rows(miss, fuel=None, success=None):
     fuel = fuel if fuel is not None else [1.0] * n
     rows = []
     for i, m in enumerate(miss):
-        row = {"episode": i, "miss_distance_m": m, "fuel_kg": fuel[i], "impulse_n_s": 2200.0 * fuel[i],
-               "lateral_speed_m_s": -0.5, "saturated_time_s": 0.0,
+        row = {"episode": i, "miss_distance_m": m, "fuel_kg": fuel[i],
+               "impulse_n_s": 2200.0 * fuel[i], "lateral_speed_m_s": -0.5, "saturated_time_s": 0.0,
                "success": m <= 100.0 if success is None else success[i],
                "numerical_failure": False, "timed_out": False}
         for body in BODY_NAMES:
