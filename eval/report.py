@@ -80,8 +80,8 @@ body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; mar
        max-width: 1100px; padding: 0 1em; color: #222; line-height: 1.45; }
 h1 { font-size: 1.6em; } h2 { margin-top: 1.8em; border-bottom: 1px solid #ddd; }
 table { border-collapse: collapse; margin: 1em 0; font-size: 0.9em; }
-th, td { border: 1px solid #ccc; padding: 0.3em 0.6em; text-align: right; }
-th { background: #f3f3f3; } td:first-child, th:first-child { text-align: left; }
+th, td { border: 1px solid #ccc; padding: 0.3em 0.6em; text-align: left; }
+th { background: #f3f3f3; } td.num { text-align: right; white-space: nowrap; }
 figure { margin: 1.5em 0; } figure img { max-width: 100%; border: 1px solid #eee; }
 figcaption { font-size: 0.9em; color: #444; }
 pre { background: #f6f6f6; padding: 0.8em; overflow-x: auto; white-space: pre-wrap; }
@@ -102,8 +102,8 @@ def render_html(title: str, blocks: list, folder: Path) -> str:
         elif isinstance(b, Table):
             out.append("<table>")
             out.append("<tr>" + "".join(f"<th>{_inline(h)}</th>" for h in b.header) + "</tr>")
-            out += ["<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in row) + "</tr>"
-                    for row in b.rows]
+            out += ["<tr>" + "".join(f"<td{_numeric(c)}>{_inline(c)}</td>" for c in row)
+                    + "</tr>" for row in b.rows]
             out.append("</table>")
         elif isinstance(b, Figure):
             data = base64.b64encode((folder / b.path).read_bytes()).decode("ascii")
@@ -114,6 +114,10 @@ def render_html(title: str, blocks: list, folder: Path) -> str:
             out.append(f"<pre><code>{e(b.text)}</code></pre>")
     out += ["</body>", "</html>", ""]
     return "\n".join(out)
+
+
+def _numeric(cell: str) -> str:
+    return ' class="num"' if cell[:1].isdigit() or cell[:1] in "-—" else ""
 
 
 def _inline(text: str) -> str:
