@@ -18,7 +18,7 @@ install: $(STAMP)
 
 # Headless Chromium for the report's browser test (Debian's package; idempotent).
 chromium:
-	command -v chromium >/dev/null || (apt-get update && apt-get install -y chromium)
+	command -v chromium >/dev/null || (apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium)
 
 test: $(STAMP) chromium
 	$(PY) -m pytest -q
