@@ -8,7 +8,7 @@ env:
   navigation_noise: {}
   num_envs: 4
 training:
-  total_timesteps: 600000
+  total_timesteps: 400000
   eval_freq: 50000
   eval_episodes: 100
   eval_seed: 1000000
@@ -18,7 +18,7 @@ training:
   torch_threads: 1
 algorithm:
   learning_rate: 3.0e-4
-  buffer_size: 600000
+  buffer_size: 400000
   batch_size: 256
   learning_starts: 10000
   gamma: 0.995
@@ -27,4 +27,4 @@ algorithm:
   gradient_steps: 4           # ... 4 gradient steps (one per 4 transitions)
   ent_coef: auto
   policy_kwargs:
-    net_arch: [256, 256]
+    net_arch: [128, 128]      # 256 x 256 costs ~4x per gradient step: too slow for 2 cores
