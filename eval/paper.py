@@ -36,6 +36,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from scipy.linalg import expm
 
 import chute_env  # noqa: F401  (registers MarsParachute-v0)
 from agents.baselines import PD, Baseline, make_baseline
@@ -317,6 +318,14 @@ def reproduce(rate_hz: float = DEFAULT_CONTROL_RATE_HZ) -> tuple[dict, dict]:
                 "peak_excursion_deg": e.peak_excursion_deg})
     lap("baselines")
 
+    # The linear theory's prediction of the Fig. 6 residual at the hand-over (Eq. 12 model)
+    linear_final = {}
+    for off, e in fig6.items():
+        x = np.zeros(L.N_RIGID)
+        x[L.Y] = off
+        xt = expm(t4["a_closed"] * float(e.final["t_s"])) @ x
+        linear_final[off] = {"final_offset_m": float(xt[L.Y]), "final_vy_m_s": float(xt[L.VY])}
+
     pid = pid_gains()
     textbook = t4["textbook"]
     exact = t4["exact"]
@@ -360,6 +369,7 @@ def reproduce(rate_hz: float = DEFAULT_CONTROL_RATE_HZ) -> tuple[dict, dict]:
         "baselines": baseline_rows,
         "fig7_peak_excursion_deg": fig7.peak_excursion_deg,
         "fig6_descent_s": [float(e.final["t_s"]) for e in fig6.values()],
+        "fig6_linear_prediction": [{"offset_m": off, **v} for off, v in linear_final.items()],
         "config": {
             "control_rate_hz": rate_hz,
             "physics_dt_s": {"table5_0m_5m": riser[(0.0, 5.0)].physics_dt_s,
@@ -754,6 +764,12 @@ def write_report(out: Path, r: dict, figures: list[str], runtime_s: float, argv:
         f"PID: {wl['pid']:.2f} m/s; wind feed-forward PID: {wl['ff_pid']:.2f} m/s -- the limit is "
         "T_max against the parachute drag, whatever the control law.",
         "",
+        "## Differences from the paper",
+        "",
+    ]
+    lines += _differences(r)
+    lines += [
+        "",
         "## Stronger classical baselines",
         "",
         f"PID gains (closed-loop poles at Table 4's pair and at -omega): K_p = "
@@ -783,6 +799,45 @@ def write_report(out: Path, r: dict, figures: list[str], runtime_s: float, argv:
     text = "\n".join(lines)
     (out / "report.md").write_text(text)
     return text
+
+
+def _differences(r: dict) -> list[str]:
+    """The items that do not reproduce exactly, with numbers."""
+    g0 = 9.80665
+    fig6 = {row["offset_m"]: row for row in r["fig6"]}
+    linear = {row["offset_m"]: row for row in r["fig6_linear_prediction"]}  # Eq. 12 model
+    decay = {(d["l_pc_bs_m"], d["l_bs_pl_m"]): d["rms_after_gust_deg"] for d in r["riser_decay"]}
+    peaks = {(d["l_pc_bs_m"], d["l_bs_pl_m"]): d["peak_excursion_deg"] for d in r["riser_sweep"]}
+    td = [fig6[o]["t_d_s"] - FIG6_T_D_S[o] for o in FIG6_OFFSETS_M]
+    return [
+        f"- **Fig. 6 propellant.** Impulse {fig6[100.0]['impulse_n_s']:.0f} N s (100 m) and "
+        f"{fig6[900.0]['impulse_n_s']:.0f} N s (900 m): the paper's 0.9 kg and 7.1 kg imply "
+        f"Isp = {fig6[100.0]['impulse_n_s'] / (0.9 * g0):.0f} s and "
+        f"{fig6[900.0]['impulse_n_s'] / (7.1 * g0):.0f} s; with one Isp "
+        f"({r['config']['isp_s']:g} s) the 100 m case matches and the 900 m case is "
+        f"{fig6[900.0]['fuel_kg'] - 7.1:+.2f} kg off.  No single Isp fits both (NOTES).",
+        f"- **Fig. 6 residual at 100 m.** {fig6[100.0]['final_offset_m']:.2f} m and "
+        f"{abs(fig6[100.0]['final_vy_m_s']):.2f} m/s vs the paper's 'in the order of 1 m and "
+        "0.1 m/s'.  The linear closed loop of Eq. 12 over the same descent time predicts "
+        f"{linear[100.0]['final_offset_m']:.2f} m and {abs(linear[100.0]['final_vy_m_s']):.2f} "
+        "m/s, so a "
+        "residual of this size follows from Table 4's omega and zeta; the paper's numbers are "
+        "orders of magnitude, not measurements.",
+        f"- **Fig. 6 delay times** are {min(td):+.2f} to {max(td):+.2f} s from the paper's, "
+        "systematically a little shorter (within the 0.5 s acceptance).",
+        "- **Fig. 4 damping.** The paper finds L_pc-bs = 5 m damps the backshell 'much more "
+        "efficiently' than 0 m and 10 m, which respond alike.  Here the backshell RMS after the "
+        f"gust is {decay[(0.0, 5.0)][1]:.2f} deg (0 m), {decay[(5.0, 5.0)][1]:.2f} deg (5 m), "
+        f"{decay[(10.0, 5.0)][1]:.2f} deg (10 m): 0 m and 5 m alike, 10 m worse; the 5 m peak is "
+        f"{peaks[(5.0, 5.0)][1]:.1f} deg vs 'does not go beyond 30 deg'.  Not reproduced; the "
+        "riser modes are the part of the model the paper describes least (Sec. II-C), and no "
+        "printed number constrains them.",
+        f"- **Fig. 5 peak.** The payload peak with L_bs-pl = 5 m is {peaks[(0.0, 5.0)][2]:.1f} deg "
+        "(the paper's text: 'up to 40 deg' there, but 45 deg for the same case in Fig. 3's "
+        "text); the trend with the riser length is reproduced.",
+        "- **Table 4 period.** 209.4 s printed, 210.3 s from the printed omega and zeta (ours "
+        f"{r['table4']['period_s']:.1f} s).",
+    ]
 
 
 def _jsonable(value):
