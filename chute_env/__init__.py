@@ -4,8 +4,7 @@ from gymnasium.envs.registration import register
 
 __version__ = "0.1.0"
 
-# 2000 control steps = 200 s at the default 10 Hz (a descent takes about 60-80 s).
-MAX_EPISODE_STEPS = 2000
+from chute_env.envs.mars_parachute import MAX_EPISODE_STEPS  # 200 s at 10 Hz (a descent: 60-80 s)
 
 register(
     id="MarsParachute-v0",

@@ -9,7 +9,7 @@ key                 meaning (SI units)
 offset_m            initial lateral position of the vehicle relative to the target [m]
 wind_m_s            constant horizontal wind [m/s], positive toward +y
 shear_m_s_per_km    linear wind shear: wind grows by this much per km of altitude above the
-                    hand-over altitude [m/s/km]
+                    hand-over altitude, up to SHEAR_DEPTH_M above it [m/s/km]
 gust                None or {"speed_m_s", "top_m", "bottom_m", "ramp_m"} (Sec. II-D)
 turbulence          None; {"amplitude_m_s", "omega_rad_s", "phase_rad"} for the Eq. 10
                     sinusoid; or {"intensity_m_s", "length_m", "seed"} for the stochastic
@@ -34,6 +34,8 @@ from chute_env.params import Dispersion, check_fields
 from chute_env.wind import Dryden, Gust, Sinusoid, WindField
 
 SEED_LIMIT = 2**31 - 1
+SHEAR_DEPTH_M = 6000.0  # the shear layer spans the descent; the wind is constant above it
+SHEAR_LIMIT_M_S_PER_KM = 10.0  # 60 m/s across the layer, the WindField limit
 
 
 def _range(name: str, pair: tuple[float, float], low: float, high: float) -> None:
@@ -88,7 +90,8 @@ class Randomization:
 
     def __post_init__(self) -> None:
         for name, low, high in (("offset_m", 0, 5000), ("wind_m_s", 0, 40),
-                                ("shear_m_s_per_km", 0, 30), ("gust_speed_m_s", 0, 40),
+                                ("shear_m_s_per_km", 0, SHEAR_LIMIT_M_S_PER_KM),
+                                ("gust_speed_m_s", 0, 40),
                                 ("gust_bottom_m", 0, 20000), ("gust_width_m", 0, 5000),
                                 ("gust_ramp_m", 0, 1000), ("dryden_intensity_m_s", 0, 20),
                                 ("dryden_length_m", 5, 5000), ("sine_amplitude_m_s", 0, 30),
@@ -233,7 +236,9 @@ def merge_conditions(drawn: dict, options: dict | None) -> dict:
     nominal = options.get("nominal", False)
     if not isinstance(nominal, bool):
         raise ValueError(f"conditions['nominal'] must be True or False, got {nominal!r}")
-    conditions = nominal_conditions() if nominal else dict(drawn)
+    conditions = dict(drawn)
+    if nominal:  # physical conditions nominal; the noise stream stays the drawn one
+        conditions = {**nominal_conditions(), "noise_seed": drawn["noise_seed"]}
     conditions.update({k: v for k, v in options.items() if k != "nominal"})
     return validate_conditions(conditions)
 
@@ -243,7 +248,8 @@ def validate_conditions(c: dict) -> dict:
     out = dict(c)
     out["offset_m"] = _number("offset_m", c["offset_m"], -5000.0, 5000.0)
     out["wind_m_s"] = _number("wind_m_s", c["wind_m_s"], -40.0, 40.0)
-    out["shear_m_s_per_km"] = _number("shear_m_s_per_km", c["shear_m_s_per_km"], -30.0, 30.0)
+    out["shear_m_s_per_km"] = _number("shear_m_s_per_km", c["shear_m_s_per_km"],
+                                      -SHEAR_LIMIT_M_S_PER_KM, SHEAR_LIMIT_M_S_PER_KM)
     seed = c.get("noise_seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not (
             0 <= seed <= SEED_LIMIT):
@@ -302,8 +308,8 @@ def wind_field(c: dict, handover_altitude_m: float) -> WindField:
     """The WindField of validated conditions (shear referenced to the hand-over altitude)."""
     profile = None
     if c["shear_m_s_per_km"] != 0.0:
-        rate = c["shear_m_s_per_km"] / 1000.0
-        profile = ((handover_altitude_m, 0.0), (20000.0, rate * (20000.0 - handover_altitude_m)))
+        profile = ((handover_altitude_m, 0.0), (handover_altitude_m + SHEAR_DEPTH_M,
+                                                c["shear_m_s_per_km"] * SHEAR_DEPTH_M / 1000.0))
     turbulence = None
     t = c["turbulence"]
     if t is not None:

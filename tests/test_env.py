@@ -40,6 +40,11 @@ SINE = {"offset_m": 600.0, "wind_m_s": -8.0,
         "turbulence": {"amplitude_m_s": 3.0, "omega_rad_s": 2.0, "phase_rad": 0.4}}
 
 
+def physical(conditions: dict) -> dict:
+    """The physical conditions (nominal: True keeps the drawn navigation-noise stream)."""
+    return {k: v for k, v in conditions.items() if k != "noise_seed"}
+
+
 def _stress_randomization():
     """The "stress" preset, or, while the env still crashes on its strong shears, the preset with
     the shear capped at 3 m/s/km.
@@ -322,12 +327,13 @@ def _force_point_altitude(env, info):
 def test_option_nominal():
     env = MarsParachuteEnv(randomization="stress")
     _, info = env.reset(seed=4, options={"nominal": True})
-    assert info["conditions"] == nominal_conditions()
+    # every physical condition nominal; the navigation-noise stream stays the drawn one
+    assert physical(info["conditions"]) == physical(nominal_conditions())
     _, drawn = env.reset(seed=4)
     assert drawn["conditions"] != nominal_conditions()
     # nominal=True with an explicit key: that key set, everything else nominal
     _, info = env.reset(seed=4, options=_nominal(wind_m_s=3.0))
-    assert info["conditions"] == {**nominal_conditions(), "wind_m_s": 3.0}
+    assert physical(info["conditions"]) == physical({**nominal_conditions(), "wind_m_s": 3.0})
     # without nominal, the other conditions stay as drawn
     _, info = env.reset(seed=4, options={"wind_m_s": 3.0})
     assert info["conditions"] == {**drawn["conditions"], "wind_m_s": 3.0}
@@ -512,7 +518,7 @@ def test_bad_options_raise_value_error_naming_the_key(options, key):
         env.reset(options=options)
     # the env is still usable after a rejected reset
     _, info = env.reset(seed=0, options={"nominal": True})
-    assert info["conditions"] == nominal_conditions()
+    assert physical(info["conditions"]) == physical(nominal_conditions())
     assert not env.step(ZERO)[2]
 
 
@@ -601,7 +607,7 @@ def test_physics_dt_at_the_stability_margin_is_accepted():
 def test_nominal_zero_action_episode():
     env = gym.make(ENV_ID)
     obs, info, steps = run_episode(env, constant(0.0), seed=0, options={"nominal": True})
-    assert info["conditions"] == nominal_conditions()
+    assert physical(info["conditions"]) == physical(nominal_conditions())
     terminated, truncated = steps[-1][2], steps[-1][3]
     assert terminated and not truncated
     assert not any(s[2] or s[3] for s in steps[:-1])
@@ -618,7 +624,7 @@ def test_nominal_zero_action_episode():
     assert f["impulse_n_s"] == 0.0 and f["fuel_kg"] == 0.0 and f["saturated_time_s"] == 0.0
     assert f["max_attitude_excursion_deg"].shape == (3,)
     np.testing.assert_allclose(f["max_attitude_excursion_deg"], 0.0, atol=1e-6)
-    assert f["conditions"] == nominal_conditions()
+    assert physical(f["conditions"]) == physical(nominal_conditions())
     for s in steps[:-1]:  # the final metrics only at the end
         assert "miss_distance_m" not in s[4]
     assert f["reward_terms"]["success"] == 1.0

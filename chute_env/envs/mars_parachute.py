@@ -35,6 +35,8 @@ from chute_env.physics import kernel
 from chute_env.physics import layout as L
 from chute_env.simulator import STABILITY_MARGIN, Simulator, default_step_s, initial_state
 
+MAX_EPISODE_STEPS = 2000  # the registered time limit: 200 s at the default 10 Hz
+
 BODY_NAMES = ("parachute", "backshell", "payload")
 STATE_KEYS = ("y_m", "z_m", "theta_rad", "vy_m_s", "vz_m_s", "omega_rad_s")
 WIND_TABLE_MARGIN_M = 500.0
@@ -101,9 +103,12 @@ class MarsParachuteEnv(gym.Env):
     Termination: the payload reaches the hand-over altitude (1000 m); the final metrics are
     interpolated to that altitude.  Truncation: the time limit (`max_episode_steps=2000`, 200 s at
     the default rate) or a numerical failure (`info["numerical_failure"]`; the last finite state is
-    returned, never NaN).  The final `info` holds `miss_distance_m`, `lateral_speed_m_s`,
-    `impulse_n_s`, `fuel_kg`, `max_attitude_excursion_deg` (per body), `saturated_time_s`,
-    `is_success` and `conditions`.
+    returned, never NaN, and the step's reward is 0).  With another `max_episode_steps` given to
+    `gym.make`, `env.unwrapped.episode_metrics()` returns the final metrics at truncation.  The
+    final `info` holds `miss_distance_m`, `lateral_speed_m_s`, `impulse_n_s`, `fuel_kg`,
+    `max_attitude_excursion_deg` (per body), `payload_excursion_deg`, `saturated_time_s`,
+    `is_success`, `numerical_failure`, `riser_compression_m` (largest shortening of each riser
+    below its nominal length; > 0 means the bilateral spring was compressed) and `conditions`.
 
     ## Arguments
     `gym.make("MarsParachute-v0", randomization="train", control_rate_hz=10.0, physics_dt_s=None,
@@ -141,13 +146,17 @@ class MarsParachuteEnv(gym.Env):
         if physics_dt_s is None:
             dt, substeps = default_step_s(self.vehicle, self.control_period_s)
         else:
-            substeps = round(self.control_period_s / physics_dt_s) if physics_dt_s > 0 else 0
-            if substeps < 1 or abs(substeps * physics_dt_s - self.control_period_s) > 1e-9:
+            _positive("physics_dt_s", physics_dt_s, 1e-6, self.control_period_s)
+            substeps = round(self.control_period_s / physics_dt_s)
+            if abs(substeps * physics_dt_s - self.control_period_s) > 1e-9:
                 raise ValueError(f"physics_dt_s must divide the control period "
                                  f"{self.control_period_s} s into an integer number of steps, "
                                  f"got {physics_dt_s!r}")
             dt = physics_dt_s
-        self.sim = Simulator(self.vehicle, dt_s=dt)
+        try:
+            self.sim = Simulator(self.vehicle, dt_s=dt)
+        except ValueError as error:
+            raise ValueError(f"physics_dt_s: {error}") from None
         self.physics_substeps = substeps
         self.canopy_altitude_m = float(canopy_altitude_m)
         self.descent_speed_m_s = float(descent_speed_m_s)
@@ -165,7 +174,6 @@ class MarsParachuteEnv(gym.Env):
         self._inv_scale = 1.0 / OBS_SCALE
         self._obs_offset = observation_offset(self.handover_altitude_m)
         self._noise_sigma = self.navigation_noise.sigma() if self.navigation_noise.enabled else None
-        self._state_view = None
         self.conditions: dict = {}
 
     # --- episode ----------------------------------------------------------------------------
@@ -184,7 +192,6 @@ class MarsParachuteEnv(gym.Env):
                      self.canopy_altitude_m + WIND_TABLE_MARGIN_M)
         sim.reset(initial_state(self.vehicle, self.canopy_altitude_m, self.descent_speed_m_s,
                                 c["offset_m"]))
-        self._state_view = sim.state.reshape(L.N_BODIES, L.BODY)
         self._noise_rng = np.random.default_rng(c["noise_seed"])
         self._max_thrust_n = sim.vehicle.thrusters.max_thrust_n
         self._exhaust_speed = sim.vehicle.thrusters.isp_s * STANDARD_GRAVITY_M_S2
@@ -193,7 +200,8 @@ class MarsParachuteEnv(gym.Env):
         self._max_excursion = [0.0] * L.N_BODIES
         self._error_m = abs(c["offset_m"])
         self._thrust_n = 0.0
-        self._failed = False
+        self._steps = 0
+        self._last = (self._error_m, 0.0, False, False)
         info = self._step_info(0.0)
         info["conditions"] = c
         if self.render_mode == "human":
@@ -221,8 +229,14 @@ class MarsParachuteEnv(gym.Env):
         self._max_excursion = [max(e, abs(d)) for e, d in zip(exc, deviation)]
 
         y, z, vy = s[PAYLOAD + L.Y], s[PAYLOAD + L.Z], s[PAYLOAD + L.VY]
-        terminated = z <= self.handover_altitude_m
-        truncated = status != kernel.OK
+        self._steps += 1
+        failed = status != kernel.OK
+        terminated = z <= self.handover_altitude_m and not failed
+        truncated = failed
+        # The registered time limit truncates outside the env (TimeLimit); the final metrics
+        # come with that step.  A gym.make(max_episode_steps=...) override is not visible here:
+        # episode_metrics() gives them at any step.
+        at_time_limit = self._steps == MAX_EPISODE_STEPS
         if terminated:
             y, vy = (float(v) for v in crossing(before, s, self.handover_altitude_m))
         error = abs(y)
@@ -231,11 +245,13 @@ class MarsParachuteEnv(gym.Env):
                              self._exhaust_speed,
                              (deviation[0] ** 2 + deviation[1] ** 2 + deviation[2] ** 2) * dt,
                              terminated, vy, success)
+        if failed:  # the state after a divergence says nothing: no reward for it
+            terms = dict.fromkeys(terms, 0.0)
         self._error_m = error
         info = self._step_info(thrust)
-        if terminated or truncated:
-            info.update(self._final_metrics(error, vy, success))
-            info["numerical_failure"] = truncated
+        self._last = (error, vy, success, failed)
+        if terminated or truncated or at_time_limit:
+            info.update(self.episode_metrics())
         info["reward_terms"] = terms
         if self.render_mode == "human":
             self.render()
@@ -258,18 +274,21 @@ class MarsParachuteEnv(gym.Env):
 
     def _step_info(self, thrust_n: float) -> dict[str, Any]:
         self._wind = self._wind_m_s()
-        return {"state": dict(zip(STATE_KEYS, self._state_view.T.copy())),
+        bodies = self.sim.state.reshape(L.N_BODIES, L.BODY)
+        return {"state": dict(zip(STATE_KEYS, bodies.T.copy())),
                 "t_s": self.sim.t_s, "thrust_n": thrust_n, "wind_m_s": self._wind}
 
-    def _final_metrics(self, miss_m: float, lateral_speed_m_s: float,
-                       success: bool) -> dict[str, Any]:
+    def episode_metrics(self) -> dict[str, Any]:
+        """The final-step metrics of the episode so far (what the last step's info holds when
+        the episode ends)."""
+        miss_m, lateral_speed_m_s, success, failed = self._last
         return {"miss_distance_m": float(miss_m), "lateral_speed_m_s": float(lateral_speed_m_s),
                 "impulse_n_s": self._impulse, "fuel_kg": self._impulse / self._exhaust_speed,
                 "max_attitude_excursion_deg": np.degrees(self._max_excursion),
                 "payload_excursion_deg": math.degrees(self._max_excursion[2]),
                 "saturated_time_s": self._saturated_s, "is_success": success,
                 "riser_compression_m": self.sim.compression_m.clip(0.0).copy(),
-                "conditions": self.conditions}
+                "numerical_failure": failed, "conditions": self.conditions}
 
     # --- rendering --------------------------------------------------------------------------
     def render(self):
@@ -295,11 +314,16 @@ class MarsParachuteEnv(gym.Env):
 
 
 def _action_value(action) -> float:
-    """The scalar action, clipped to [-1, 1]; NaN or inf raises ValueError."""
+    """The scalar action, clipped to [-1, 1]; NaN, inf or a wrong size raises ValueError."""
     try:
-        a = float(action[0])
-    except (TypeError, IndexError):
-        a = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
+        (a,) = action
+        a = float(a)
+    except (TypeError, ValueError):
+        values = np.asarray(action, dtype=np.float64).reshape(-1)
+        if values.size != 1:
+            raise ValueError(f"action must hold exactly one value (shape (1,)), got "
+                             f"{action!r}") from None
+        a = float(values[0])
     if not math.isfinite(a):
         raise ValueError(f"action must be finite (a value in [-1, 1], clipped), got {action!r}")
     return 1.0 if a > 1.0 else -1.0 if a < -1.0 else a

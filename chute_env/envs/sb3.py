@@ -29,7 +29,12 @@ class NativeVecEnv(VecEnv):
         self._actions: np.ndarray | None = None
 
     def reset(self) -> np.ndarray:
-        obs, infos = self.vector.reset(seed=self._seed)
+        options = [dict(o) for o in self._options if o]
+        if options and any(o != options[0] for o in options):
+            raise ValueError("NativeVecEnv applies one set of reset options to every sub-env; "
+                             "set_options() was given different ones")
+        obs, infos = self.vector.reset(seed=self._seed, options=options[0] if options else None)
+        self._reset_options()
         self._seed = None  # later resets continue each sub-env's stream
         self.reset_infos = [{"conditions": c} for c in infos["conditions"]]
         return obs

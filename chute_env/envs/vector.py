@@ -106,13 +106,14 @@ class MarsParachuteVectorEnv(VectorEnv):
     # --- episode ----------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
         seeds = _seeds(seed, self.num_envs)
+        obs = np.zeros((self.num_envs, *self.single_observation_space.shape), dtype=np.float32)
         for i, env in enumerate(self.envs):
-            env.reset(seed=seeds[i], options=options)
+            obs[i] = env.reset(seed=seeds[i], options=options)[0]
             self._load(i)
         self._update_wind()
         infos = {"conditions": np.array(self.conditions, dtype=object),
                  "_conditions": np.ones(self.num_envs, dtype=bool)}
-        return self._observations(), infos
+        return obs, infos
 
     def _load(self, i: int) -> None:
         """Copy sub-env i's freshly reset episode into row i of the batch."""
@@ -148,10 +149,12 @@ class MarsParachuteVectorEnv(VectorEnv):
         self.impulse_n_s += np.abs(thrust) * dt
         self.saturated_s += (np.abs(a) >= 1.0) * dt
         deviation = self.states[:, _THETAS] + math.pi / 2
+        attitude = deviation[:, 0] ** 2 + deviation[:, 1] ** 2 + deviation[:, 2] ** 2
         np.maximum(self.max_excursion, np.abs(deviation), out=self.max_excursion)
 
         terminated = self.states[:, PAYLOAD + L.Z] <= self._handover
         failed = self.status != kernel.OK
+        terminated &= ~failed
         truncated = failed | (self.steps >= self.max_episode_steps) & ~terminated
         y_cross, vy_cross = crossing(before, self.states, self._handover)
         y = np.where(terminated, y_cross, self.states[:, PAYLOAD + L.Y])
@@ -159,8 +162,10 @@ class MarsParachuteVectorEnv(VectorEnv):
         error = np.abs(y)
         success = terminated & (error <= self._radius)
         terms = reward_terms(self._weights, self.error_m, error, np.abs(thrust) * dt,
-                             self.exhaust_speed, np.einsum("ij,ij->i", deviation, deviation) * dt,
+                             self.exhaust_speed, attitude * dt,
                              terminated, vy, success)
+        if failed.any():  # the state after a divergence says nothing: no reward for it
+            terms = {key: np.where(failed, 0.0, value) for key, value in terms.items()}
         rewards = sum(terms.values())
         self.error_m = error
         self._update_wind()
@@ -174,11 +179,14 @@ class MarsParachuteVectorEnv(VectorEnv):
             infos["final_obs"], infos["_final_obs"] = obs.copy(), done
             infos["final_info"] = self._final_info(error, vy, success, failed, done)
             infos["_final_info"] = done
+            # the new episodes' first observations come from the sub-envs' own resets, as in
+            # the single env (one navigation-noise draw each)
             for i in np.flatnonzero(done):
-                self.envs[i].reset()
+                obs[i] = self.envs[i].reset()[0]
                 self._load(int(i))
             self._update_wind()
-            obs = self._observations()
+            infos["conditions"] = np.array(self.conditions, dtype=object)
+            infos["_conditions"] = done
         return obs, rewards, terminated, truncated, infos
 
     # --- helpers ----------------------------------------------------------------------------

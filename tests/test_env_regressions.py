@@ -1,0 +1,106 @@
+"""Regression tests for the env bugs found by the env test suite's first pass."""
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import chute_env  # noqa: F401
+from chute_env.envs.mars_parachute import MarsParachuteEnv
+from chute_env.envs.sb3 import NativeVecEnv
+
+NOISE = {"position_m": 5.0, "velocity_m_s": 0.5, "attitude_rad": 0.01, "rate_rad_s": 0.01}
+
+def test_shear_in_documented_range_resets():
+    env = gym.make("MarsParachute-v0")
+    env.reset(seed=0, options={"shear_m_s_per_km": 10.0})  # the documented limit
+    with pytest.raises(ValueError, match="shear_m_s_per_km"):
+        env.reset(seed=0, options={"shear_m_s_per_km": 10.5})
+
+def test_stress_preset_resets():
+    env = gym.make("MarsParachute-v0", randomization="stress")
+    for s in range(20):
+        env.reset(seed=s)
+
+def test_pickle_clone_info_state_follows_the_simulation():
+    env = gym.make("MarsParachute-v0")
+    env.reset(seed=0)
+    env.step(np.zeros(1, np.float32))
+    clone = pickle.loads(pickle.dumps(env))
+    a = env.step(np.zeros(1, np.float32))[4]["state"]["z_m"]
+    b = clone.step(np.zeros(1, np.float32))[4]["state"]["z_m"]
+    np.testing.assert_array_equal(a, b)
+
+def test_vector_noisy_obs_match_single():
+    venv = gym.make_vec("MarsParachute-v0", num_envs=2, navigation_noise=NOISE)
+    obs, _ = venv.reset(seed=0)
+    o1, _ = gym.make("MarsParachute-v0", navigation_noise=NOISE).reset(seed=1)
+    np.testing.assert_array_equal(obs[1], o1)
+
+def test_vector_reward_bit_identical():
+    venv = gym.make_vec("MarsParachute-v0", num_envs=4, randomization="train")
+    singles = [gym.make("MarsParachute-v0", randomization="train") for _ in range(4)]
+    venv.reset(seed=100)
+    for i, e in enumerate(singles):
+        e.reset(seed=100 + i)
+    acts = np.random.default_rng(0).uniform(-1, 1, (300, 4, 1)).astype(np.float32)
+    bad = 0
+    for a in acts:
+        r = venv.step(a)[1]
+        for i, e in enumerate(singles):
+            bad += e.step(a[i])[1] != r[i]
+    assert bad == 0
+
+def test_time_limit_override_metrics_from_episode_metrics():
+    env = gym.make("MarsParachute-v0", max_episode_steps=5)
+    env.reset(seed=0)
+    for _ in range(5):
+        *_, truncated, info = env.step(np.zeros(1, np.float32))
+    assert truncated and "miss_distance_m" not in info
+    metrics = env.unwrapped.episode_metrics()
+    assert metrics["miss_distance_m"] == pytest.approx(abs(info["state"]["y_m"][2]), rel=1e-9)
+    assert metrics["is_success"] is False and metrics["numerical_failure"] is False
+
+def test_dt_message_names_physics_dt_s():
+    with pytest.raises(ValueError, match="physics_dt_s"):
+        MarsParachuteEnv(physics_dt_s=0.02)
+
+def test_string_physics_dt_is_value_error():
+    with pytest.raises(ValueError):
+        MarsParachuteEnv(physics_dt_s="0.01")
+
+def test_failure_reward_is_bounded():
+    env = MarsParachuteEnv(descent_speed_m_s=1000.0)
+    env.reset(seed=0, options={"nominal": True})
+    while True:
+        _, r, te, tr, info = env.step(np.zeros(1))
+        if te or tr:
+            break
+    assert tr and not te and info["numerical_failure"]
+    assert r == 0.0 and all(v == 0.0 for v in info["reward_terms"].values())
+
+def test_vector_autoreset_reports_new_conditions():
+    venv = gym.make_vec("MarsParachute-v0", num_envs=1, max_episode_steps=2)
+    venv.reset(seed=0)
+    venv.step(np.zeros((1, 1)))
+    *_, infos = venv.step(np.zeros((1, 1)))
+    assert infos["_conditions"][0] and "offset_m" in infos["conditions"][0]
+
+def test_nominal_noise_depends_on_seed():
+    env = MarsParachuteEnv(navigation_noise=NOISE)
+    a, _ = env.reset(seed=1, options={"nominal": True})
+    b, _ = env.reset(seed=2, options={"nominal": True})
+    assert not np.array_equal(a, b)
+
+def test_wrong_size_action_rejected():
+    env = MarsParachuteEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError):
+        env.step(np.array([0.5, -3.0], np.float32))
+
+def test_native_vec_env_honours_reset_options():
+    venv = NativeVecEnv(2, seed=0)
+    venv.set_options({"nominal": True, "offset_m": 300.0})
+    obs = venv.reset()
+    assert np.allclose(obs[:, 0], 0.3)
