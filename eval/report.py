@@ -69,7 +69,7 @@ def render_markdown(title: str, blocks: list) -> str:
                     for row in b.rows]
             out.append("")
         elif isinstance(b, Figure):
-            out += [f"![{b.caption.split('.')[0]}]({b.path})", "", f"*{b.caption}*", ""]
+            out += [f"![{_alt(b.caption)}]({b.path})", "", f"*{b.caption}*", ""]
         elif isinstance(b, Code):
             out += ["```", b.text, "```", ""]
     return "\n".join(out)
@@ -108,12 +108,16 @@ def render_html(title: str, blocks: list, folder: Path) -> str:
         elif isinstance(b, Figure):
             data = base64.b64encode((folder / b.path).read_bytes()).decode("ascii")
             out.append(f'<figure><img src="data:image/png;base64,{data}" '
-                       f'alt="{e(b.caption.split(".")[0])}"><figcaption>{_inline(b.caption)}'
+                       f'alt="{e(_alt(b.caption))}"><figcaption>{_inline(b.caption)}'
                        "</figcaption></figure>")
         elif isinstance(b, Code):
             out.append(f"<pre><code>{e(b.text)}</code></pre>")
     out += ["</body>", "</html>", ""]
     return "\n".join(out)
+
+
+def _alt(caption: str) -> str:
+    return caption.split(". ")[0].split(" (")[0]
 
 
 def _numeric(cell: str) -> str:
@@ -248,7 +252,7 @@ def trajectory_figure(path: Path, title: str, traces: dict[str, dict]) -> None:
     axes[0].set_xlabel("payload lateral offset y [m]")
     axes[0].set_ylabel("payload altitude [m]")
     axes[1].set_xlabel("t [s]")
-    axes[1].set_ylabel("commanded lateral thrust [N]")
+    axes[1].set_ylabel("lateral thrust [N]")
     axes[2].set_xlabel("t [s]")
     axes[2].set_ylabel("payload attitude from vertical [deg]")
     for ax in axes:
@@ -270,12 +274,18 @@ def select_trajectories(names: list[str], by_name: dict, reference: str,
     for k in range(representative):
         q = (k + 0.5) / representative
         i = ref[int(order[min(int(q * len(order)), len(order) - 1)])]["episode"]
-        chosen.setdefault(i, []).append(f"{reference} miss at its {100 * q:.0f}th percentile")
+        chosen.setdefault(i, []).append(f"{reference} miss at its {_ordinal(round(100 * q))} "
+                                        "percentile")
     for name in names:
         rows = by_name[name]
         worst = rows[int(np.argmax(column(rows, "miss_distance_m")))]["episode"]
         chosen.setdefault(worst, []).append(f"worst episode of {name}")
     return [(i, "; ".join(why)) for i, why in chosen.items()]
+
+
+def _ordinal(n: int) -> str:
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
 
 
 # --- the report ---------------------------------------------------------------------------------

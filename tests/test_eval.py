@@ -382,6 +382,7 @@ def test_end_to_end_report(tmp_path, learned_run):
                      "miss_cdf.png", "fuel_vs_miss.png", "attitude.png", "trajectory_",
                      on_disk["suite"]["sha256"], "python -m eval"):
         assert fragment in md, fragment
+    assert "**Warning**" not in md  # the re-flown trajectories match the table
     assert html.count("data:image/png;base64,") >= 6
     assert "<table>" in html and "http://" not in html and "https://" not in html
     assert not list(tmp_path.glob(".report.partial-*"))
