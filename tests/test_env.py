@@ -3,7 +3,6 @@ bad inputs, episode semantics and metrics, numerical-failure handling, and a lon
 
 from __future__ import annotations
 
-import dataclasses
 import gc
 import math
 import pickle
@@ -45,24 +44,7 @@ def physical(conditions: dict) -> dict:
     return {k: v for k, v in conditions.items() if k != "noise_seed"}
 
 
-def _stress_randomization():
-    """The "stress" preset, or, while the env still crashes on its strong shears, the preset with
-    the shear capped at 3 m/s/km.
-
-    KNOWN BUG (reported): a shear above 60/19 = 3.16 m/s/km makes ``reset`` raise (the shear
-    profile is extended to 20 km and the WindField rejects > 60 m/s there), and the stress preset
-    draws shears up to 6 m/s/km, so ~1 in 4 stress resets raises.  This helper uses the real preset
-    as soon as the bug is fixed."""
-    stress = PRESETS["stress"]
-    try:
-        MarsParachuteEnv(randomization="nominal").reset(
-            options={"shear_m_s_per_km": stress.shear_m_s_per_km[1]})
-    except ValueError:
-        return dataclasses.replace(stress, shear_m_s_per_km=(0.0, 3.0))
-    return stress
-
-
-STRESS = _stress_randomization()
+STRESS = PRESETS["stress"]
 
 
 # --- helpers --------------------------------------------------------------------------------

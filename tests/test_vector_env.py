@@ -3,7 +3,6 @@ the single env, and the Stable-Baselines3 adapters (DummyVecEnv fallback, Native
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import gymnasium as gym
@@ -26,19 +25,7 @@ FINAL_KEYS = ("miss_distance_m", "lateral_speed_m_s", "impulse_n_s", "fuel_kg",
 SHORT = {"canopy_altitude_m": 5000.0, "handover_altitude_m": 4000.0}
 
 
-def _stress_randomization():
-    """The "stress" preset, with its shear capped while the env raises on strong shears
-    (KNOWN BUG, reported: see tests/test_env.py::_stress_randomization)."""
-    stress = PRESETS["stress"]
-    try:
-        MarsParachuteEnv(randomization="nominal").reset(
-            options={"shear_m_s_per_km": stress.shear_m_s_per_km[1]})
-    except ValueError:
-        return dataclasses.replace(stress, shear_m_s_per_km=(0.0, 3.0))
-    return stress
-
-
-STRESS = _stress_randomization()
+STRESS = PRESETS["stress"]
 
 
 def same(a, b) -> bool:
