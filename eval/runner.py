@@ -148,29 +148,37 @@ def resolve_policies(tokens: Iterable[str]) -> list[PolicySpec]:
 
 
 # --- flying a chunk ------------------------------------------------------------------------------
-_CACHE: dict = {}  # per process: PolicySpec -> (policy, vector env)
+_CACHE: dict = {}  # per process: spec key -> (policy, vector env, its last observation)
+
+
+def _key(spec: PolicySpec) -> tuple:
+    return spec.name, spec.kind, spec.target, repr(sorted(spec.env_kwargs.items()))
 
 
 def _policy_and_env(spec: PolicySpec):
-    key = (spec.name, spec.kind, spec.target, repr(sorted(spec.env_kwargs.items())))
+    """The process's policy and vector env for ``spec`` (built once) and its last observation."""
+    key = _key(spec)
     if key not in _CACHE:
         from chute_env.envs.vector import MarsParachuteVectorEnv
 
         env = MarsParachuteVectorEnv(num_envs=BATCH_WIDTH, randomization="nominal",
                                      **spec.env_kwargs)
-        env.reset(seed=0)
-        _CACHE[key] = (spec.build(), env)
+        obs, _ = env.reset(seed=0)
+        _CACHE[key] = (spec.build(), env, obs)
     return _CACHE[key]
 
 
-def _load_slot(env, slot: int, conditions: dict) -> None:
-    """Start ``conditions`` in one slot of the vector env.
+def _load_slot(env, slot: int, conditions: dict) -> np.ndarray:
+    """Start ``conditions`` in one slot of the vector env; returns its first observation.
 
     The native vector env resets all its sub-envs with the same options; this reloads one slot
-    with its own (``reset`` of that sub-env, then the env's copy into row ``slot``).  The test
-    ``test_runner_matches_single_env`` checks the result against the public single env."""
-    env.envs[slot].reset(options=conditions)
+    with its own, as the vector env's autoreset does (``reset`` of that sub-env, which draws the
+    first observation's navigation noise, then the copy into row ``slot``; the caller refreshes
+    the wind column).  ``test_runner_matches_single_env_and_hand_computed_metrics`` checks the
+    result against the public single env."""
+    obs, _ = env.envs[slot].reset(options=conditions)
     env._load(slot)
+    return obs
 
 
 def run_chunk(spec: PolicySpec, chunk: list[tuple[int, dict]],
@@ -178,7 +186,8 @@ def run_chunk(spec: PolicySpec, chunk: list[tuple[int, dict]],
     """Fly the chunk's ``(index, conditions)`` episodes; one metrics dict per episode, in index
     order.  With ``record``, each dict also holds the trajectory (``"trajectory"``: arrays per
     control step)."""
-    policy, env = _policy_and_env(spec)
+    policy, env, obs = _policy_and_env(spec)
+    obs = obs.copy()
     width = env.num_envs
     queue = list(chunk)[::-1]
     slot_episode = [-1] * width
@@ -190,9 +199,8 @@ def run_chunk(spec: PolicySpec, chunk: list[tuple[int, dict]],
     for slot in range(width):
         if queue:
             slot_episode[slot], slot_conditions[slot] = queue.pop()
-            _load_slot(env, slot, slot_conditions[slot])
+            obs[slot] = _load_slot(env, slot, slot_conditions[slot])
     env._update_wind()
-    obs = env._observations()
     dt, handover = env.envs[0].control_period_s, env.envs[0].handover_altitude_m
     if record:
         traces = [[_trace_row(env, s, 0.0)] if slot_episode[s] >= 0 else None
@@ -227,13 +235,13 @@ def run_chunk(spec: PolicySpec, chunk: list[tuple[int, dict]],
             slot_episode[slot], slot_conditions[slot], traces[slot] = -1, None, None
             if queue:
                 slot_episode[slot], slot_conditions[slot] = queue.pop()
-                _load_slot(env, slot, slot_conditions[slot])
+                obs[slot] = _load_slot(env, slot, slot_conditions[slot])
                 reload = True
                 if record:
                     traces[slot] = [_trace_row(env, slot, 0.0)]
         if reload:
-            env._update_wind()
-            obs = env._observations()
+            env._update_wind()  # the new episodes' wind at the canopy (no random draw)
+    _CACHE[_key(spec)] = (policy, env, obs)
     results.sort(key=lambda r: r["episode"])
     return results
 

@@ -22,7 +22,6 @@ suite                     episodes
                           8 m/s (measured Mars descent winds, NOTES)
 ``train-heldout``         the ``train`` preset on seeds never used in training
 ``stress``                the ``stress`` preset: strong winds, shear, gusts, wide dispersions
-                          (shear capped at 3 m/s/km: the env's wind profile cannot fly more)
 ``ood``                   out of distribution: even episodes winds of 15-22 m/s, odd
                           episodes offsets of 900-1500 m (each beyond the ``train`` ranges)
 ========================= ===================================================================
@@ -126,15 +125,11 @@ DRAWN_SUITES: dict[str, DrawnSuite] = {
         "train preset on seeds never used in training (training: 0..num_envs-1; "
         "training-time evaluation: 1,000,000 + i)",
         (("train", PRESETS["train"]),), base_seed=2_000_000, count=1000),
-    # The env builds the shear as a wind profile up to 20 km whose speed must stay within
-    # +-60 m/s, i.e. |shear| <= 3.16 m/s/km; the stress preset draws up to 6 and about a quarter
-    # of its resets fail.  Until the env lifts that limit the suite caps the shear at 3 m/s/km
-    # (raise it, with the version, once the env flies the whole preset).
+    # version 2: the full stress preset (version 1 capped the shear at 3 m/s/km, the limit of the
+    # env's wind profile before the env fix of its shear layer)
     "stress": DrawnSuite(
-        "stress preset (shear capped at 3 m/s/km, the env's current limit): strong winds, "
-        "shear, gusts, turbulence and wide dispersions",
-        (("stress", _capped("stress", shear_m_s_per_km=(0.0, 3.0))),),
-        base_seed=4_000_000, count=500),
+        "stress preset: strong winds, shear, gusts, turbulence and wide dispersions",
+        (("stress", PRESETS["stress"]),), base_seed=4_000_000, count=500, version=2),
     "ood": DrawnSuite(
         "out of distribution: even episodes winds 15-22 m/s, odd episodes offsets 900-1500 m "
         "(train preset otherwise)",

@@ -179,8 +179,9 @@ def test_paired_conditions_identical_across_policies(monkeypatch, heldout, learn
     original = runner._load_slot
 
     def spy(env, slot, conditions):
-        original(env, slot, conditions)
+        obs = original(env, slot, conditions)
         seen.setdefault(current[0], []).append(env.envs[slot].conditions)
+        return obs
 
     monkeypatch.setattr(runner, "_load_slot", spy)
     specs = runner.resolve_policies(["pd", "zero", str(learned_run)])
@@ -196,13 +197,15 @@ def test_paired_conditions_identical_across_policies(monkeypatch, heldout, learn
 def test_result_depends_only_on_policy_and_conditions(heldout, learned_run):
     """The same episode in different slots, chunks and batch-mates gives the same result."""
     episode = heldout.episodes[5]
-    for token in ("pd", "pid", str(learned_run)):
-        spec = runner.resolve_policy(token)
+    noisy = runner.PolicySpec("pd_noisy", "baseline", "pd",
+                              {"navigation_noise": {"position_m": 5.0, "velocity_m_s": 0.3}})
+    for token in ("pd", "pid", str(learned_run), noisy):
+        spec = token if isinstance(token, runner.PolicySpec) else runner.resolve_policy(token)
         alone = runner.run_chunk(spec, [(0, episode)])[0]
         crowd = [(k, heldout.episodes[k]) for k in range(10)] + [(99, episode)]
         mixed = {r["episode"]: r for r in runner.run_chunk(spec, crowd)}
-        assert mixed[99] | {"episode": 0} == alone, token
-        assert mixed[5] | {"episode": 0} == alone, token
+        assert mixed[99] | {"episode": 0} == alone, spec.name
+        assert mixed[5] | {"episode": 0} == alone, spec.name
 
 
 def test_runner_matches_single_env_and_hand_computed_metrics(heldout):
@@ -248,7 +251,18 @@ def test_runner_matches_single_env_and_hand_computed_metrics(heldout):
                 math.degrees(math.sqrt(sq[b] / steps)), rel=1e-12)
 
 
-def test_stateful_pid_matches_single_env(heldout):
+def test_stateful_pid_and_noisy_pd_match_single_env(heldout):
+    noise = {"position_m": 5.0, "velocity_m_s": 0.3}
+    env, pd = MarsParachuteEnv(navigation_noise=noise), PD()
+    obs, _ = env.reset(options=heldout.episodes[4])
+    while True:
+        obs, _, terminated, truncated, info = env.step(pd.predict(obs)[0])
+        if terminated or truncated:
+            break
+    spec = runner.PolicySpec("pd_noisy", "baseline", "pd", {"navigation_noise": noise})
+    got = runner.run_chunk(spec, [(k, heldout.episodes[k]) for k in range(8)])[4]
+    assert got["miss_distance_m"] == info["miss_distance_m"]
+
     env, pid = MarsParachuteEnv(), PID()
     obs, _ = env.reset(options=heldout.episodes[2])
     state, start = None, np.array([True])
@@ -415,16 +429,12 @@ def test_preset_suite_and_episode_subset(tmp_path):
 
 
 def test_suite_rejects_what_the_env_cannot_fly(tmp_path):
-    from chute_env.conditions import nominal_conditions, wind_field
+    from chute_env.conditions import wind_field
 
-    try:
-        wind_field({**nominal_conditions(), "shear_m_s_per_km": 5.0}, 1000.0)
-    except ValueError:
-        path = _write(tmp_path / "shear.json", [{}, {"shear_m_s_per_km": 5.0}])
-        with pytest.raises(SuiteError, match="cannot fly") as caught:
-            load_suite_file(path)
-        assert (caught.value.index, caught.value.key) == (1, "shear_m_s_per_km")
-    else:
-        pytest.skip("the env now flies a 5 m/s/km shear: raise the stress suite's shear cap")
+    path = _write(tmp_path / "shear.json", [{}, {"shear_m_s_per_km": 12.0}])
+    with pytest.raises(SuiteError) as caught:
+        load_suite_file(path)
+    assert (caught.value.index, caught.value.key) == (1, "shear_m_s_per_km")
     for name in SUITE_NAMES:  # every shipped episode can be flown
-        load_suite(name)
+        for c in load_suite(name).episodes:
+            wind_field(c, 1000.0)
