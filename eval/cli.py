@@ -2,7 +2,7 @@
 
 Example (what ``make report`` runs)::
 
-    python -m eval --policies pd,ppo,sac --suite train-heldout --episodes 500 --workers 2 \\
+    python -m eval --policies pd,ppo,sac --suite train-heldout --episodes 1000 --workers 2 \\
         --out reports/eval
 
 writes to ``--out``:
@@ -53,8 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "(every policy flies exactly the same episodes) and write episodes.csv, "
                     "summary.json, report.md and a self-contained report.html.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="Example: python -m eval --policies pd,ppo,sac --suite train-heldout "
-               "--episodes 500 --workers 2 --out reports/eval")
+        epilog="Example (make report): python -m eval --policies pd,ppo,sac --suite "
+               "train-heldout --episodes 1000 --workers 2 --out reports/eval. Wall time and "
+               "episodes/s are in summary.json's 'timing'.")
     parser.add_argument(
         "--policies", default=DEFAULT_POLICIES,
         help="comma-separated policies: pd, pid, ff (PID + wind feed-forward, flown with "
@@ -74,8 +75,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--seed", type=int, default=0,
         help="seed of the bootstrap resampling, and the base seed of a preset:NAME suite "
-             "(episode i drawn as env.reset(seed=SEED + i) would; seeds below 1,100,000 "
-             "overlap the training and training-evaluation streams). Default: 0")
+             "(episode i drawn as env.reset(seed=SEED + i) would; seeds below 2,000,000 may "
+             "coincide with training (0, 1, ...) or training-evaluation (1,000,000 + i) "
+             "streams). Default: 0")
     parser.add_argument(
         "--workers", type=int, default=os.cpu_count() or 1,
         help="worker processes (or Ray CPUs); results are identical for any number. "
@@ -83,7 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--backend", choices=BACKENDS, default="local",
         help="local: a process pool on this machine (default); ray: Ray tasks (pip install "
-             "'chute-env[ray]'), on a local Ray started here or on --ray-address")
+             "'chute-env[ray]'), on a local Ray started here or on --ray-address (its nodes "
+             "need chute-env installed)")
     parser.add_argument(
         "--ray-address", default=None,
         help="address of a running Ray cluster (default: start a local one with --workers CPUs)")
