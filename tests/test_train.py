@@ -69,11 +69,13 @@ def test_resume_from_checkpoint(tmp_path):
     # interrupted after the 256-step checkpoint: drop what came later, then resume to 768
     for late in (out / "checkpoints").glob("model_512_steps.zip"):
         late.unlink()
+    first_wall = json.loads((out / "run.json").read_text())["wall_s"]
     main(["--algo", "ppo", "--seed", "0", "--timesteps", "768", "--out", str(out), "--resume",
           *TINY, *TINY_ALGO["ppo"]])
     run = json.loads((out / "run.json").read_text())
     assert run["timesteps_done"] == 768
-    assert run["resumed_from"] == [512]
+    assert run["resumed_from"] == [256]
+    assert run["wall_s"] > first_wall  # timing summed over the sessions
     assert (out / "monitor_resume1.monitor.csv").exists()
     rows = list(csv.DictReader(open(out / "evaluations.csv")))
     assert [int(r["timesteps"]) for r in rows][-1] == 768

@@ -4,6 +4,7 @@ Run folder layout::
 
     config.yaml          resolved configuration (after command-line overrides)
     run.json             command line, seed, git revision, package versions, timing figures
+                         (kept current at every checkpoint; summed over resumed sessions)
     monitor*.csv         per-episode training log (reward, length, miss, fuel, excursion, success)
     evaluations.csv      periodic evaluation on held-out seeds
     best_model.zip / best_vecnormalize.pkl     best evaluation (success rate, then reward)
@@ -133,6 +134,38 @@ class EvaluationCallback(BaseCallback):
         return summary
 
 
+class RunRecord(BaseCallback):
+    """Keeps run.json current: written at the start, at every checkpoint and at the end, with
+    wall and environment time summed over all sessions of the run (resumes included)."""
+
+    def __init__(self, path: Path, description: dict, base: TimedVecEnv, every: int,
+                 previous: dict) -> None:
+        super().__init__()
+        self.path, self.description, self.base, self.every = path, description, base, every
+        self.wall_before = previous.get("wall_s", 0.0)
+        self.env_before = previous.get("env_s", 0.0)
+        self.start = time.perf_counter()
+        self.next_write = 0
+
+    def write(self, timesteps: int) -> None:
+        wall = self.wall_before + time.perf_counter() - self.start
+        env = self.env_before + self.base.env_seconds
+        self.description.update({
+            "timesteps_done": int(timesteps), "wall_s": wall, "env_s": env,
+            "env_steps_per_s": timesteps / wall if wall > 0 else None,
+            "env_time_share": env / wall if wall > 0 else None})
+        self.path.write_text(json.dumps(self.description, indent=2))
+
+    def _on_training_start(self) -> None:
+        self.next_write = self.num_timesteps + self.every
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self.next_write:
+            self.next_write += self.every
+            self.write(self.num_timesteps)
+        return True
+
+
 def latest_checkpoint(out: Path) -> tuple[Path, int] | None:
     found = []
     for path in (out / "checkpoints").glob("model_*_steps.zip"):
@@ -171,14 +204,15 @@ def train(config: Config, seed: int, out: Path, resume: bool = False, progress: 
     out.mkdir(parents=True, exist_ok=True)
     run_path = out / "run.json"
     previous = json.loads(run_path.read_text()) if resume and run_path.exists() else {}
+    checkpoint = latest_checkpoint(out) if resume else None
     description = describe_run(out, config, seed, argv)
+    # the checkpoint steps each resumed session started from
     description["resumed_from"] = previous.get("resumed_from", []) + (
-        [previous.get("timesteps_done", 0)] if resume else [])
+        [checkpoint[1] if checkpoint else 0] if resume else [])
     set_random_seed(seed)
     torch.set_num_threads(config.training.torch_threads)
 
     env_kwargs = config.env_kwargs()
-    checkpoint = latest_checkpoint(out) if resume else None
     base = TimedVecEnv(config.env.num_envs, seed=seed, **env_kwargs)
     monitor_name = f"monitor_resume{len(description['resumed_from'])}" if resume else "monitor"
     env = VecMonitor(base, filename=str(out / monitor_name), info_keywords=MONITOR_KEYWORDS)
@@ -202,22 +236,18 @@ def train(config: Config, seed: int, out: Path, resume: bool = False, progress: 
         save_path=str(out / "checkpoints"), name_prefix="model",
         save_replay_buffer=config.algo == "sac", save_vecnormalize=True)
     evaluation = EvaluationCallback(out, env_kwargs, config)
+    record = RunRecord(run_path, description, base, config.training.checkpoint_freq, previous)
+    record.write(model.num_timesteps)
     remaining = config.training.total_timesteps - model.num_timesteps
-    start = time.perf_counter()
     if remaining > 0:
-        model.learn(remaining, callback=CallbackList([checkpoints, evaluation]),
+        model.learn(remaining, callback=CallbackList([checkpoints, evaluation, record]),
                     progress_bar=progress, reset_num_timesteps=checkpoint is None,
                     tb_log_name="run")
-    wall = time.perf_counter() - start
     model.save(out / "final_model.zip")
     env.save(str(out / "vecnormalize.pkl"))
     if not (out / "best_model.zip").exists():
         evaluation.evaluate()
-    description.update({
-        "timesteps_done": int(model.num_timesteps), "wall_s_this_session": wall,
-        "env_steps_per_s": (remaining / wall) if remaining > 0 else None,
-        "env_time_share": (base.env_seconds / wall) if remaining > 0 else None})
-    run_path.write_text(json.dumps(description, indent=2))
+    record.write(model.num_timesteps)
     from train.curves import plot_learning_curve
 
     plot_learning_curve(out)
