@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: test report bench install clean chromium
+.PHONY: test report paper bench install clean chromium
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -24,6 +24,9 @@ test: $(STAMP) chromium
 	$(PY) -m pytest -q
 
 report: $(STAMP)
+	$(PY) -m eval.paper --out reports/paper
+
+paper: $(STAMP)
 	$(PY) -m eval.paper --out reports/paper
 
 bench: $(STAMP)
