@@ -39,7 +39,6 @@ from pathlib import Path
 import numpy as np
 
 from chute_env.envs.mars_parachute import BODY_NAMES
-from chute_env.envs.spec import PAYLOAD
 from chute_env.physics import layout as L
 
 CHUNK_EPISODES = 32  # episodes per work unit (fixed: it is part of the determinism contract)
@@ -47,7 +46,6 @@ BATCH_WIDTH = 16  # vehicles flown side by side in one vector env
 BACKENDS = ("local", "ray")
 FEEDFORWARD_NAMES = ("ff", "ff_pid", "ff-pid", "feedforward", "feedforward_pid")
 LEARNED_NAMES = ("ppo", "sac")
-PAYLOAD_Y, PAYLOAD_Z = PAYLOAD + L.Y, PAYLOAD + L.Z
 
 
 @dataclass(frozen=True)
@@ -168,19 +166,6 @@ def _policy_and_env(spec: PolicySpec):
     return _CACHE[key]
 
 
-def _load_slot(env, slot: int, conditions: dict) -> np.ndarray:
-    """Start ``conditions`` in one slot of the vector env; returns its first observation.
-
-    The native vector env resets all its sub-envs with the same options; this reloads one slot
-    with its own, as the vector env's autoreset does (``reset`` of that sub-env, which draws the
-    first observation's navigation noise, then the copy into row ``slot``; the caller refreshes
-    the wind column).  ``test_runner_matches_single_env_and_hand_computed_metrics`` checks the
-    result against the public single env."""
-    obs, _ = env.envs[slot].reset(options=conditions)
-    env._load(slot)
-    return obs
-
-
 def run_chunk(spec: PolicySpec, chunk: list[tuple[int, dict]],
               record: bool = False) -> list[dict]:
     """Fly the chunk's ``(index, conditions)`` episodes; one metrics dict per episode, in index
@@ -199,9 +184,8 @@ def run_chunk(spec: PolicySpec, chunk: list[tuple[int, dict]],
     for slot in range(width):
         if queue:
             slot_episode[slot], slot_conditions[slot] = queue.pop()
-            obs[slot] = _load_slot(env, slot, slot_conditions[slot])
-    env._update_wind()
-    dt, handover = env.envs[0].control_period_s, env.envs[0].handover_altitude_m
+            obs[slot] = env.reset_at(slot, options=slot_conditions[slot])
+    dt = env.envs[0].control_period_s
     if record:
         traces = [[_trace_row(env, s, 0.0)] if slot_episode[s] >= 0 else None
                   for s in range(width)]
@@ -211,7 +195,6 @@ def run_chunk(spec: PolicySpec, chunk: list[tuple[int, dict]],
         actions, state = policy.predict(obs, state=state, episode_start=starts,
                                         deterministic=True)
         starts = np.zeros(width, dtype=bool)
-        before = env.states.copy()
         obs, _, terminated, truncated, info = env.step(actions)
         theta = info["state"]["theta_rad"]
         sumsq += (theta + 0.5 * math.pi) ** 2
@@ -221,12 +204,11 @@ def run_chunk(spec: PolicySpec, chunk: list[tuple[int, dict]],
                 if traces[s] is not None:
                     traces[s].append(_trace_info(info, s, actions))
         done = np.flatnonzero(terminated | truncated)
-        reload = False
         for slot in done:
             slot = int(slot)
             if slot_episode[slot] >= 0:
-                result = _episode_metrics(info, slot, before, sumsq[slot], int(steps[slot]), dt,
-                                          handover, bool(terminated[slot]))
+                result = _episode_metrics(info, slot, sumsq[slot], int(steps[slot]), dt,
+                                          bool(terminated[slot]))
                 result["episode"] = slot_episode[slot]
                 if record:
                     result["trajectory"] = _stack(traces[slot])
@@ -235,28 +217,19 @@ def run_chunk(spec: PolicySpec, chunk: list[tuple[int, dict]],
             slot_episode[slot], slot_conditions[slot], traces[slot] = -1, None, None
             if queue:
                 slot_episode[slot], slot_conditions[slot] = queue.pop()
-                obs[slot] = _load_slot(env, slot, slot_conditions[slot])
-                reload = True
+                obs[slot] = env.reset_at(slot, options=slot_conditions[slot])
                 if record:
                     traces[slot] = [_trace_row(env, slot, 0.0)]
-        if reload:
-            env._update_wind()  # the new episodes' wind at the canopy (no random draw)
     _CACHE[_key(spec)] = (policy, env, obs)
     results.sort(key=lambda r: r["episode"])
     return results
 
 
-def _episode_metrics(info: dict, slot: int, before: np.ndarray, sumsq: np.ndarray, steps: int,
-                     dt: float, handover_m: float, terminated: bool) -> dict:
+def _episode_metrics(info: dict, slot: int, sumsq: np.ndarray, steps: int, dt: float,
+                     terminated: bool) -> dict:
     final = info["final_info"]
     miss = float(final["miss_distance_m"][slot])
-    if terminated:  # signed offset at the hand-over crossing: the env's interpolation
-        y0, z0 = before[slot, PAYLOAD_Y], before[slot, PAYLOAD_Z]
-        y1, z1 = info["state"]["y_m"][slot, 2], info["state"]["z_m"][slot, 2]
-        f = min(max((z0 - handover_m) / max(z0 - z1, 1e-12), 0.0), 1.0)
-        offset = y0 + f * (y1 - y0)
-    else:
-        offset = info["state"]["y_m"][slot, 2]
+    offset = final["final_offset_m"][slot]
     failed = bool(final["numerical_failure"][slot])
     peak = np.asarray(final["max_attitude_excursion_deg"][slot], dtype=float)
     rms = np.degrees(np.sqrt(sumsq / max(steps, 1)))

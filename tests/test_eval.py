@@ -176,14 +176,16 @@ def test_paired_conditions_identical_across_policies(monkeypatch, heldout, learn
     """Every policy's env is reset with the suite's complete dict; the env flies exactly it."""
     seen: dict[str, list[dict]] = {}
     current = [""]
-    original = runner._load_slot
+    from chute_env.envs.vector import MarsParachuteVectorEnv
 
-    def spy(env, slot, conditions):
-        obs = original(env, slot, conditions)
-        seen.setdefault(current[0], []).append(env.envs[slot].conditions)
+    original = MarsParachuteVectorEnv.reset_at
+
+    def spy(env, index, **kwargs):
+        obs = original(env, index, **kwargs)
+        seen.setdefault(current[0], []).append(env.envs[index].conditions)
         return obs
 
-    monkeypatch.setattr(runner, "_load_slot", spy)
+    monkeypatch.setattr(MarsParachuteVectorEnv, "reset_at", spy)
     specs = runner.resolve_policies(["pd", "zero", str(learned_run)])
     episodes = heldout.episodes[:6]
     for spec in specs:

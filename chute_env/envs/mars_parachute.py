@@ -101,7 +101,8 @@ class MarsParachuteEnv(gym.Env):
 
     ## Episode End
     Termination: the payload reaches the hand-over altitude (1000 m); the final metrics are
-    interpolated to that altitude.  Truncation: the time limit (`max_episode_steps=2000`, 200 s at
+    interpolated to that altitude (`final_offset_m` signed, `miss_distance_m` its magnitude).
+    Truncation: the time limit (`max_episode_steps=2000`, 200 s at
     the default rate) or a numerical failure (`info["numerical_failure"]`; the last finite state is
     returned, never NaN, and the step's reward is 0).  With another `max_episode_steps` given to
     `gym.make`, `env.unwrapped.episode_metrics()` returns the final metrics at truncation.  The
@@ -201,7 +202,7 @@ class MarsParachuteEnv(gym.Env):
         self._error_m = abs(c["offset_m"])
         self._thrust_n = 0.0
         self._steps = 0
-        self._last = (self._error_m, 0.0, False, False)
+        self._last = (c["offset_m"], 0.0, False, False)
         info = self._step_info(0.0)
         info["conditions"] = c
         if self.render_mode == "human":
@@ -249,7 +250,7 @@ class MarsParachuteEnv(gym.Env):
             terms = dict.fromkeys(terms, 0.0)
         self._error_m = error
         info = self._step_info(thrust)
-        self._last = (error, vy, success, failed)
+        self._last = (y, vy, success, failed)
         if terminated or truncated or at_time_limit:
             info.update(self.episode_metrics())
         info["reward_terms"] = terms
@@ -281,8 +282,9 @@ class MarsParachuteEnv(gym.Env):
     def episode_metrics(self) -> dict[str, Any]:
         """The final-step metrics of the episode so far (what the last step's info holds when
         the episode ends)."""
-        miss_m, lateral_speed_m_s, success, failed = self._last
-        return {"miss_distance_m": float(miss_m), "lateral_speed_m_s": float(lateral_speed_m_s),
+        offset_m, lateral_speed_m_s, success, failed = self._last
+        return {"miss_distance_m": abs(float(offset_m)), "final_offset_m": float(offset_m),
+                "lateral_speed_m_s": float(lateral_speed_m_s),
                 "impulse_n_s": self._impulse, "fuel_kg": self._impulse / self._exhaust_speed,
                 "max_attitude_excursion_deg": np.degrees(self._max_excursion),
                 "payload_excursion_deg": math.degrees(self._max_excursion[2]),

@@ -115,6 +115,15 @@ class MarsParachuteVectorEnv(VectorEnv):
                  "_conditions": np.ones(self.num_envs, dtype=bool)}
         return obs, infos
 
+    def reset_at(self, index: int, *, seed: int | None = None,
+                 options: dict | None = None) -> np.ndarray:
+        """Start a new episode in sub-env ``index`` only (its own seed and conditions, e.g. one
+        episode of a scenario suite); returns that sub-env's first observation."""
+        obs, _ = self.envs[index].reset(seed=seed, options=options)
+        self._load(index)
+        self._update_wind()
+        return obs
+
     def _load(self, i: int) -> None:
         """Copy sub-env i's freshly reset episode into row i of the batch."""
         env, sim = self.envs[i], self.envs[i].sim
@@ -177,7 +186,7 @@ class MarsParachuteVectorEnv(VectorEnv):
         done = terminated | truncated
         if done.any():
             infos["final_obs"], infos["_final_obs"] = obs.copy(), done
-            infos["final_info"] = self._final_info(error, vy, success, failed, done)
+            infos["final_info"] = self._final_info(y, vy, success, failed, done)
             infos["_final_info"] = done
             # the new episodes' first observations come from the sub-envs' own resets, as in
             # the single env (one navigation-noise draw each)
@@ -205,8 +214,9 @@ class MarsParachuteVectorEnv(VectorEnv):
             x = np.column_stack([x, self.wind_m_s / WIND_SCALE])
         return np.clip(x, -OBS_LIMIT, OBS_LIMIT).astype(np.float32)
 
-    def _final_info(self, error, vy, success, failed, done) -> dict:
-        values = {"miss_distance_m": error.copy(), "lateral_speed_m_s": vy.copy(),
+    def _final_info(self, y, vy, success, failed, done) -> dict:
+        values = {"miss_distance_m": np.abs(y), "final_offset_m": y.copy(),
+                  "lateral_speed_m_s": vy.copy(),
                   "impulse_n_s": self.impulse_n_s.copy(),
                   "fuel_kg": self.impulse_n_s / self.exhaust_speed,
                   "saturated_time_s": self.saturated_s.copy(), "is_success": success.copy(),
