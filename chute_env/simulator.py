@@ -142,6 +142,13 @@ class Simulator:
         self.set_wind(WindField(), None, 0.0, 10000.0)
 
     def set_dispersion(self, dispersion: Dispersion) -> None:
+        """Scale the vehicle.  The riser modes go as sqrt(k / m): lighter bodies lower the RK4
+        limit by sqrt(mass scale), so a step chosen near the margin may become unstable."""
+        limit = STABILITY_MARGIN * self.step_limit_s * math.sqrt(dispersion.mass)
+        if self.dt_s > limit:
+            raise ValueError(f"dispersion.mass = {dispersion.mass} lowers the RK4 stability "
+                             f"limit: the physics step {self.dt_s:.4g} s must be at most "
+                             f"{limit:.4g} s; use a smaller physics_dt_s")
         self.dispersion = dispersion
         self.vehicle = dispersion.apply(self.nominal_vehicle)
         self.params = pack(self.vehicle, density_scale=dispersion.density,

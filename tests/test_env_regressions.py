@@ -20,8 +20,41 @@ def test_shear_in_documented_range_resets():
 
 def test_stress_preset_resets():
     env = gym.make("MarsParachute-v0", randomization="stress")
-    for s in range(20):
-        env.reset(seed=s)
+    drawn = [env.reset(seed=s)[1]["conditions"] for s in range(40)]
+    shears = [abs(c["shear_m_s_per_km"]) for c in drawn]
+    assert max(shears) > 3.2  # the strong shears that used to raise
+    assert any(c["gust"] for c in drawn) and any(c["turbulence"] for c in drawn)
+
+
+def test_light_dispersion_cannot_push_the_step_past_the_stability_limit():
+    """Lighter bodies stiffen the riser modes: a physics step near the margin must be refused
+    for a mass dispersion that would make it unstable, not fail in flight."""
+    env = MarsParachuteEnv(physics_dt_s=0.1 / 7, randomization="nominal")
+    env.reset(seed=0, options={"dispersion": {"mass": 1.0}})
+    with pytest.raises(ValueError, match="dispersion.mass"):
+        env.reset(seed=0, options={"dispersion": {"mass": 0.7}})
+    default = MarsParachuteEnv(randomization="nominal")
+    _, info = default.reset(seed=0, options={"dispersion": {"mass": 0.5}, "offset_m": 500.0,
+                                             "gust": {"speed_m_s": 20.0, "top_m": 4000.0,
+                                                      "bottom_m": 3900.0, "ramp_m": 10.0}})
+    done = False
+    while not done:
+        _, _, terminated, truncated, info = default.step(np.array([0.5]))
+        done = terminated or truncated
+    assert terminated and not info["numerical_failure"]
+
+
+def test_unscale_observation_returns_si_units():
+    from chute_env.envs.spec import unscale_observation
+
+    env = MarsParachuteEnv(randomization="nominal", observe_wind=True)
+    obs, _ = env.reset(seed=0, options={"nominal": True, "offset_m": 400.0, "wind_m_s": 6.0})
+    si = unscale_observation(obs)
+    assert si[0] == pytest.approx(400.0, rel=1e-6)  # payload offset [m]
+    payload_altitude_m = env.sim.state.reshape(3, 6)[2, 1]  # body 2, z
+    assert si[2] == pytest.approx(payload_altitude_m - 1000.0, rel=1e-6)  # above the hand-over
+    assert si[3] == pytest.approx(-100.0, rel=1e-6)  # descending at 100 m/s
+    assert si[10] == pytest.approx(6.0, rel=1e-6)  # wind [m/s]
 
 def test_pickle_clone_info_state_follows_the_simulation():
     env = gym.make("MarsParachute-v0")

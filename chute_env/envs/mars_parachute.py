@@ -40,7 +40,6 @@ MAX_EPISODE_STEPS = 2000  # the registered time limit: 200 s at the default 10 H
 BODY_NAMES = ("parachute", "backshell", "payload")
 STATE_KEYS = ("y_m", "z_m", "theta_rad", "vy_m_s", "vz_m_s", "omega_rad_s")
 WIND_TABLE_MARGIN_M = 500.0
-_HALF_PI = 0.5 * math.pi
 
 
 class MarsParachuteEnv(gym.Env):
@@ -73,7 +72,7 @@ class MarsParachuteEnv(gym.Env):
     | 3     | payload vertical velocity (negative: descending)   | m/s   | 100   |
     | 4-6   | attitude from vertical, theta + 90 deg (pc, bs, pl)| rad   | 0.5   |
     | 7-9   | pitch rates (pc, bs, pl)                           | rad/s | 2     |
-    | 10    | wind at the canopy (only with `observe_wind=True`) | m/s   | 20    |
+    | 10    | wind at the canopy force point (`observe_wind`)    | m/s   | 20    |
 
     Optional navigation noise (`navigation_noise`: 1-sigma position, velocity, attitude, rate) is
     added before scaling, drawn from a stream seeded per episode.  The wind is not observed unless
@@ -100,16 +99,22 @@ class MarsParachuteEnv(gym.Env):
     every condition not given explicitly nominal.
 
     ## Episode End
-    Termination: the payload reaches the hand-over altitude (1000 m); the final metrics are
-    interpolated to that altitude (`final_offset_m` signed, `miss_distance_m` its magnitude).
-    Truncation: the time limit (`max_episode_steps=2000`, 200 s at
-    the default rate) or a numerical failure (`info["numerical_failure"]`; the last finite state is
-    returned, never NaN, and the step's reward is 0).  With another `max_episode_steps` given to
-    `gym.make`, `env.unwrapped.episode_metrics()` returns the final metrics at truncation.  The
-    final `info` holds `miss_distance_m`, `lateral_speed_m_s`, `impulse_n_s`, `fuel_kg`,
-    `max_attitude_excursion_deg` (per body), `payload_excursion_deg`, `saturated_time_s`,
-    `is_success`, `numerical_failure`, `riser_compression_m` (largest shortening of each riser
-    below its nominal length; > 0 means the bilateral spring was compressed) and `conditions`.
+    Termination: the payload reaches the hand-over altitude (1000 m).  Truncation: the time limit
+    (`max_episode_steps=2000`, 200 s at the default rate) or a numerical failure
+    (`info["numerical_failure"]`; the last finite state is returned, never NaN, and the step's
+    reward is 0).  With another `max_episode_steps` given to `gym.make`,
+    `env.unwrapped.episode_metrics()` returns the final metrics at truncation.
+
+    `info` at every step: `state` (arrays ordered parachute, backshell, payload: `y_m`, `z_m`,
+    `theta_rad`, `vy_m_s`, `vz_m_s`, `omega_rad_s`), `t_s`, `thrust_n`, `wind_m_s` (at the canopy
+    force point, where the aerodynamics take it), `reward_terms`; at reset also `conditions`.  At
+    the final step also: `miss_distance_m` and `final_offset_m` (payload |y| and y, linearly
+    interpolated to the hand-over altitude within the last step), `lateral_speed_m_s` (signed
+    payload vy, interpolated alike), `impulse_n_s`, `fuel_kg`, `max_attitude_excursion_deg` (per
+    body, max |theta + 90 deg| over the control steps), `payload_excursion_deg`,
+    `saturated_time_s`, `is_success`, `numerical_failure`, `riser_compression_m` (largest
+    shortening of each riser below its nominal length; > 0: the bilateral spring was compressed)
+    and `conditions`.
 
     ## Arguments
     `gym.make("MarsParachute-v0", randomization="train", control_rate_hz=10.0, physics_dt_s=None,
@@ -224,8 +229,8 @@ class MarsParachuteEnv(gym.Env):
         if abs(a) >= 1.0:
             self._saturated_s += dt
         s = sim.state.tolist()
-        deviation = (s[L.THETA] + _HALF_PI, s[L.BODY + L.THETA] + _HALF_PI,
-                     s[PAYLOAD + L.THETA] + _HALF_PI)
+        deviation = (_from_vertical(s[L.THETA]), _from_vertical(s[L.BODY + L.THETA]),
+                     _from_vertical(s[PAYLOAD + L.THETA]))
         exc = self._max_excursion
         self._max_excursion = [max(e, abs(d)) for e, d in zip(exc, deviation)]
 
@@ -313,6 +318,11 @@ class MarsParachuteEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _from_vertical(theta_rad: float) -> float:
+    """theta + 90 deg wrapped to [-180, 180) deg [rad]: a tumble does not grow without bound."""
+    return (theta_rad + 1.5 * math.pi) % (2.0 * math.pi) - math.pi
 
 
 def _action_value(action) -> float:

@@ -26,7 +26,8 @@ OBSERVATION_TABLE = (
     ("backshell pitch rate", "rad/s", 2.0),
     ("payload pitch rate", "rad/s", 2.0),
 )
-WIND_ROW = ("horizontal wind at the canopy (only with observe_wind=True)", "m/s", 20.0)
+WIND_ROW = ("horizontal wind at the canopy force point (only with observe_wind=True)", "m/s",
+            20.0)
 OBS_LIMIT = 10.0
 OBS_SCALE = np.array([row[2] for row in OBSERVATION_TABLE])
 WIND_SCALE = WIND_ROW[2]
@@ -44,11 +45,6 @@ def observation_offset(handover_altitude_m: float) -> np.ndarray:
     offset[2] = -handover_altitude_m
     offset[4:7] = math.pi / 2
     return offset
-
-
-def physical_observation(state: np.ndarray, handover_altitude_m: float) -> np.ndarray:
-    """The observed quantities in SI units (before noise and scaling), shape (..., 10)."""
-    return state[..., OBS_INDEX] + observation_offset(handover_altitude_m)
 
 
 def unscale_observation(obs: np.ndarray) -> np.ndarray:

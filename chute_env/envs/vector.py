@@ -32,8 +32,6 @@ from chute_env.physics import kernel
 from chute_env.physics import layout as L
 
 _THETAS = [b * L.BODY + L.THETA for b in range(L.N_BODIES)]
-FINAL_KEYS = ("miss_distance_m", "lateral_speed_m_s", "impulse_n_s", "fuel_kg",
-              "saturated_time_s", "is_success", "numerical_failure")
 
 
 class MarsParachuteVectorEnv(VectorEnv):
@@ -157,7 +155,7 @@ class MarsParachuteVectorEnv(VectorEnv):
         self.steps += 1
         self.impulse_n_s += np.abs(thrust) * dt
         self.saturated_s += (np.abs(a) >= 1.0) * dt
-        deviation = self.states[:, _THETAS] + math.pi / 2
+        deviation = (self.states[:, _THETAS] + 1.5 * math.pi) % (2.0 * math.pi) - math.pi
         attitude = deviation[:, 0] ** 2 + deviation[:, 1] ** 2 + deviation[:, 2] ** 2
         np.maximum(self.max_excursion, np.abs(deviation), out=self.max_excursion)
 

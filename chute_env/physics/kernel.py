@@ -49,7 +49,7 @@ def wind_speed(w, table, z, t):
     """
     x = (z - w[L.TABLE_Z0]) / w[L.TABLE_DZ]
     last = table.shape[0] - 1
-    if x <= 0.0:
+    if not x > 0.0:  # also a NaN altitude: never index with it
         base = table[0]
     elif x >= last:
         base = table[last]
@@ -95,6 +95,8 @@ def canopy_force(p, aero, z, vy, vz, wind, sin_t, cos_t):
     alpha = math.atan2(sin_a, cos_a)
     last = aero.shape[1] - 1
     x = (alpha + math.pi) * (last / (2.0 * math.pi))
+    if not x > 0.0:  # also NaN: never index with it
+        x = 0.0
     i = min(int(x), last - 1)
     frac = x - i
     cd = aero[L.CD_ROW, i] + frac * (aero[L.CD_ROW, i + 1] - aero[L.CD_ROW, i])

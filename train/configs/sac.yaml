@@ -8,23 +8,25 @@ env:
   navigation_noise: {}
   num_envs: 4
 training:
-  total_timesteps: 400000
-  eval_freq: 50000
+  total_timesteps: 300000
+  eval_freq: 25000
   eval_episodes: 100
   eval_seed: 1000000
-  checkpoint_freq: 50000
-  normalize_observations: true
+  checkpoint_freq: 25000
+  # The observations are already scaled to order one; running statistics would make the
+  # normalised observations stored in the replay buffer go stale as they drift.
+  normalize_observations: false
   normalize_reward: false
   torch_threads: 1
 algorithm:
   learning_rate: 3.0e-4
-  buffer_size: 400000
+  buffer_size: 300000
   batch_size: 256
-  learning_starts: 10000
-  gamma: 0.995
+  learning_starts: 5000
+  gamma: 0.99
   tau: 0.005
-  train_freq: 4               # with 4 envs: 16 transitions, then ...
-  gradient_steps: 4           # ... 4 gradient steps (one per 4 transitions)
+  train_freq: 1               # every vector step (4 transitions) ...
+  gradient_steps: 4           # ... 4 gradient steps: one update per transition
   ent_coef: auto
   policy_kwargs:
     net_arch: [128, 128]      # 256 x 256 costs ~4x per gradient step: too slow for 2 cores
