@@ -81,8 +81,14 @@ def test_table4(run):
     t4 = run[2]["table4"]
     assert t4["omega_rad_s"] == pytest.approx(0.0706, rel=TABLE4_RTOL)
     assert t4["zeta"] == pytest.approx(0.906, rel=TABLE4_RTOL)
+    # the period and the response times follow from the numerical eigenvalues of A - B K
+    assert t4["period_s"] == pytest.approx(209.4, rel=0.01)
+    assert t4["t_d_s"] == pytest.approx(23.15, rel=0.01)
+    assert t4["t_r_s"] == pytest.approx(43.40, rel=0.01)
+    assert t4["t_s_s"] == pytest.approx(57.73, rel=0.01)
     gains = run[2]["gains"]
-    assert gains["kp_n_m"] > 0 and gains["kd_n_s_m"] > 0
+    assert gains["kp_n_m"] == pytest.approx(1.89, rel=0.01)  # omega^2 m of the rigid body
+    assert gains["kd_n_s_m"] == pytest.approx(26.3, rel=0.01)
 
 
 def test_fig6_delay_times(run):
