@@ -488,27 +488,26 @@ def write_figures(out: Path, results: dict, h: dict) -> list[str]:
     tr = h["trajectory"]
     z = tr["altitude_m"]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
-    ax = axes[0]
-    ax.plot(tr["lambda_vz"], z, label="lambda_Vz")
-    ax.plot(tr["lambda_vz_eq15"], z, "k:", label="Eq. 15")
-    ax.plot(tr["lambda_vy"], z, label="lambda_Vy")
-    ax.plot(tr["lambda_vy_eq16"], z, "k--", label="Eq. 16")
-    ax.set(xlabel="eigenvalue [1/s]", ylabel="altitude [m]", title="open loop: translation")
-    ax.legend(fontsize=8)
-    ax = axes[1]
-    ax.plot(tr["lambda_theta_re"], z, label="Re lambda_theta")
-    ax.plot(tr["lambda_theta_re_eq18"], z, "k:", label="Eq. 18")
-    ax.plot(tr["lambda_theta_im"], z, label="Im lambda_theta")
-    ax.plot(tr["lambda_theta_im_eq18"], z, "k--", label="Eq. 18")
-    ax.set(xlabel="[1/s]", title="open loop: attitude")
-    ax.legend(fontsize=8)
-    ax = axes[2]
-    ax.plot(tr["lambda_y_re"], z, label="Re lambda_y (PD)")
-    ax.plot(tr["lambda_y_re_eq24"], z, "k:", label="Eq. 24")
-    ax.plot(tr["lambda_y_im"], z, label="Im lambda_y (PD)")
-    ax.plot(tr["lambda_y_im_eq24"], z, "k--", label="Eq. 24")
-    ax.set(xlabel="[1/s]", title="closed loop: horizontal")
-    ax.legend(fontsize=8)
+    # per panel: two (numerical key, label, analytic key, equation) pairs
+    panels = (
+        ("open loop: translation", (("lambda_vz", "lambda_Vz", "lambda_vz_eq15", "Eq. 15"),
+                                    ("lambda_vy", "lambda_Vy", "lambda_vy_eq16", "Eq. 16"))),
+        ("open loop: attitude", (("lambda_theta_re", "Re lambda_theta", "lambda_theta_re_eq18",
+                                  "Eq. 18"),
+                                 ("lambda_theta_im", "Im lambda_theta", "lambda_theta_im_eq18",
+                                  "Eq. 18"))),
+        ("closed loop: horizontal", (("lambda_y_re", "Re lambda_y (PD)", "lambda_y_re_eq24",
+                                      "Eq. 24"),
+                                     ("lambda_y_im", "Im lambda_y (PD)", "lambda_y_im_eq24",
+                                      "Eq. 24"))),
+    )
+    for ax, (title, pairs) in zip(axes, panels):
+        for (key, label, analytic, equation), style in zip(pairs, ("k:", "k--")):
+            ax.plot(tr[key], z, label=label)
+            ax.plot(tr[analytic], z, style, label=equation)
+        ax.set(xlabel="eigenvalue [1/s]", title=title)
+        ax.legend(fontsize=8)
+    axes[0].set_ylabel("altitude [m]")
     fig.suptitle("Eigenvalues along the rigid-body vertical descent from 6000 m at 100 m/s")
     save(fig, "eigenvalues_trajectory.png")
 
