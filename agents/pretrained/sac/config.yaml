@@ -7,7 +7,7 @@ env:
   navigation_noise: {}
   num_envs: 4
 training:
-  total_timesteps: 300000
+  total_timesteps: 400000
   eval_freq: 25000
   eval_episodes: 100
   eval_seed: 1000000
