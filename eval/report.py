@@ -178,21 +178,28 @@ def dispersion_figure(path: Path, names: list[str], by_name: dict, winds: np.nda
     _save(fig, path)
 
 
+MISS_FLOOR_M = 1e-2  # a log axis: exact hits are drawn at 1 cm
+
+
+def _miss_axis(ax, radius_label: str | None = None) -> None:
+    """The shared x axis of the miss-distance figures: log scale with the success radius."""
+    ax.axvline(SUCCESS_RADIUS_M, color="k", ls="--", lw=0.8, label=radius_label)
+    ax.set_xscale("log")
+    ax.set_xlabel("miss distance at 1000 m [m]")
+    ax.grid(alpha=0.3)
+
+
 def cdf_figure(path: Path, names: list[str], by_name: dict) -> None:
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.6))
     for k, name in enumerate(names):
         miss = np.sort(column(by_name[name], "miss_distance_m"))
         p = np.arange(1, miss.size + 1) / miss.size
-        ax.step(np.maximum(miss, 1e-2), p, where="post", color=COLORS[k % len(COLORS)],
+        ax.step(np.maximum(miss, MISS_FLOOR_M), p, where="post", color=COLORS[k % len(COLORS)],
                 label=name)
-    ax.axvline(SUCCESS_RADIUS_M, color="k", ls="--", lw=0.8,
-               label=f"{SUCCESS_RADIUS_M:.0f} m success radius")
-    ax.set_xscale("log")
-    ax.set_xlabel("miss distance at 1000 m [m]")
+    _miss_axis(ax, f"{SUCCESS_RADIUS_M:.0f} m success radius")
     ax.set_ylabel("fraction of episodes")
     ax.set_ylim(0, 1.01)
-    ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title("CDF of the miss distance")
     _save(fig, path)
@@ -203,13 +210,11 @@ def fuel_figure(path: Path, names: list[str], by_name: dict) -> None:
     fig, ax = plt.subplots(figsize=(8, 4.6))
     for k, name in enumerate(names):
         rows = by_name[name]
-        ax.scatter(np.maximum(column(rows, "miss_distance_m"), 1e-2), column(rows, "fuel_kg"),
-                   s=9, alpha=0.6, color=COLORS[k % len(COLORS)], label=name, edgecolors="none")
-    ax.axvline(SUCCESS_RADIUS_M, color="k", ls="--", lw=0.8)
-    ax.set_xscale("log")
-    ax.set_xlabel("miss distance at 1000 m [m]")
+        ax.scatter(np.maximum(column(rows, "miss_distance_m"), MISS_FLOOR_M),
+                   column(rows, "fuel_kg"), s=9, alpha=0.6, color=COLORS[k % len(COLORS)],
+                   label=name, edgecolors="none")
+    _miss_axis(ax)
     ax.set_ylabel("propellant [kg]")
-    ax.grid(alpha=0.3)
     ax.legend(fontsize=8, markerscale=2)
     ax.set_title("propellant against miss distance")
     _save(fig, path)
