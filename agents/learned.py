@@ -3,7 +3,7 @@
 ``LearnedAgent(run_dir)`` answers the same ``predict(observation, state, episode_start,
 deterministic)`` as the classical baselines; it normalises raw env observations with the
 VecNormalize statistics saved beside the model, so evaluation code passes raw observations to
-every policy alike.  ``env_kwargs`` are the env settings the agent was trained with.
+every policy alike, and its actions are clipped to the env's [-1, 1] like theirs.  ``env_kwargs`` are the env settings the agent was trained with.
 """
 
 from __future__ import annotations
@@ -56,7 +56,9 @@ class LearnedAgent:
         if self.normalizer is not None and self.normalizer.norm_obs:
             obs = self.normalizer.normalize_obs(obs)
         actions, _ = self.model.predict(obs, deterministic=deterministic)
-        return actions, state
+        # a policy trained with training.action_bound > 1 acts beyond ±1; the env would clip
+        # it, and clipping here keeps every agent's predict() within the env's action space
+        return np.clip(actions, -1.0, 1.0), state
 
 
 def pretrained(name: str) -> LearnedAgent:

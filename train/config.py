@@ -45,6 +45,9 @@ class TrainingSection:
     checkpoint_freq: int = 100_000  # timesteps between checkpoints
     normalize_observations: bool = True
     normalize_reward: bool = True
+    # the policy acts on [-action_bound, action_bound] and the env clips to [-1, 1]: above 1,
+    # a tanh-squashed SAC policy can hold full thrust (see chute_env.envs.sb3.WideActionVecEnv)
+    action_bound: float = 1.0
     torch_threads: int = 1
 
 
@@ -138,6 +141,9 @@ def _check_env(config: Config) -> None:
         raise ConfigError(f"config section 'env': {error}") from None
     if config.env.num_envs < 1:
         raise ConfigError(f"'env.num_envs' must be >= 1, got {config.env.num_envs}")
+    if not 1.0 <= config.training.action_bound <= 2.0:
+        raise ConfigError(f"'training.action_bound' must be in [1, 2], got "
+                          f"{config.training.action_bound}")
 
 
 def apply_overrides(raw: dict, overrides: list[str]) -> dict:

@@ -33,7 +33,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, Check
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-from chute_env.envs.sb3 import MONITOR_KEYWORDS, NativeVecEnv
+from chute_env.envs.sb3 import MONITOR_KEYWORDS, NativeVecEnv, WideActionVecEnv
 from train.config import ALGORITHMS, Config
 
 EVAL_FIELDS = ("timesteps", "mean_reward", "success_rate", "miss_p50_m", "miss_p95_m",
@@ -215,7 +215,9 @@ def train(config: Config, seed: int, out: Path, resume: bool = False, progress: 
     env_kwargs = config.env_kwargs()
     base = TimedVecEnv(config.env.num_envs, seed=seed, **env_kwargs)
     monitor_name = f"monitor_resume{len(description['resumed_from'])}" if resume else "monitor"
-    env = VecMonitor(base, filename=str(out / monitor_name), info_keywords=MONITOR_KEYWORDS)
+    env = base if config.training.action_bound == 1.0 else WideActionVecEnv(
+        base, config.training.action_bound)
+    env = VecMonitor(env, filename=str(out / monitor_name), info_keywords=MONITOR_KEYWORDS)
     algorithm = ALGORITHMS[config.algo]
     gamma = config.algorithm.get("gamma", 0.99)
     if checkpoint is not None:

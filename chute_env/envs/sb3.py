@@ -4,6 +4,8 @@ SB3 expects same-step autoreset with the last observation in ``infos[i]["termina
 and ``"TimeLimit.truncated"``; the native env's SAME_STEP mode gives exactly that.  The final
 metrics (miss distance, fuel, ...) are in ``infos[i]`` at the step an episode ends, so
 ``VecMonitor(info_keywords=...)`` logs them.
+
+``WideActionVecEnv`` lets a policy act on ``[-bound, bound]`` while the env clips to ``[-1, 1]``.
 """
 
 from __future__ import annotations
@@ -11,7 +13,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+from gymnasium import spaces
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvWrapper
 
 from chute_env.envs.vector import MarsParachuteVectorEnv
 
@@ -77,3 +80,26 @@ class NativeVecEnv(VecEnv):
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]
+
+
+class WideActionVecEnv(VecEnvWrapper):
+    """Declares the action space ``[-bound, bound]`` (bound >= 1) over an env that clips to ±1.
+
+    SAC squashes its actions with tanh, so full thrust (|a| = 1) is a boundary its policy can
+    approach but never hold: trained on [-1, 1] it tops out near |a| = 0.985 and flies large
+    offsets short of the bang-bang the physics needs.  With a wider declared range the whole
+    band |a| >= 1 of the policy output saturates the thruster exactly; the env's own clipping
+    to ±Tmax does the rest.  The thrust the vehicle sees is unchanged for |a| <= 1.
+    """
+
+    def __init__(self, venv: VecEnv, bound: float) -> None:
+        if not 1.0 <= bound <= 2.0:
+            raise ValueError(f"action bound must be in [1, 2], got {bound!r}")
+        low = np.full(venv.action_space.shape, -bound, dtype=np.float32)
+        super().__init__(venv, action_space=spaces.Box(low, -low, dtype=np.float32))
+
+    def reset(self) -> np.ndarray:
+        return self.venv.reset()
+
+    def step_wait(self):
+        return self.venv.step_wait()

@@ -2,13 +2,13 @@
 algo: sac
 env:
   randomization: train
-  control_rate_hz: 5.0
+  control_rate_hz: 2.5   # 0.4 s decisions: a shorter horizon in steps for SAC's bootstrapped targets
   observe_wind: false
   reward_weights: {}
   navigation_noise: {}
   num_envs: 4
 training:
-  total_timesteps: 300000
+  total_timesteps: 600000
   eval_freq: 25000
   eval_episodes: 100
   eval_seed: 1000000
@@ -16,7 +16,9 @@ training:
   # The observations are already scaled to order one; running statistics would make the
   # normalised observations stored in the replay buffer go stale as they drift.
   normalize_observations: false
-  normalize_reward: false
+  normalize_reward: true
+  # tanh-squashed actions cannot hold |a| = 1; the band 1 <= |a| <= 1.25 saturates the thruster
+  action_bound: 1.25
   torch_threads: 1
 algorithm:
   learning_rate: 3.0e-4
@@ -27,6 +29,6 @@ algorithm:
   tau: 0.005
   train_freq: 1               # every vector step (4 transitions) ...
   gradient_steps: 4           # ... 4 gradient steps: one update per transition
-  ent_coef: auto
+  ent_coef: auto_0.1           # start at 0.1 (SB3's default is 1): less early random thrust
   policy_kwargs:
     net_arch: [128, 128]      # 256 x 256 costs ~4x per gradient step: too slow for 2 cores
