@@ -12,6 +12,7 @@ import pytest
 
 import chute_env  # noqa: F401
 from agents.learned import PRETRAINED_DIR, LearnedAgent, pretrained
+from chute_env.envs.sb3 import NativeVecEnv, WideActionVecEnv
 from train.cli import main
 from train.config import ConfigError, load_config, parse_config
 
@@ -55,6 +56,24 @@ def test_train_then_load_then_predict(tmp_path, algo):
     batch, _ = agent.predict(np.stack([obs, obs]))
     assert batch.shape == (2, 1)
     np.testing.assert_array_equal(batch[0], action)  # deterministic, normalised alike
+    bound = agent.config["training"]["action_bound"]
+    assert agent.model.action_space.high[0] == pytest.approx(bound)
+    assert bound == (1.25 if algo == "sac" else 1.0)  # the shipped YAMLs
+
+
+def test_wide_action_bound_saturates_like_full_thrust():
+    wide = WideActionVecEnv(NativeVecEnv(2, seed=5), 1.25)
+    plain = NativeVecEnv(2, seed=5)
+    assert wide.action_space.high[0] == np.float32(1.25) and wide.num_envs == 2
+    np.testing.assert_array_equal(wide.reset(), plain.reset())
+    for action in ([[1.2], [-1.25]], [[0.3], [-0.7]]):
+        wide_obs, wide_reward, _, _ = wide.step(np.array(action, dtype=np.float32))
+        clipped = np.clip(np.array(action, dtype=np.float32), -1, 1)
+        plain_obs, plain_reward, _, _ = plain.step(clipped)
+        np.testing.assert_array_equal(wide_obs, plain_obs)
+        np.testing.assert_array_equal(wide_reward, plain_reward)
+    with pytest.raises(ValueError, match=r"action bound must be in \[1, 2\]"):
+        WideActionVecEnv(plain, 0.9)
 
 
 def test_same_seed_same_first_evaluation(tmp_path):
@@ -97,6 +116,7 @@ def test_resume_sac_restores_replay_buffer(tmp_path):
     ({"algo": "sac", "algorithm": {"batch_size": "256"}}, "algorithm.batch_size"),
     ({"algo": "ppo", "env": {"randomization": "windy"}}, "randomization"),
     ({"algo": "ppo", "env": {"reward_weights": {"mis": 1.0}}}, "reward_weights"),
+    ({"algo": "sac", "training": {"action_bound": 0.5}}, "training.action_bound"),
     ({"algo": "dqn"}, "algo"),
     ({"algo": "ppo", "extras": {}}, "extras"),
 ])
