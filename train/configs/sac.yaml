@@ -25,7 +25,7 @@ algorithm:
   buffer_size: 300000
   batch_size: 256
   learning_starts: 5000
-  gamma: 0.995                # 0.4 s steps: a 200 s horizon, longer than a descent
+  gamma: 0.995                # 1/(1 - gamma) = 200 steps of 0.4 s = 80 s, longer than a ~65 s descent
   tau: 0.005
   train_freq: 1               # every vector step (4 transitions) ...
   gradient_steps: 4           # ... 4 gradient steps: one update per transition
