@@ -3,7 +3,8 @@
 ``LearnedAgent(run_dir)`` answers the same ``predict(observation, state, episode_start,
 deterministic)`` as the classical baselines; it normalises raw env observations with the
 VecNormalize statistics saved beside the model, so evaluation code passes raw observations to
-every policy alike, and its actions are clipped to the env's [-1, 1] like theirs.  ``env_kwargs`` are the env settings the agent was trained with.
+every policy alike; its actions are clipped to the env's [-1, 1] like theirs.  ``env_kwargs``
+are the env settings the agent was trained with.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 from gymnasium.envs.registration import register
 
-__version__ = "0.1.0"
+__version__ = "0.1.1"
 
 from chute_env.envs.mars_parachute import MAX_EPISODE_STEPS  # 200 s at 10 Hz (a descent: 60-80 s)
 

@@ -7,20 +7,21 @@ env:
   navigation_noise: {}
   num_envs: 4
 training:
-  total_timesteps: 400000
+  total_timesteps: 600000
   eval_freq: 25000
   eval_episodes: 100
   eval_seed: 1000000
   checkpoint_freq: 25000
   normalize_observations: false
   normalize_reward: true
+  action_bound: 1.25
   torch_threads: 1
 algorithm:
   learning_rate: 0.0003
   buffer_size: 300000
   batch_size: 256
   learning_starts: 5000
-  gamma: 0.99
+  gamma: 0.995
   tau: 0.005
   train_freq: 1
   gradient_steps: 4
