@@ -76,9 +76,10 @@ def test_wide_action_bound_saturates_like_full_thrust():
         WideActionVecEnv(plain, 0.9)
 
 
-def test_same_seed_same_first_evaluation(tmp_path):
-    first = tiny_run(tmp_path / "a", "ppo", timesteps=256)
-    second = tiny_run(tmp_path / "b", "ppo", timesteps=256)
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_same_seed_same_first_evaluation(tmp_path, algo):
+    first = tiny_run(tmp_path / "a", algo, timesteps=256)
+    second = tiny_run(tmp_path / "b", algo, timesteps=256)
     rows = [list(csv.DictReader(open(out / "evaluations.csv")))[0] for out in (first, second)]
     assert rows[0] == rows[1]
 
