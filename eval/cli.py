@@ -168,6 +168,7 @@ def evaluate(suite, specs, reference: str, args, command: str) -> dict:
             row["label"] = suite.labels[row["episode"]]
     by_name = {spec.name: rows for spec, rows in zip(specs, results)}
     ref_rows = by_name[reference]
+    winds = [c["wind_m_s"] for c in suite.episodes]
     policies = {}
     for k, spec in enumerate(specs):
         entry = metrics.summarize(by_name[spec.name])
@@ -177,6 +178,7 @@ def evaluate(suite, specs, reference: str, args, command: str) -> dict:
         if spec.name != reference:
             entry["paired_vs_reference"] = metrics.paired_differences(
                 ref_rows, by_name[spec.name], seed=args.seed + 1000 * k)
+            entry["benchmark_bar"] = metrics.benchmark_bar(ref_rows, by_name[spec.name], winds)
         policies[spec.name] = entry
     summary = {
         "suite": {"name": suite.name, "version": suite.version, "sha256": suite.sha256,
@@ -195,6 +197,10 @@ def evaluate(suite, specs, reference: str, args, command: str) -> dict:
             "success_ci95": "Wilson score interval (scipy.stats.binomtest)",
             "paired_vs_reference": "mean of (policy - reference) over the same episodes, "
                                    "BCa bootstrap 95 % interval (scipy.stats.bootstrap)",
+            "benchmark_bar": "against the reference: success >= 90 % on |wind| <= 15 m/s and "
+                             ">= 98 % on |wind| <= 8 m/s, median miss under half the "
+                             "reference's, median payload excursion no higher, mean propellant "
+                             "at most 10 % higher on the episodes the reference lands",
             "excursion": "attitude from vertical |theta + 90 deg|: peak per episode, RMS over "
                          "the control steps"},
     }
@@ -219,8 +225,14 @@ def evaluate(suite, specs, reference: str, args, command: str) -> dict:
     for name, entry in policies.items():
         print(f"  {name:>10}: success {entry['success_rate']:.1%}  miss p50 "
               f"{entry['miss_p50_m']:.1f} m  p95 {entry['miss_p95_m']:.1f} m  fuel p50 "
-              f"{entry['fuel_p50_kg']:.2f} kg", file=sys.stderr)
+              f"{entry['fuel_p50_kg']:.2f} kg{_bar_verdict(entry)}", file=sys.stderr)
     return summary
+
+
+def _bar_verdict(entry: dict) -> str:
+    met = entry.get("benchmark_bar", {}).get("all_met", "absent")
+    return {"absent": "", True: "  benchmark bar: met", False: "  benchmark bar: not met",
+            None: "  benchmark bar: n/a on this suite"}[met]
 
 
 def _env_settings(spec) -> dict:

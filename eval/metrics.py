@@ -8,7 +8,9 @@ difference (``scipy.stats.bootstrap``, BCa, seeded).  Definitions:
 * ``miss_cvar10_m``: conditional value at risk at 10 %: the mean of the worst ceil(0.1 n) miss
   distances (the expected miss in the worst decile);
 * paired difference of a metric: ``policy - reference`` on the same episode, averaged over the
-  episodes (negative miss difference: the policy lands closer than the reference).
+  episodes (negative miss difference: the policy lands closer than the reference);
+* the benchmark bar (:func:`benchmark_bar`): what a learned agent must show against the PD on
+  held-out seeds of the ``train`` preset.
 """
 
 from __future__ import annotations
@@ -125,4 +127,48 @@ def paired_differences(reference: list[dict], other: list[dict], seed: int = 0) 
                      "median": float(np.median(d)),
                      "lower_fraction": float(np.mean(d < 0)),
                      "higher_fraction": float(np.mean(d > 0))}
+    return out
+
+
+# The benchmark bar for a learned agent against the reference (the PD), on the same episodes:
+# success rates on the episodes with |wind| up to 15 and up to 8 m/s, median miss under half the
+# reference's, median payload excursion no higher, and at most 10 % more propellant (mean) on
+# the episodes the reference lands.
+BAR_SUCCESS = ((15.0, 0.90), (8.0, 0.98))  # (largest |wind| [m/s], least success rate)
+BAR_MISS_P50_RATIO = 0.5
+BAR_FUEL_INCREASE = 0.10
+
+
+def benchmark_bar(reference: list[dict], other: list[dict], winds_m_s) -> dict:
+    """Each criterion of the bar for ``other`` against ``reference`` (same episodes, in order;
+    ``winds_m_s[episode]`` the episode's constant wind): its value, its target, and ``met``
+    (None where no episode qualifies, e.g. no wind inside the band)."""
+    if [r["episode"] for r in reference] != [r["episode"] for r in other]:
+        raise ValueError("the benchmark bar needs the same episodes for both policies")
+    wind = np.abs(np.asarray(winds_m_s, dtype=float)[[r["episode"] for r in other]])
+    success = column(other, "success").astype(bool)
+    out = {}
+    for limit, least in BAR_SUCCESS:
+        band = wind <= limit
+        rate = float(success[band].mean()) if band.any() else None
+        out[f"success_wind_le_{limit:g}_m_s"] = {
+            "value": rate, "episodes": int(band.sum()), "target": f">= {least:g}",
+            "met": None if rate is None else rate >= least}
+    ratio = (np.median(column(other, "miss_distance_m"))
+             / np.median(column(reference, "miss_distance_m")))
+    out["miss_p50_ratio"] = {"value": float(ratio), "target": f"< {BAR_MISS_P50_RATIO:g}",
+                             "met": bool(ratio < BAR_MISS_P50_RATIO)}
+    key = "peak_attitude_payload_deg"
+    excursion = float(np.median(column(other, key)) - np.median(column(reference, key)))
+    out["payload_excursion_p50_increase_deg"] = {"value": excursion, "target": "<= 0",
+                                                 "met": excursion <= 0.0}
+    landed = column(reference, "success").astype(bool)
+    increase = (float(column(other, "fuel_kg")[landed].mean()
+                      / column(reference, "fuel_kg")[landed].mean() - 1.0)
+                if landed.any() else None)
+    out["fuel_increase_on_reference_landed"] = {
+        "value": increase, "episodes": int(landed.sum()), "target": f"<= {BAR_FUEL_INCREASE:g}",
+        "met": None if increase is None else increase <= BAR_FUEL_INCREASE}
+    verdicts = [c["met"] for c in out.values()]
+    out["all_met"] = all(verdicts) if None not in verdicts else None
     return out

@@ -63,16 +63,20 @@ def render_markdown(title: str, blocks: list) -> str:
         elif isinstance(b, Para):
             out += [b.text, ""]
         elif isinstance(b, Table):
-            out.append("| " + " | ".join(b.header) + " |")
+            out.append(_markdown_row(b.header))
             out.append("|" + "|".join("---" for _ in b.header) + "|")
-            out += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |"
-                    for row in b.rows]
+            out += [_markdown_row(row) for row in b.rows]
             out.append("")
         elif isinstance(b, Figure):
             out += [f"![{_alt(b.caption)}]({b.path})", "", f"*{b.caption}*", ""]
         elif isinstance(b, Code):
             out += ["```", b.text, "```", ""]
     return "\n".join(out)
+
+
+def _markdown_row(cells: list[str]) -> str:
+    """A table row; a literal | inside a cell (|wind|, |lateral speed|) is escaped."""
+    return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
 
 
 _CSS = """
@@ -304,6 +308,24 @@ def _ci(entry: dict, digits: int = 1, scale: float = 1.0) -> str:
             f"{_f(scale * high, digits)}]")
 
 
+def _bar_cells(bar: dict) -> list[str]:
+    """Table cells of :func:`eval.metrics.benchmark_bar`: value and verdict per criterion."""
+    def cell(criterion: dict, text: str) -> str:
+        if criterion["met"] is None:
+            return "n/a"
+        return f"{text} {'✓' if criterion['met'] else '✗'}"
+
+    low, high = (bar[f"success_wind_le_{limit}_m_s"] for limit in ("15", "8"))
+    return [cell(low, f"{100 * (low['value'] or 0):.1f} % (n={low['episodes']})"),
+            cell(high, f"{100 * (high['value'] or 0):.1f} % (n={high['episodes']})"),
+            cell(bar["miss_p50_ratio"], f"{bar['miss_p50_ratio']['value']:.2f}"),
+            cell(bar["payload_excursion_p50_increase_deg"],
+                 f"{bar['payload_excursion_p50_increase_deg']['value']:+.1f}"),
+            cell(bar["fuel_increase_on_reference_landed"],
+                 f"{100 * (bar['fuel_increase_on_reference_landed']['value'] or 0):+.1f} %"),
+            {True: "met", False: "not met", None: "n/a"}[bar["all_met"]]]
+
+
 def write_report(folder: Path, suite, specs, by_name: dict, summary: dict, args) -> None:
     from eval.runner import run_policies
 
@@ -386,6 +408,19 @@ def write_report(folder: Path, suite, specs, by_name: dict, summary: dict, args)
         blocks.append(Table(["policy", "Δ miss [m]", "Δ success [pp]", "Δ fuel [kg]",
                              "Δ payload exc. [deg]", "Δ |lateral speed| [m/s]", "closer"],
                             rows))
+        blocks.append(Heading(f"Benchmark bar against {reference}"))
+        blocks.append(Para(
+            f"What a learned agent must show against {reference} on the same episodes: success "
+            "of at least 90 % on the episodes with |wind| ≤ 15 m/s and 98 % on those with "
+            f"|wind| ≤ 8 m/s, a median miss under half {reference}'s, a median payload "
+            f"excursion no higher, and at most 10 % more propellant (mean) on the episodes "
+            f"{reference} lands. The bar is defined on held-out seeds of the train preset (the "
+            "train-heldout suite); elsewhere it is for orientation. n/a: no episode qualifies."))
+        rows = [[n] + _bar_cells(policies[n]["benchmark_bar"]) for n in others]
+        blocks.append(Table(["policy", "success, |wind| ≤ 15 m/s (≥ 90 %)",
+                             "success, |wind| ≤ 8 m/s (≥ 98 %)", "miss p50 ratio (< 0.5)",
+                             "Δ payload exc. p50 [deg] (≤ 0)",
+                             f"fuel on {reference}-landed (≤ +10 %)", "bar"], rows))
     blocks.append(Heading("Attitude excursion per body"))
     rows = []
     for n in names:

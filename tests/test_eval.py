@@ -6,6 +6,7 @@ import csv
 import json
 import math
 import pickle
+import re
 from pathlib import Path
 
 import numpy as np
@@ -366,6 +367,27 @@ def test_paired_differences():
         metrics.paired_differences(ref, better[:3])
 
 
+def test_benchmark_bar_by_hand():
+    ref = _rows([50.0, 80.0, 120.0, 300.0])  # the reference lands episodes 0 and 1
+    other = _rows([10.0, 20.0, 30.0, 150.0], fuel=[1.05, 1.2, 2.0, 2.0])
+    bar = metrics.benchmark_bar(ref, other, winds_m_s=[2.0, -10.0, 14.0, 20.0])
+    assert bar["success_wind_le_15_m_s"] == {"value": 1.0, "episodes": 3, "target": ">= 0.9",
+                                             "met": True}
+    assert bar["success_wind_le_8_m_s"]["episodes"] == 1 and bar["success_wind_le_8_m_s"]["met"]
+    assert bar["miss_p50_ratio"]["value"] == pytest.approx(25.0 / 100.0)
+    assert bar["payload_excursion_p50_increase_deg"] == {"value": 0.0, "target": "<= 0",
+                                                         "met": True}
+    fuel = bar["fuel_increase_on_reference_landed"]
+    assert fuel["value"] == pytest.approx(0.125) and fuel["episodes"] == 2 and not fuel["met"]
+    assert bar["all_met"] is False
+    frugal = _rows([10.0, 20.0, 30.0, 150.0], fuel=[1.05, 1.1, 2.0, 2.0])  # +7.5 %
+    assert metrics.benchmark_bar(ref, frugal, [2.0, -10.0, 14.0, 20.0])["all_met"] is True
+    windy = metrics.benchmark_bar(ref, frugal, [16.0, -18.0, 20.0, 22.0])
+    assert windy["success_wind_le_15_m_s"]["met"] is None and windy["all_met"] is None
+    with pytest.raises(ValueError, match="same episodes"):
+        metrics.benchmark_bar(ref, other[:3], [0.0] * 4)
+
+
 # --- end to end ---------------------------------------------------------------------------------
 def test_end_to_end_report(tmp_path, learned_run):
     out = tmp_path / "report"
@@ -379,6 +401,8 @@ def test_end_to_end_report(tmp_path, learned_run):
         assert all(key in on_disk["policies"][name] for key in REQUIRED_SUMMARY)
         assert on_disk["policies"][name]["episodes"] == 11
     assert "paired_vs_reference" not in on_disk["policies"]["pd"]
+    assert "benchmark_bar" not in on_disk["policies"]["pd"]
+    assert on_disk["policies"]["zero"]["benchmark_bar"]["all_met"] is False
     assert on_disk["policies"]["zero"]["fuel_p50_kg"] == 0.0
     assert on_disk["policies"]["tiny_ppo"]["env_kwargs"]["control_rate_hz"] == 5.0
     assert on_disk["suite"]["sha256"] == load_suite("paper").sha256
@@ -399,6 +423,10 @@ def test_end_to_end_report(tmp_path, learned_run):
                      on_disk["suite"]["sha256"], "python -m eval"):
         assert fragment in md, fragment
     assert "**Warning**" not in md  # the re-flown trajectories match the table
+    assert "Benchmark bar against pd" in md
+    for table in re.findall(r"(?:^\|.*\|\n)+", md, flags=re.MULTILINE):
+        widths = {len(re.split(r"(?<!\\)\|", line)) for line in table.splitlines()}
+        assert len(widths) == 1, table  # a literal | in a cell is escaped, headers included
     assert html.count("data:image/png;base64,") >= 6
     assert "<table>" in html and "http://" not in html and "https://" not in html
     assert not list(tmp_path.glob(".report.partial-*"))
