@@ -197,10 +197,7 @@ def evaluate(suite, specs, reference: str, args, command: str) -> dict:
             "success_ci95": "Wilson score interval (scipy.stats.binomtest)",
             "paired_vs_reference": "mean of (policy - reference) over the same episodes, "
                                    "BCa bootstrap 95 % interval (scipy.stats.bootstrap)",
-            "benchmark_bar": "against the reference: success >= 90 % on |wind| <= 15 m/s and "
-                             ">= 98 % on |wind| <= 8 m/s, median miss under half the "
-                             "reference's, median payload excursion no higher, mean propellant "
-                             "at most 10 % higher on the episodes the reference lands",
+            "benchmark_bar": "against the reference: " + metrics.bar_description("the reference"),
             "excursion": "attitude from vertical |theta + 90 deg|: peak per episode, RMS over "
                          "the control steps"},
     }
@@ -230,9 +227,8 @@ def evaluate(suite, specs, reference: str, args, command: str) -> dict:
 
 
 def _bar_verdict(entry: dict) -> str:
-    met = entry.get("benchmark_bar", {}).get("all_met", "absent")
-    return {"absent": "", True: "  benchmark bar: met", False: "  benchmark bar: not met",
-            None: "  benchmark bar: n/a on this suite"}[met]
+    bar = entry.get("benchmark_bar")
+    return "" if bar is None else f"  benchmark bar: {metrics.BAR_VERDICT[bar['all_met']]}"
 
 
 def _env_settings(spec) -> dict:

@@ -137,6 +137,17 @@ def paired_differences(reference: list[dict], other: list[dict], seed: int = 0) 
 BAR_SUCCESS = ((15.0, 0.90), (8.0, 0.98))  # (largest |wind| [m/s], least success rate)
 BAR_MISS_P50_RATIO = 0.5
 BAR_FUEL_INCREASE = 0.10
+BAR_VERDICT = {True: "met", False: "not met", None: "n/a"}  # all_met -> words
+
+
+def bar_description(reference: str) -> str:
+    """The bar in words, for the summary's definitions and the report."""
+    (wide, wide_rate), (calm, calm_rate) = BAR_SUCCESS
+    return (f"success of at least {100 * wide_rate:g} % on the episodes with winds up to "
+            f"{wide:g} m/s and {100 * calm_rate:g} % on those with winds up to {calm:g} m/s, a "
+            f"median miss under {BAR_MISS_P50_RATIO:g} times {reference}'s, a median payload "
+            f"excursion no higher, and at most {100 * BAR_FUEL_INCREASE:g} % more propellant "
+            f"(mean) on the episodes {reference} lands")
 
 
 def benchmark_bar(reference: list[dict], other: list[dict], winds_m_s) -> dict:

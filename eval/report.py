@@ -19,7 +19,15 @@ from pathlib import Path
 import numpy as np
 
 from chute_env.envs.mars_parachute import BODY_NAMES
-from eval.metrics import SUCCESS_RADIUS_M, column
+from eval.metrics import (
+    BAR_FUEL_INCREASE,
+    BAR_MISS_P50_RATIO,
+    BAR_SUCCESS,
+    BAR_VERDICT,
+    SUCCESS_RADIUS_M,
+    bar_description,
+    column,
+)
 
 FIGURE_DPI = 100
 STYLES = ("-", "--", "-.", ":")
@@ -308,22 +316,45 @@ def _ci(entry: dict, digits: int = 1, scale: float = 1.0) -> str:
             f"{_f(scale * high, digits)}]")
 
 
-def _bar_cells(bar: dict) -> list[str]:
-    """Table cells of :func:`eval.metrics.benchmark_bar`: value and verdict per criterion."""
-    def cell(criterion: dict, text: str) -> str:
-        if criterion["met"] is None:
-            return "n/a"
-        return f"{text} {'✓' if criterion['met'] else '✗'}"
+# (heading, file, caption) of the figures drawn from the episode table
+SUMMARY_FIGURES = (
+    ("Landing dispersion", "figures/dispersion.png",
+     "Landing dispersion. The model is planar, so the landing footprint is one-dimensional: "
+     "left, each episode's signed final lateral offset of the payload at 1000 m against the "
+     "episode's constant wind (the dominant disturbance); right, the offsets of each policy as "
+     "a strip. Green band: the ±100 m success region. The offset axis is linear inside ±100 m "
+     "and logarithmic outside (symlog), so both the band and the tails show."),
+    ("Miss distance", "figures/miss_cdf.png",
+     "Empirical CDF of the miss distance per policy (log axis); the dashed line is the 100 m "
+     "success radius: its height is the success rate."),
+    ("Propellant against miss distance", "figures/fuel_vs_miss.png",
+     "Propellant used against the miss distance, one point per episode."),
+    ("Attitude excursions", "figures/attitude.png",
+     "Distributions of the peak (top) and RMS over the control steps (bottom) attitude "
+     "excursion from vertical, per body and policy."),
+)
 
-    low, high = (bar[f"success_wind_le_{limit}_m_s"] for limit in ("15", "8"))
-    return [cell(low, f"{100 * (low['value'] or 0):.1f} % (n={low['episodes']})"),
-            cell(high, f"{100 * (high['value'] or 0):.1f} % (n={high['episodes']})"),
-            cell(bar["miss_p50_ratio"], f"{bar['miss_p50_ratio']['value']:.2f}"),
-            cell(bar["payload_excursion_p50_increase_deg"],
-                 f"{bar['payload_excursion_p50_increase_deg']['value']:+.1f}"),
-            cell(bar["fuel_increase_on_reference_landed"],
-                 f"{100 * (bar['fuel_increase_on_reference_landed']['value'] or 0):+.1f} %"),
-            {True: "met", False: "not met", None: "n/a"}[bar["all_met"]]]
+
+def _bar_columns(reference: str) -> list[tuple]:
+    """(criterion of :func:`eval.metrics.benchmark_bar`, header, value format) per column."""
+    columns = [(f"success_wind_le_{limit:g}_m_s",
+                f"success, |wind| ≤ {limit:g} m/s (≥ {100 * least:g} %)",
+                lambda c: f"{100 * c['value']:.1f} % (n={c['episodes']})")
+               for limit, least in BAR_SUCCESS]
+    return columns + [
+        ("miss_p50_ratio", f"miss p50 ratio (< {BAR_MISS_P50_RATIO:g})",
+         lambda c: f"{c['value']:.2f}"),
+        ("payload_excursion_p50_increase_deg", "Δ payload exc. p50 [deg] (≤ 0)",
+         lambda c: f"{c['value']:+.1f}"),
+        ("fuel_increase_on_reference_landed",
+         f"fuel on {reference}-landed (≤ +{100 * BAR_FUEL_INCREASE:g} %)",
+         lambda c: f"{100 * c['value']:+.1f} %")]
+
+
+def _bar_cell(criterion: dict, value_format) -> str:
+    if criterion["met"] is None:
+        return "n/a"
+    return f"{value_format(criterion)} {'✓' if criterion['met'] else '✗'}"
 
 
 def write_report(folder: Path, suite, specs, by_name: dict, summary: dict, args) -> None:
@@ -410,17 +441,17 @@ def write_report(folder: Path, suite, specs, by_name: dict, summary: dict, args)
                             rows))
         blocks.append(Heading(f"Benchmark bar against {reference}"))
         blocks.append(Para(
-            f"What a learned agent must show against {reference} on the same episodes: success "
-            "of at least 90 % on the episodes with |wind| ≤ 15 m/s and 98 % on those with "
-            f"|wind| ≤ 8 m/s, a median miss under half {reference}'s, a median payload "
-            f"excursion no higher, and at most 10 % more propellant (mean) on the episodes "
-            f"{reference} lands. The bar is defined on held-out seeds of the train preset (the "
-            "train-heldout suite); elsewhere it is for orientation. n/a: no episode qualifies."))
-        rows = [[n] + _bar_cells(policies[n]["benchmark_bar"]) for n in others]
-        blocks.append(Table(["policy", "success, |wind| ≤ 15 m/s (≥ 90 %)",
-                             "success, |wind| ≤ 8 m/s (≥ 98 %)", "miss p50 ratio (< 0.5)",
-                             "Δ payload exc. p50 [deg] (≤ 0)",
-                             f"fuel on {reference}-landed (≤ +10 %)", "bar"], rows))
+            f"What a learned agent must show against {reference} on the same episodes: "
+            f"{bar_description(reference)}. The bar is defined on held-out seeds of the train "
+            "preset (the train-heldout suite); elsewhere it is for orientation. n/a: no episode "
+            "qualifies."))
+        columns = _bar_columns(reference)
+        rows = []
+        for n in others:
+            bar = policies[n]["benchmark_bar"]
+            cells = [_bar_cell(bar[key], value_format) for key, _, value_format in columns]
+            rows.append([n, *cells, BAR_VERDICT[bar["all_met"]]])
+        blocks.append(Table(["policy", *(header for _, header, _ in columns), "bar"], rows))
     blocks.append(Heading("Attitude excursion per body"))
     rows = []
     for n in names:
@@ -442,25 +473,9 @@ def write_report(folder: Path, suite, specs, by_name: dict, summary: dict, args)
                        "it was trained with; the baselines with the env defaults). The "
                        "conditions come from the suite, never from the env's randomization."))
 
-    blocks.append(Heading("Landing dispersion"))
-    blocks.append(Figure(
-        "figures/dispersion.png",
-        "Landing dispersion. The model is planar, so the landing footprint is one-dimensional: "
-        "left, each episode's signed final lateral offset of the payload at 1000 m against the "
-        "episode's constant wind (the dominant disturbance); right, the offsets of each policy "
-        "as a strip. Green band: the ±100 m success region. The offset axis is linear inside "
-        "±100 m and logarithmic outside (symlog), so both the band and the tails show."))
-    blocks.append(Heading("Miss distance"))
-    blocks.append(Figure("figures/miss_cdf.png",
-                         "Empirical CDF of the miss distance per policy (log axis); the dashed "
-                         "line is the 100 m success radius: its height is the success rate."))
-    blocks.append(Heading("Propellant against miss distance"))
-    blocks.append(Figure("figures/fuel_vs_miss.png",
-                         "Propellant used against the miss distance, one point per episode."))
-    blocks.append(Heading("Attitude excursions"))
-    blocks.append(Figure("figures/attitude.png",
-                         "Distributions of the peak (top) and RMS over the control steps "
-                         "(bottom) attitude excursion from vertical, per body and policy."))
+    for heading, path, caption in SUMMARY_FIGURES:
+        blocks.append(Heading(heading))
+        blocks.append(Figure(path, caption))
     blocks.append(Heading("Trajectories"))
     blocks.append(Para("Representative episodes (spread over the reference's miss distances) and "
                        "the worst episode of each policy, re-flown with the trajectory recorded: "

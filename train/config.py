@@ -134,6 +134,7 @@ def parse_config(raw: Any) -> Config:
 def _check_env(config: Config) -> None:
     """Build the env settings once so that a bad preset or weight fails before training."""
     from chute_env.envs.mars_parachute import MarsParachuteEnv
+    from chute_env.envs.sb3 import ACTION_BOUND_RANGE
 
     try:
         MarsParachuteEnv(**config.env_kwargs())
@@ -141,8 +142,9 @@ def _check_env(config: Config) -> None:
         raise ConfigError(f"config section 'env': {error}") from None
     if config.env.num_envs < 1:
         raise ConfigError(f"'env.num_envs' must be >= 1, got {config.env.num_envs}")
-    if not 1.0 <= config.training.action_bound <= 2.0:
-        raise ConfigError(f"'training.action_bound' must be in [1, 2], got "
+    low, high = ACTION_BOUND_RANGE
+    if not low <= config.training.action_bound <= high:
+        raise ConfigError(f"'training.action_bound' must be in [{low:g}, {high:g}], got "
                           f"{config.training.action_bound}")
 
 

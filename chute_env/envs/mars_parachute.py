@@ -225,7 +225,8 @@ class MarsParachuteEnv(gym.Env):
         dt = self.control_period_s
         sim.t_s += dt
         self._thrust_n = thrust
-        self._impulse += abs(thrust) * dt
+        step_impulse = abs(thrust) * dt
+        self._impulse += step_impulse
         if abs(a) >= 1.0:
             self._saturated_s += dt
         s = sim.state.tolist()
@@ -247,7 +248,7 @@ class MarsParachuteEnv(gym.Env):
             y, vy = (float(v) for v in crossing(before, s, self.handover_altitude_m))
         error = abs(y)
         success = bool(terminated and error <= self.success_radius_m)
-        terms = reward_terms(self.reward_weights, self._error_m, error, abs(thrust) * dt,
+        terms = reward_terms(self.reward_weights, self._error_m, error, step_impulse,
                              self._exhaust_speed,
                              (deviation[0] ** 2 + deviation[1] ** 2 + deviation[2] ** 2) * dt,
                              terminated, vy, success)

@@ -19,6 +19,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvWrapper
 from chute_env.envs.vector import MarsParachuteVectorEnv
 
 MONITOR_KEYWORDS = ("miss_distance_m", "fuel_kg", "payload_excursion_deg", "is_success")
+ACTION_BOUND_RANGE = (1.0, 2.0)  # allowed bounds of WideActionVecEnv
 
 
 class NativeVecEnv(VecEnv):
@@ -93,10 +94,11 @@ class WideActionVecEnv(VecEnvWrapper):
     """
 
     def __init__(self, venv: VecEnv, bound: float) -> None:
-        if not 1.0 <= bound <= 2.0:
-            raise ValueError(f"action bound must be in [1, 2], got {bound!r}")
-        low = np.full(venv.action_space.shape, -bound, dtype=np.float32)
-        super().__init__(venv, action_space=spaces.Box(low, -low, dtype=np.float32))
+        low, high = ACTION_BOUND_RANGE
+        if not low <= bound <= high:
+            raise ValueError(f"action bound must be in [{low:g}, {high:g}], got {bound!r}")
+        wide = np.full(venv.action_space.shape, bound, dtype=np.float32)
+        super().__init__(venv, action_space=spaces.Box(-wide, wide, dtype=np.float32))
 
     def reset(self) -> np.ndarray:
         return self.venv.reset()
