@@ -124,6 +124,11 @@ class Episode:
     def __init__(self, conditions: Conditions, settings: EnvSettings | None = None) -> None:
         self.settings = s = settings or env_settings("nominal")
         self.conditions = conditions
+        self.pulsed = s.thrusters == "pulsed"
+        # pulsed: a step of at least one minimum on-time, so that the on-time quantisation (a
+        # few % of it) and the rounding below the minimum stay small against it
+        self.fd_step = max(FD_STEP, conditions.thrusters.min_on_time_s / s.control_period_s
+                           ) if self.pulsed else FD_STEP
         one = Descents(s, 1)
         one.load(0, conditions)
         self._first = one  # row 0 after the reset: copied into every row of a batch
@@ -245,10 +250,15 @@ def _sensitivity(episode: Episode, blocks: Blocks, x: Iterate) -> tuple[np.ndarr
     """d(final offset)/d(u_j) [m per unit fraction] of every block flown, one batched call."""
     flown = np.flatnonzero(blocks.flown_steps(x.steps) > 0)
     u = np.repeat(x.u[None, :], flown.size + 1, axis=0)
-    u[np.arange(1, flown.size + 1), flown] += FD_STEP
+    # The ideal thruster is linear in the command beyond +-1 too; a pulsed one saturates at a
+    # full period, so its step points into [-1, 1]
+    step = np.full(flown.size, episode.fd_step)
+    if episode.pulsed:
+        step[x.u[flown] > 0.0] *= -1.0
+    u[np.arange(1, flown.size + 1), flown] += step
     f = episode.fly(blocks.history(u), np.concatenate([[0], flown * blocks.size]))
     g = np.zeros(blocks.count)
-    g[flown] = (f.final_offset_m[1:] - f.final_offset_m[0]) / FD_STEP
+    g[flown] = (f.final_offset_m[1:] - f.final_offset_m[0]) / step
     return g, flown.size + 1
 
 
@@ -433,15 +443,22 @@ def solve(conditions: Conditions, block_s: float | None = BLOCK_S,
     return {**out, "histories": histories}
 
 
-def solve_episode(conditions: Conditions, full: bool) -> dict:
-    """The production solve (1-s blocks) of one episode; with ``full``, also the
-    full-dimensional one (one command per control step, from the production optima and one
-    other start each) and the gaps between them."""
-    production = solve(conditions)
+def flown_settings(env: dict | None = None) -> EnvSettings:
+    """The settings a suite's episodes are flown with (its ``env``: e.g. the flight setting's
+    pulsed thrusters), as the evaluation flies them: ``randomization="nominal"``."""
+    return env_settings("nominal", **(env or {}))
+
+
+def solve_episode(conditions: Conditions, full: bool, env: dict | None = None) -> dict:
+    """The production solve (1-s blocks) of one episode flown with the env settings ``env``;
+    with ``full``, also the full-dimensional one (one command per control step, from the
+    production optima and one other start each) and the gaps between them."""
+    settings = flown_settings(env)
+    production = solve(conditions, settings=settings)
     warm = production.pop("histories")
     record = {"production": production}
     if full:
-        dense = solve(conditions, None, warm=warm)
+        dense = solve(conditions, None, settings, warm=warm)
         dense.pop("histories")
         record["full_dimensional"] = dense
         record["gap"] = gaps(production, dense)
@@ -461,13 +478,13 @@ def gaps(production: dict, dense: dict) -> dict:
 
 
 # --- checking it as a bound --------------------------------------------------------------------
-def replay(conditions: Conditions, history: np.ndarray) -> dict:
-    """Fly a per-step history in ``gym.make("MarsParachute-v0", randomization="nominal")``
-    reset with ``conditions`` (float32 actions, as a policy gives them; zero thrust after the
-    history ends); the env's final metrics."""
+def replay(conditions: Conditions, history: np.ndarray, env_kwargs: dict | None = None) -> dict:
+    """Fly a per-step history in ``gym.make("MarsParachute-v0", randomization="nominal",
+    **env_kwargs)`` reset with ``conditions`` (float32 actions, as a policy gives them; zero
+    thrust after the history ends); the env's final metrics."""
     import gymnasium as gym
 
-    env = gym.make("MarsParachute-v0", randomization="nominal")
+    env = gym.make("MarsParachute-v0", randomization="nominal", **(env_kwargs or {}))
     env.reset(options=conditions)
     k, info, done = 0, {}, False
     while not done:
@@ -553,9 +570,9 @@ def full_sample(count: int, size: int = FULL_SAMPLE) -> list[int]:
 
 
 def _task(job: tuple) -> tuple[int, dict]:
-    """Worker entry point: (index, condition dict, full) -> (index, record)."""
-    index, conditions, full = job
-    return index, solve_episode(Conditions.from_dict(conditions), full)
+    """Worker entry point: (index, condition dict, full, env settings) -> (index, record)."""
+    index, conditions, full, env = job
+    return index, solve_episode(Conditions.from_dict(conditions), full, env)
 
 
 # --- the command line --------------------------------------------------------------------------
@@ -647,7 +664,7 @@ def run(suite, path: Path, data: dict | None, args, command: str) -> dict:
     count = min(args.episodes, len(suite.episodes))
     sampled = set(full_sample(len(suite.episodes), args.full_sample)) if args.full_sample else set()
     if data is None:
-        data = {"command": command, "key": _key(suite), "method": method(),
+        data = {"command": command, "key": _key(suite), "method": method(suite.env),
                 "definitions": DEFINITIONS, "episodes": {}}
     data["command"] = command
     episodes = data["episodes"]
@@ -656,7 +673,8 @@ def run(suite, path: Path, data: dict | None, args, command: str) -> dict:
         record = episodes.get(str(i))
         return record is None or (i in sampled and "full_dimensional" not in record)
 
-    jobs = [(i, suite.episodes[i].to_dict(), i in sampled) for i in range(count) if needed(i)]
+    jobs = [(i, suite.episodes[i].to_dict(), i in sampled, suite.env) for i in range(count)
+            if needed(i)]
     bar = None
     if not args.no_progress:
         from tqdm import tqdm
@@ -696,15 +714,22 @@ def run(suite, path: Path, data: dict | None, args, command: str) -> dict:
     return data
 
 
-def method() -> dict:
-    return {"solver": "sequential linear programming (HiGHS), trust region, chord steps, "
-                      "second-order correction; multi-start",
-            "production_block_s": BLOCK_S, "fd_step": FD_STEP,
-            "radius_margin_m": RADIUS_MARGIN_M, "target_tolerance_m": TARGET_TOLERANCE_M,
-            "decrease_tolerance": DECREASE_TOLERANCE, "max_iterations": MAX_ITERATIONS,
-            "full_sample_seed": FULL_SAMPLE_SEED,
-            "env": "MarsParachute-v0 defaults (10 Hz control), randomization='nominal', reset "
-                   "with the episode's conditions"}
+def method(env: dict) -> dict:
+    """How a suite flown with the env settings ``env`` was solved (stored in its file)."""
+    out = {"solver": "sequential linear programming (HiGHS), trust region, chord steps, "
+                     "second-order correction; multi-start",
+           "production_block_s": BLOCK_S, "fd_step": FD_STEP,
+           "radius_margin_m": RADIUS_MARGIN_M, "target_tolerance_m": TARGET_TOLERANCE_M,
+           "decrease_tolerance": DECREASE_TOLERANCE, "max_iterations": MAX_ITERATIONS,
+           "full_sample_seed": FULL_SAMPLE_SEED,
+           "env": "MarsParachute-v0 defaults (10 Hz control), randomization='nominal', reset "
+                  "with the episode's conditions"}
+    if env:
+        out["env"] += f", flown with the suite's settings {env}"
+        if env.get("thrusters") == "pulsed":
+            out["fd_step"] = ("max(fd_step, the episode's minimum on-time / control period), "
+                              "pointing into [-1, 1]")
+    return out
 
 
 DEFINITIONS = {

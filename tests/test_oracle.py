@@ -11,7 +11,7 @@ import pytest
 import chute_env
 from chute_env.conditions import Conditions
 from eval import oracle, runner
-from eval.suites import load_suite
+from eval.suites import FLIGHT_ENV, load_suite
 
 # The paper's gust case (Sec. II-D): 20 m/s between 3900 and 4000 m, no offset; the cheapest
 # paper episode to solve (~6 s for both stages)
@@ -24,10 +24,16 @@ def paper():
     return load_suite("paper")
 
 
-@pytest.fixture(scope="module")
-def gust(paper) -> tuple[Conditions, dict]:
-    conditions = paper.episodes[GUST_EPISODE]
-    return conditions, oracle.solve(conditions)
+# The actuator models the oracle flies: the ideal thruster (MarsParachute-v0's default) and the
+# flight setting's pulsed pair (its suite's env settings, as flight-heldout is flown)
+ACTUATORS = {"ideal": {}, "pulsed": FLIGHT_ENV}
+
+
+@pytest.fixture(scope="module", params=sorted(ACTUATORS))
+def solved(request, paper) -> tuple[Conditions, dict, dict]:
+    """The gust episode solved with each actuator model: (conditions, env settings, result)."""
+    conditions, env = paper.episodes[GUST_EPISODE], ACTUATORS[request.param]
+    return conditions, env, oracle.solve(conditions, settings=oracle.flown_settings(env))
 
 
 def test_batch_rows_fly_like_single_rows(paper):
@@ -46,11 +52,11 @@ def test_batch_rows_fly_like_single_rows(paper):
         assert batch.steps[r] == alone.steps[0]
 
 
-def test_optimal_histories_replay_in_the_env(gust):
-    """(a) Each optimal history replayed in MarsParachute-v0 reproduces its miss within 0.5 m and
-    its impulse within 0.5 %."""
-    conditions, result = gust
-    episode = oracle.Episode(conditions)
+def test_optimal_histories_replay_in_the_env(solved):
+    """(a) Each optimal history replayed in MarsParachute-v0 (with the actuator model it was
+    solved for) reproduces its miss within 0.5 m and its impulse within 0.5 %."""
+    conditions, env, result = solved
+    episode = oracle.Episode(conditions, oracle.flown_settings(env))
     expected = {"miss": (result["oracle_miss_m"], result["oracle_miss_fuel_kg"]),
                 "fuel_100m": (result["oracle_fuel_miss_100m_m"], result["oracle_fuel_kg_100m"]),
                 "fuel_floor": (result["oracle_fuel_miss_floor_m"],
@@ -58,36 +64,60 @@ def test_optimal_histories_replay_in_the_env(gust):
     assert set(result["histories"]) == set(expected)
     for key, history in result["histories"].items():
         assert np.all(np.abs(history) <= 1.0)
-        info = oracle.replay(conditions, history)
+        info = oracle.replay(conditions, history, env)
         miss, fuel = expected[key]
         assert info["miss_distance_m"] == pytest.approx(miss, abs=REPLAY_MISS_M)
         impulse = fuel * episode.exhaust_speed_m_s
         assert info["impulse_n_s"] == pytest.approx(impulse, rel=REPLAY_IMPULSE, abs=1e-9)
     assert result["oracle_fuel_miss_floor_m"] <= result["radius_floor_m"]
     assert result["oracle_fuel_kg_100m"] == 0.0  # the unguided descent lands within 100 m
+    assert result["oracle_miss_m"] < 1.0
 
 
-def test_no_policy_beats_the_bound(gust):
-    """(b) PD and PID on the same episode neither land closer than oracle_miss_m - 0.5 m nor
-    within a radius on less propellant than oracle_fuel_kg of that radius."""
-    conditions, result = gust
+def test_no_policy_beats_the_bound(solved):
+    """(b) PD and PID on the same episode and actuator model neither land closer than
+    oracle_miss_m - 0.5 m nor within a radius on less propellant than oracle_fuel_kg of that
+    radius."""
+    conditions, env, result = solved
     record = {k: v for k, v in result.items() if k != "histories"}
     for name in ("pd", "pid"):
-        rows = runner.run_chunk(runner.resolve_policy(name),
+        rows = runner.run_chunk(runner.resolve_policy(name).flown_on(env),
                                 [(GUST_EPISODE, conditions.to_dict())])
         assert oracle.bound_violations({GUST_EPISODE: record}, rows) == []
-    # a row that beats it is found: within 1 m on no propellant (the 100 m bound is 0 kg here)
+
+
+def test_a_row_that_beats_the_bound_is_found():
+    record = {"oracle_miss_m": 0.8, "radius_100m_m": 100.0, "oracle_fuel_kg_100m": 0.0,
+              "radius_floor_m": 1.0, "oracle_fuel_kg_floor": 0.3}
     cheat = [{"episode": GUST_EPISODE, "miss_distance_m": 0.5, "fuel_kg": 0.0,
-              "numerical_failure": False}]
+              "numerical_failure": False}]  # within 1 m on no propellant
     assert len(oracle.bound_violations({GUST_EPISODE: record}, cheat)) == 1
-    closer = {**record, "oracle_miss_m": 2.0}
+    closer = {**record, "oracle_miss_m": 2.0}  # and 1.5 m closer than the oracle
     assert len(oracle.bound_violations({GUST_EPISODE: closer}, cheat)) == 2
+    failed = [{**cheat[0], "numerical_failure": True}]  # a failed episode has no miss
+    assert oracle.bound_violations({GUST_EPISODE: closer}, failed) == []
+
+
+def test_the_pulsed_sensitivity_step_points_into_the_bounds(paper):
+    """With pulsed thrusters a block at full thrust is perturbed toward less thrust (a full
+    period cannot be exceeded), by at least one minimum on-time; the ideal thruster's step
+    stays +FD_STEP."""
+    conditions = paper.episodes[GUST_EPISODE]
+    pulsed = oracle.Episode(conditions, oracle.flown_settings(FLIGHT_ENV))
+    assert pulsed.fd_step == pytest.approx(
+        conditions.thrusters.min_on_time_s / pulsed.settings.control_period_s)
+    assert oracle.Episode(conditions).fd_step == oracle.FD_STEP
+    blocks = oracle.Blocks(10, 80)
+    x = oracle._iterate(pulsed, blocks, np.ones(blocks.count))
+    g, _ = oracle._sensitivity(pulsed, blocks, x)
+    flown = blocks.flown_steps(x.steps) > 0
+    assert np.all(g[flown][:-1] != 0.0)  # each full block flown moves the miss
 
 
 @pytest.mark.slow
-def test_solve_is_deterministic(gust):
-    conditions, result = gust
-    again = oracle.solve(conditions)
+def test_solve_is_deterministic(solved):
+    conditions, env, result = solved
+    again = oracle.solve(conditions, settings=oracle.flown_settings(env))
     for key, value in result.items():
         if key == "histories":
             for problem, history in value.items():
@@ -97,7 +127,7 @@ def test_solve_is_deterministic(gust):
 
 
 # --- the command line and the results files -------------------------------------------------
-def _fake_solve(conditions: Conditions, full: bool) -> dict:
+def _fake_solve(conditions: Conditions, full: bool, env: dict | None = None) -> dict:
     record = {"production": {"oracle_miss_m": abs(conditions.offset_m) / 10.0,
                              "status_miss": "optimal"}}
     if full:
@@ -110,9 +140,9 @@ def fake(monkeypatch) -> list[int]:
     """solve_episode replaced by a stub that records what it was asked to solve."""
     calls = []
 
-    def solve_episode(conditions, full):
+    def solve_episode(conditions, full, env=None):
         calls.append(conditions.offset_m)
-        return _fake_solve(conditions, full)
+        return _fake_solve(conditions, full, env)
 
     monkeypatch.setattr(oracle, "solve_episode", solve_episode)
     return calls
