@@ -236,6 +236,42 @@ class Vehicle:
                                             lower_length_m=lower_length_m))
 
 
+# The components a vehicle override may change (the model options stay the env's own)
+VEHICLE_COMPONENTS = ("parachute", "backshell", "payload", "risers", "thrusters")
+
+
+def vehicle_from_dict(overrides: dict, base: Vehicle | None = None) -> Vehicle:
+    """``base`` (default: the MPF vehicle) with the numbers of ``overrides`` replaced, e.g.
+    ``{"parachute": {"cd0": 0.31, "mass_kg": 20.0}, "risers": {"upper_length_m": 6.0}}``: the
+    JSON form of a vehicle, so suite files and the evaluation can name a model variant.  Each
+    error names the field (``vehicle.parachute.cd0``), the value and what is allowed."""
+    vehicle = base or Vehicle()
+    if not isinstance(overrides, dict):
+        raise ValueError(f"vehicle must be a dict of components {list(VEHICLE_COMPONENTS)}, "
+                         f"got {overrides!r}")
+    for component, values in overrides.items():
+        if component not in VEHICLE_COMPONENTS:
+            raise ValueError(f"vehicle.{component}: unknown component; allowed: "
+                             f"{list(VEHICLE_COMPONENTS)}")
+        current = getattr(vehicle, component)
+        allowed = [f.name for f in fields(current) if f.type in ("float", float)]
+        if not isinstance(values, dict):
+            raise ValueError(f"vehicle.{component} must be a dict of {allowed}, got {values!r}")
+        for name, value in values.items():
+            where = f"vehicle.{component}.{name}"
+            if name not in allowed:
+                raise ValueError(f"{where}: unknown field; allowed: {allowed}")
+            if isinstance(value, bool) or not (isinstance(value, (int, float))
+                                               and math.isfinite(value)):
+                raise ValueError(f"{where} must be a finite number, got {value!r}")
+        try:
+            updated = replace(current, **{k: float(v) for k, v in values.items()})
+        except ValueError as error:
+            raise ValueError(f"vehicle.{component}: {error}") from None
+        vehicle = replace(vehicle, **{component: updated})
+    return vehicle
+
+
 @dataclass(frozen=True)
 class Dispersion:
     """Multiplicative scale factors of one episode (Mars EDL Monte Carlo practice)."""

@@ -34,7 +34,7 @@ from chute_env.hardware import (
     NavigationSensors,
     ThrusterConditions,
 )
-from chute_env.params import STANDARD_GRAVITY_M_S2, Vehicle, pack
+from chute_env.params import STANDARD_GRAVITY_M_S2, Vehicle, pack, vehicle_from_dict
 from chute_env.physics import episode as E
 from chute_env.physics import kernel
 from chute_env.physics import layout as L
@@ -98,7 +98,7 @@ class EnvSettings:
 
 def env_settings(randomization: str | Randomization | None = "train",
                  control_rate_hz: float = 10.0, physics_dt_s: float | None = None,
-                 vehicle: Vehicle | None = None, canopy_altitude_m: float = 6000.0,
+                 vehicle: Vehicle | dict | None = None, canopy_altitude_m: float = 6000.0,
                  descent_speed_m_s: float = 100.0, handover_altitude_m: float = 1000.0,
                  success_radius_m: float = 100.0, observe_wind: bool = False,
                  navigation_noise: NavigationNoise | dict | None = None,
@@ -124,8 +124,11 @@ def env_settings(randomization: str | Randomization | None = "train",
     if observe_propellant and thrusters != "pulsed":
         raise ValueError("observe_propellant needs thrusters='pulsed' (the ideal thruster has "
                          "no tank)")
+    if isinstance(vehicle, dict):  # the JSON form: overrides of the MPF vehicle's numbers
+        vehicle = vehicle_from_dict(vehicle)
     if vehicle is not None and not isinstance(vehicle, Vehicle):
-        raise ValueError(f"vehicle must be a chute_env.params.Vehicle or None, got {vehicle!r}")
+        raise ValueError("vehicle must be a chute_env.params.Vehicle, a dict of overrides "
+                         f"(chute_env.params.vehicle_from_dict) or None, got {vehicle!r}")
     vehicle = vehicle or Vehicle()
     period = 1.0 / rate
     # the stiffest mode hanging (risers) or at the start (canopy aerodynamics at speed)

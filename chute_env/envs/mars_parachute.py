@@ -110,7 +110,11 @@ class MarsParachuteEnv(gym.Env):
     success_radius_m=100.0, observe_wind=False, navigation_noise=None, reward_weights=None,
     time_limit_s=200.0, thrusters="ideal", navigation="truth", navigation_sensors=None,
     observe_propellant=False, render_mode=None)`.  Every argument is validated at construction
-    (`chute_env.envs.core.env_settings`); `env.unwrapped.settings` holds them.
+    (`chute_env.envs.core.env_settings`); `env.unwrapped.settings` holds them.  `vehicle` is
+    a `chute_env.params.Vehicle` or its JSON form, a dict of overrides of the MPF vehicle's
+    numbers (`{"parachute": {"cd0": 0.31}, "risers": {"upper_length_m": 6.0}}`,
+    `chute_env.params.vehicle_from_dict`), which suite files and `python -m eval.model_error`
+    use; the physics step is chosen and checked for that vehicle.
 
     Flight hardware (`chute_env.hardware`, opt-in; the defaults are the ideal env above):
     `thrusters="pulsed"` flies an opposed pair of on/off thrusters by pulse-width modulation
@@ -125,6 +129,8 @@ class MarsParachuteEnv(gym.Env):
     (the `flight` randomization, pulsed thrusters, flight navigation).
 
     ## Version History
+    - v0 (unreleased): `vehicle` also takes a dict of overrides (the JSON form above); the
+      defaults' dynamics, rewards and observations unchanged.
     - v0 (0.2.0): dynamics, rewards and observations of the defaults unchanged (bit-identical
       on every frozen suite).  Opt-in flight hardware (`thrusters`, `navigation`,
       `observe_propellant`), the `flight` preset and the `thrusters` episode condition.

@@ -1,0 +1,256 @@
+"""Model error: every policy on vehicles it was never trained or tuned on.
+
+Example::
+
+    python -m eval.model_error --policies pd,pid,ppo,sac --suite train-heldout --episodes 300 \\
+        --workers 2 --out reports/model_error
+
+Each variant of :data:`VARIANTS` changes one group of the vehicle's numbers against the MPF
+vehicle every policy was trained and tuned on (``chute_env.params``): the canopy's drag
+coefficient C_D,0, its lift slope k_CL (C_L alpha) or pitching-moment slope k_Cm (C_m alpha),
+both riser lengths, or the canopy's mass and inertia.  The training randomisation's drag
+dispersion scales C_D, C_L and C_m *together* (``Dispersion.drag``, 3 sigma 10 %); an error in
+one coefficient alone, in the riser geometry or in the canopy's mass is never seen in training.
+The magnitudes are representative of a pre-flight aerodynamic database of a disk-gap-band canopy
+(drag known to about 10-15 %, the slopes to tens of %) and of rigging tolerances; they are this
+module's choice, stated here, not published figures.
+
+Every policy flies the suite's first ``--episodes`` episodes (common random numbers: the same
+winds, gusts, turbulence and dispersions) with the nominal vehicle and with each variant, as a
+suite whose ``env`` adds ``vehicle`` (the JSON form of ``chute_env.params.vehicle_from_dict``;
+the env picks its physics step for that vehicle and checks it).  The figure per policy and
+variant is the success loss: nominal success - variant success [points], the paired mean over
+the episodes with its bootstrap 95 % interval (``eval.metrics.paired_differences``), beside the
+variant's success and median miss.  Writes ``model_error.json`` (everything) and
+``model_error.md`` (the table) to ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shlex
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from chute_env.envs.core import env_settings
+from chute_env.params import Parachute, Risers
+from eval import api, metrics
+from eval.commandline import (
+    OutputKind,
+    UsageError,
+    check_output,
+    check_range,
+    run_main,
+    staged_output,
+)
+from eval.report import fmt
+from eval.runner import BACKENDS, resolve_policies
+from eval.suites import SuiteError, load_suite
+
+PROG = "python -m eval.model_error"
+OUTPUT = OutputKind(PROG, "model_error.json", ("model_error.json", "model_error.md"))
+DEFAULT_POLICIES = "pd,pid,ppo,sac"
+DEFAULT_EPISODES = 300
+LOCAL_WORKERS_PER_CPU = 4
+TARGET_LOSS_POINTS = 3.0  # issue 14: success loss against the nominal model at most 3 points
+
+
+def _scaled(component: str, default, names: tuple[str, ...], factor: float) -> dict:
+    """Overrides of ``names`` of ``component`` at ``factor`` x their MPF values."""
+    return {component: {n: getattr(default, n) * factor for n in names}}
+
+
+_CHUTE, _RISERS = Parachute(), Risers()
+_LENGTHS = ("upper_length_m", "lower_length_m")
+_CANOPY_MASS = ("mass_kg", "inertia_kg_m2")
+VARIANTS: dict[str, dict] = {
+    "cd-15%": _scaled("parachute", _CHUTE, ("cd0",), 0.85),
+    "cd+15%": _scaled("parachute", _CHUTE, ("cd0",), 1.15),
+    "cla-30%": _scaled("parachute", _CHUTE, ("kcl_1_rad",), 0.70),
+    "cla+30%": _scaled("parachute", _CHUTE, ("kcl_1_rad",), 1.30),
+    "cma-30%": _scaled("parachute", _CHUTE, ("kcm_1_rad",), 0.70),
+    "cma+30%": _scaled("parachute", _CHUTE, ("kcm_1_rad",), 1.30),
+    "risers-20%": _scaled("risers", _RISERS, _LENGTHS, 0.80),
+    "risers+20%": _scaled("risers", _RISERS, _LENGTHS, 1.20),
+    "canopy-mass-25%": _scaled("parachute", _CHUTE, _CANOPY_MASS, 0.75),
+    "canopy-mass+25%": _scaled("parachute", _CHUTE, _CANOPY_MASS, 1.25),
+}
+
+
+def variant_suite(suite, name: str):
+    """``suite`` flown with variant ``name``'s vehicle (a suite of its own name: no oracle
+    results of the nominal vehicle apply to it)."""
+    return replace(suite, name=f"{suite.name}@{name}", source=f"{suite.source}@{name}",
+                   env={**suite.env, "vehicle": VARIANTS[name]})
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=PROG, description=__doc__.splitlines()[0],
+        epilog=f"Variants: {', '.join(VARIANTS)}. Example: {PROG} --policies pd,pid,ppo,sac "
+               "--suite train-heldout --episodes 300 --workers 2")
+    parser.add_argument("--policies", default=DEFAULT_POLICIES,
+                        help="comma-separated policies, as python -m eval takes them. "
+                             f"Default: {DEFAULT_POLICIES}")
+    parser.add_argument("--suite", default=api.DEFAULT_SUITE,
+                        help="a named frozen suite, a suite file or preset:NAME, as python -m "
+                             f"eval takes it. Default: {api.DEFAULT_SUITE}")
+    parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
+                        help=f"the suite's first N episodes. Default: {DEFAULT_EPISODES}")
+    parser.add_argument("--variants", default="all",
+                        help=f"comma-separated variants ({', '.join(VARIANTS)}) or all. "
+                             "Default: all")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed of the bootstrap (and a preset suite's base seed). Default: 0")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                        help="worker processes (or Ray CPUs). Default: the number of CPUs")
+    parser.add_argument("--backend", choices=BACKENDS, default="local",
+                        help="local process pool or ray, as python -m eval")
+    parser.add_argument("--out", type=Path, default=Path("reports/model_error"),
+                        help="output folder: created, or replaced when it holds an earlier "
+                             "output of this command and nothing else. Default: "
+                             "reports/model_error")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def validate(args: argparse.Namespace) -> tuple:
+    """The suite, the policy specs and the variants; :class:`UsageError` for anything refused
+    (each variant's env settings are built here, so a vehicle the env refuses stops the run
+    before any episode flies)."""
+    check_range("--episodes", args.episodes, 1)
+    check_range("--seed", args.seed, 0)
+    local_cap = LOCAL_WORKERS_PER_CPU * (os.cpu_count() or 1)
+    check_range("--workers", args.workers, 1, local_cap if args.backend == "local" else math.inf)
+    check_output(args.out, OUTPUT)
+    names = list(VARIANTS) if args.variants.strip() == "all" else [
+        v.strip() for v in args.variants.split(",") if v.strip()]
+    unknown = [v for v in names if v not in VARIANTS]
+    if not names or unknown:
+        raise UsageError(f"--variants must name variants of {list(VARIANTS)} or all, got "
+                         f"{args.variants!r}")
+    try:
+        suite = load_suite(args.suite, args.episodes, args.seed)
+    except SuiteError as error:
+        raise UsageError(f"--suite {args.suite}: {error}") from None
+    if len(suite.episodes) < args.episodes:
+        raise UsageError(f"--episodes must be <= {len(suite.episodes)} (the size of suite "
+                         f"{suite.name}), got {args.episodes}")
+    suite = suite.head(args.episodes)
+    tokens = [t for t in args.policies.split(",") if t.strip()]
+    if not tokens:
+        raise UsageError("--policies is empty: give policy names, e.g. pd,ppo")
+    try:
+        specs = resolve_policies(tokens)
+    except ValueError as error:
+        raise UsageError(f"--policies: {error}") from None
+    for name in names:
+        try:
+            env_settings("nominal", **variant_suite(suite, name).env)
+        except ValueError as error:
+            raise UsageError(f"variant {name}: {error}") from None
+    return suite, specs, names
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Fly every policy on the nominal vehicle and on each variant; returns model_error.json's
+    content (tests call this directly)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(argv)
+
+    def body() -> dict:
+        suite, specs, names = validate(args)
+        return run(suite, specs, names, args, f"{PROG} {shlex.join(argv)}")
+
+    return run_main(PROG, body, f"nothing was written ({args.out} is as it was)")
+
+
+def run(suite, specs, names: list[str], args: argparse.Namespace, command: str) -> dict:
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(suite.episodes) * len(specs) * (len(names) + 1), unit="episode",
+                   desc="model error", file=sys.stderr)
+    flown = {}
+    try:
+        for name in ["nominal", *names]:
+            variant = suite if name == "nominal" else variant_suite(suite, name)
+            flown[name] = api.evaluate(specs, variant, reference=specs[0], seed=args.seed,
+                                       workers=args.workers, backend=args.backend,
+                                       progress=bar.update if bar else None)
+    finally:
+        if bar is not None:
+            bar.close()
+    result = summarize(flown, names, args.seed)
+    result.update(command=command,
+                  suite={"name": suite.name, "sha256": suite.sha256,
+                         "episodes": len(suite.episodes)},
+                  variants={n: VARIANTS[n] for n in names},
+                  target_loss_points=TARGET_LOSS_POINTS)
+    with staged_output(args.out, OUTPUT) as staging:
+        (staging / "model_error.json").write_text(json.dumps(result, indent=2) + "\n")
+        (staging / "model_error.md").write_text(markdown(result))
+    print(markdown(result), file=sys.stderr)
+    return result
+
+
+def summarize(flown: dict, names: list[str], seed: int) -> dict:
+    """Per policy: the nominal success and median miss, and per variant its success, median
+    miss and the paired success loss (nominal - variant, points) with its 95 % interval."""
+    nominal = flown["nominal"]
+    policies = {}
+    for k, policy in enumerate(nominal.rows):
+        base = nominal.summary["policies"][policy]
+        entry = {"nominal": {"success_rate": base["success_rate"],
+                             "miss_p50_m": base["miss_p50_m"]}, "variants": {}}
+        for j, name in enumerate(names):
+            other = flown[name]
+            paired = metrics.paired_differences(other.rows[policy], nominal.rows[policy],
+                                                seed=seed + 1000 * k + j)["success"]
+            summary = other.summary["policies"][policy]
+            entry["variants"][name] = {
+                "success_rate": summary["success_rate"], "miss_p50_m": summary["miss_p50_m"],
+                "numerical_failures": summary.get("numerical_failures", 0),
+                "loss_points": 100.0 * paired["mean"],
+                "loss_ci95_points": [100.0 * c for c in paired["ci95"]]}
+        losses = [v["loss_points"] for v in entry["variants"].values()]
+        entry["worst_variant"] = max(entry["variants"], key=lambda n: entry["variants"][n][
+            "loss_points"]) if losses else None
+        entry["worst_loss_points"] = max(losses) if losses else None
+        policies[policy] = entry
+    return {"policies": policies}
+
+
+def markdown(result: dict) -> str:
+    names = list(result["variants"])
+    policies = result["policies"]
+    lines = [f"# Model error on {result['suite']['name']} ({result['suite']['episodes']} "
+             "episodes)", "",
+             "Success on each vehicle variant, and the paired success loss against the nominal "
+             "vehicle in points (nominal - variant; 95 % bootstrap interval). Target: at most "
+             f"{TARGET_LOSS_POINTS:g} points.", "",
+             "| variant | " + " | ".join(policies) + " |",
+             "|---|" + "---|" * len(policies),
+             "| nominal | " + " | ".join(f"{100 * p['nominal']['success_rate']:.1f} %"
+                                        for p in policies.values()) + " |"]
+    for name in names:
+        cells = []
+        for p in policies.values():
+            v = p["variants"][name]
+            low, high = v["loss_ci95_points"]
+            cells.append(f"{100 * v['success_rate']:.1f} % ({v['loss_points']:+.1f} "
+                         f"[{fmt(low, 1)}, {fmt(high, 1)}])")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "| worst loss | " + " | ".join(
+        f"{fmt(p['worst_loss_points'], 1)} ({p['worst_variant']})" for p in policies.values())
+        + " |", ""]
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()
