@@ -15,7 +15,7 @@ import time
 import numba
 import numpy as np
 
-from chute_env.conditions import draw_conditions
+from chute_env.conditions import FLIGHT_SETTINGS, draw_conditions
 from chute_env.envs.core import Descents, env_settings
 from chute_env.params import Vehicle
 from chute_env.physics import kernel
@@ -126,6 +126,15 @@ def env_figures(seconds: float) -> None:
                                         seconds)
         print(f"LunarLanderContinuous-v3 steps/s     : {baseline:12,.0f}  "
               f"(MarsParachute-v0 is {single / baseline:.2f} x)")
+    # the flight hardware's cost: the same randomisation, ideal vs pulsed thrusters + navigation
+    ideal = gym.make("MarsParachute-v0", randomization="flight")
+    flight = gym.make("MarsParachute-v0", **FLIGHT_SETTINGS)
+    flight_actions = rng.uniform(-1, 1, (2000, 1)).astype(np.float32)
+    ideal_rate = _episode_steps_per_s(ideal, flight_actions, seconds)
+    flight_rate = _episode_steps_per_s(flight, flight_actions, seconds)
+    print(f"flight setting step time / ideal      : {ideal_rate / flight_rate:12.2f} x  "
+          f"(pulsed thrusters + navigation, flight randomization: {flight_rate:,.0f} "
+          "steps/s)")
     for threads in (1, 2):
         vec = gym.make_vec("MarsParachute-v0", num_envs=64, threads=threads)
         actions = rng.uniform(-1, 1, (200, 64, 1)).astype(np.float32)
