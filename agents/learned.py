@@ -1,10 +1,13 @@
-"""Learned agents: a PPO or SAC policy loaded from its run folder with its normalisation.
+"""Learned agents: a policy of ``train.config.ALGORITHMS`` loaded from its run folder with its
+normalisation.
 
 ``LearnedAgent(run_dir)`` answers the same ``predict(observation, state, episode_start,
-deterministic)`` as the classical baselines; it normalises raw env observations with the
-VecNormalize statistics saved beside the model, so evaluation code passes raw observations to
-every policy alike; its actions are clipped to the env's [-1, 1] like theirs.  ``env_kwargs``
-are the env settings the agent was trained with.
+deterministic)`` as the classical baselines (:class:`ModelPolicy`): it keeps the history of
+frames the agent was trained with (``training.frame_stack``), normalises raw env observations
+with the VecNormalize statistics saved beside the model, so evaluation code passes raw
+observations to every policy alike, carries a recurrent policy's LSTM state in ``state``, and
+clips its actions to the env's [-1, 1] like theirs.  ``env_kwargs`` are the env settings the
+agent was trained with.
 
 Loading checks the run folder as a whole and raises :class:`RunFolderError` for what does not
 hold together: ``config.yaml`` missing or invalid (``train.config``), the model zip missing or
@@ -36,7 +39,53 @@ class RunFolderError(ValueError):
     """A run folder that cannot be loaded as one consistent agent."""
 
 
-class LearnedAgent:
+def stack_frames(history: np.ndarray | None, obs: np.ndarray, episode_start, frames: int
+                 ) -> np.ndarray:
+    """The last ``frames`` observations of each row side by side, oldest first, as SB3's
+    VecFrameStack holds them: a row whose episode starts (``episode_start``; every row without
+    a history) is zeros but for its newest observation."""
+    width = obs.shape[-1]
+    if history is None:
+        history = np.zeros(obs.shape[:-1] + (frames * width,), dtype=obs.dtype)
+    else:
+        history = np.roll(history, -width, axis=-1)
+    if episode_start is not None:
+        history[np.asarray(episode_start, dtype=bool)] = 0.0
+    history[..., -width:] = obs
+    return history
+
+
+class ModelPolicy:
+    """An SB3 model as a :class:`agents.policy.Policy`: the history of ``frame_stack`` frames,
+    the observation normalisation of :attr:`normalizer` (when it has one), the model's
+    ``predict`` (a recurrent model's LSTM state carried in ``state`` with the history), actions
+    clipped to [-1, 1].  ``state``: None at the first call, then what the last call returned."""
+
+    def __init__(self, model, frame_stack: int = 1, normalizer=None) -> None:
+        self.model, self.frame_stack, self._normalizer = model, frame_stack, normalizer
+
+    @property
+    def normalizer(self):
+        return self._normalizer
+
+    def predict(self, observation: np.ndarray, state: Any = None,
+                episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        obs = np.asarray(observation, dtype=np.float32)
+        history, recurrent = state if state is not None else (None, None)
+        if self.frame_stack > 1:
+            obs = history = stack_frames(history, obs, episode_start, self.frame_stack)
+        normalizer = self.normalizer
+        if normalizer is not None and normalizer.norm_obs:
+            obs = normalizer.normalize_obs(obs)
+        actions, recurrent = self.model.predict(obs, recurrent, episode_start, deterministic)
+        # a policy trained with training.action_bound > 1 acts beyond ±1; the env would clip
+        # it, and clipping here keeps every agent's predict() within the env's action space
+        state = None if history is None and recurrent is None else (history, recurrent)
+        return np.clip(actions, -1.0, 1.0), state
+
+
+class LearnedAgent(ModelPolicy):
     def __init__(self, run_dir: str | Path, model: str = "best") -> None:
         from chute_env.envs.mars_parachute import MarsParachuteEnv
 
@@ -61,16 +110,19 @@ class LearnedAgent:
         except Exception as error:  # a damaged zip fails in many ways (zipfile, torch, pickle)
             raise RunFolderError(f"{model_path} is not a readable {self.algo.upper()} model: "
                                  f"{type(error).__name__}: {error}") from None
-        obs_shape = MarsParachuteEnv(**self.env_kwargs).observation_space.shape
+        frames = config.training.frame_stack
+        single = MarsParachuteEnv(**self.env_kwargs).observation_space.shape
+        obs_shape = (single[0] * frames,)
         if self.model.observation_space.shape != obs_shape:
             raise RunFolderError(f"{model_path} observes {self.model.observation_space.shape}, "
-                                 f"but its config's env gives observations of shape {obs_shape}")
+                                 f"but its config's env gives observations of shape {single}"
+                                 f" x training.frame_stack {frames} = {obs_shape}")
         bound = config.training.action_bound
         if not np.allclose(self.model.action_space.high, bound):
             raise RunFolderError(f"{model_path} acts on ±{self.model.action_space.high}, but its "
                                  f"config says training.action_bound {bound}")
-        self.normalizer = self._load_stats(run_dir / STATS_FILES[model], obs_shape,
-                                           config.training.normalize_observations)
+        super().__init__(self.model, frames, self._load_stats(
+            run_dir / STATS_FILES[model], obs_shape, config.training.normalize_observations))
         self.run_dir = run_dir
         self.name = run_dir.name
 
@@ -103,17 +155,6 @@ class LearnedAgent:
                                  f"observations {obs_shape})")
         normalizer.training = False
         return normalizer
-
-    def predict(self, observation: np.ndarray, state: Any = None,
-                episode_start: np.ndarray | None = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        obs = np.asarray(observation, dtype=np.float32)
-        if self.normalizer is not None and self.normalizer.norm_obs:
-            obs = self.normalizer.normalize_obs(obs)
-        actions, _ = self.model.predict(obs, deterministic=deterministic)
-        # a policy trained with training.action_bound > 1 acts beyond ±1; the env would clip
-        # it, and clipping here keeps every agent's predict() within the env's action space
-        return np.clip(actions, -1.0, 1.0), state
 
 
 def pretrained(name: str) -> LearnedAgent:

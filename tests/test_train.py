@@ -13,9 +13,11 @@ import pytest
 import yaml
 
 import chute_env  # noqa: F401
-from agents.learned import PRETRAINED_DIR, LearnedAgent, pretrained
+from agents.learned import PRETRAINED_DIR, LearnedAgent, RunFolderError, pretrained
 from chute_env.envs.mars_parachute import BODY_NAMES
 from chute_env.envs.sb3 import NativeVecEnv, WideActionVecEnv
+from chute_env.envs.vector import MarsParachuteVectorEnv
+from eval.runner import fly
 from train import run as train_run
 from train.checkpoints import find_checkpoints, save_checkpoint
 from train.cli import main
@@ -28,6 +30,8 @@ TINY = ["--set", "env.num_envs=2", "--set", "algorithm.batch_size=64",
 TINY_ALGO = {"ppo": ["--set", "algorithm.n_steps=128"],
              "sac": ["--set", "algorithm.learning_starts=64",
                      "--set", "algorithm.buffer_size=2000"]}
+TINY_ALGO["recurrent_ppo"] = TINY_ALGO["ppo"]
+TINY_ALGO["tqc"] = TINY_ALGO["sac"]
 
 
 def tiny_run(tmp_path: Path, algo: str, timesteps: int = 512, seed: int = 0,
@@ -293,3 +297,64 @@ def test_shipped_agents_load_and_fly_one_episode(name):
     assert terminated and info["is_success"]
     assert (PRETRAINED_DIR / name / "learning_curve.png").exists()
     assert sum(f.stat().st_size for f in (PRETRAINED_DIR / name).rglob("*")) < 5e6
+
+
+# --- agents with a history: frame stacking, RecurrentPPO (sb3-contrib), and TQC ------------------
+def test_stack_frames_matches_vec_frame_stack():
+    """agents.learned.stack_frames keeps the history SB3's VecFrameStack trains on, episode
+    ends (autoreset) included: the same stacked observation at every step."""
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    from agents.learned import stack_frames
+
+    env = VecFrameStack(NativeVecEnv(3, seed=4, randomization="train", control_rate_hz=1.0), 3)
+    stacked = env.reset()
+    raw = stacked[:, -env.venv.observation_space.shape[0]:]
+    history = stack_frames(None, raw, np.ones(3, dtype=bool), 3)
+    np.testing.assert_array_equal(history, stacked)
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(150):  # 1 Hz: ~60 steps a descent, so every slot restarts at least twice
+        stacked, _, dones, _ = env.step(rng.uniform(-1, 1, (3, 1)).astype(np.float32))
+        raw = stacked[:, -env.venv.observation_space.shape[0]:]
+        history = stack_frames(history, raw, dones, 3)
+        np.testing.assert_array_equal(history, stacked)
+        ends += int(dones.sum())
+    assert ends >= 6
+
+
+@pytest.mark.parametrize("algo, extra", [
+    ("recurrent_ppo", []), ("tqc", []), ("ppo", ["--set", "training.frame_stack=3"])])
+def test_history_agents_train_load_and_fly(tmp_path, algo, extra):
+    """A tiny run of each wind-inferring variant loads as a LearnedAgent and flies the
+    evaluation's rollout loop: its state (history, LSTM) carried and reset at episode starts,
+    the same episode results from one batch width as from another."""
+    out = tiny_run(tmp_path, algo, timesteps=256, extra=extra)
+    agent = LearnedAgent(out)
+    frames = agent.config["training"]["frame_stack"]
+    single = gym.make("MarsParachute-v0", **agent.env_kwargs).observation_space.shape[0]
+    assert agent.model.observation_space.shape == (single * frames,)
+    obs = np.zeros((2, single), dtype=np.float32)
+    action, state = agent.predict(obs, episode_start=np.ones(2, dtype=bool))
+    assert action.shape == (2, 1) and np.all(np.abs(action) <= 1)
+    assert (state is None) == (algo == "tqc")  # TQC without frames has no state to carry
+
+    episodes = [(i, {"offset_m": 100.0 * i, "wind_m_s": 3.0}) for i in range(3)]
+    results = []
+    for width in (1, 3):
+        env = MarsParachuteVectorEnv(num_envs=width, **{**agent.env_kwargs,
+                                                        "randomization": "nominal"})
+        start, _ = env.reset(seed=0)
+        results.append(fly(agent, env, start, episodes)[0])
+        env.close()
+    for a, b in zip(*results):
+        assert a["miss_distance_m"] == pytest.approx(b["miss_distance_m"], rel=1e-4, abs=1e-3)
+
+
+def test_a_history_run_folder_without_its_frames_is_refused(tmp_path):
+    out = tiny_run(tmp_path, "ppo", timesteps=256, extra=["--set", "training.frame_stack=2"])
+    config = yaml.safe_load((out / "config.yaml").read_text())
+    config["training"]["frame_stack"] = 1
+    (out / "config.yaml").write_text(yaml.safe_dump(config))
+    with pytest.raises(RunFolderError, match="frame_stack"):
+        LearnedAgent(out)

@@ -1,4 +1,5 @@
-"""Checkpoints of a run: the model, its VecNormalize statistics and (SAC) its replay buffer as one.
+"""Checkpoints of a run: the model, its VecNormalize statistics and (SAC, TQC) its replay buffer as
+one.
 
 Layout: ``checkpoints/model_<steps>_steps/`` holding :func:`checkpoint_files`.  A checkpoint is
 written into a temporary ``checkpoints/.partial-model_<steps>_steps-*`` folder and renamed into
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from chute_env.extras import requires_extra
+from train.config import OFF_POLICY
 
 with requires_extra("train"):
     from stable_baselines3.common.base_class import BaseAlgorithm
@@ -25,8 +27,9 @@ NAME = re.compile(r"model_(\d+)_steps")
 
 
 def checkpoint_files(algo: str) -> tuple[str, ...]:
-    """What a complete checkpoint holds (the replay buffer only for the off-policy SAC)."""
-    return ("model.zip", "vecnormalize.pkl") + (("replay_buffer.pkl",) if algo == "sac" else ())
+    """What a complete checkpoint holds (the replay buffer only for the off-policy algorithms)."""
+    return ("model.zip", "vecnormalize.pkl") + (
+        ("replay_buffer.pkl",) if algo in OFF_POLICY else ())
 
 
 @dataclass(frozen=True)
@@ -54,7 +57,7 @@ def find_checkpoints(out: Path, algo: str) -> tuple[list[Checkpoint], list[Check
 
 
 def save_checkpoint(model: BaseAlgorithm, out: Path, algo: str) -> Checkpoint:
-    """Write the model, its normalisation and (SAC) replay buffer as one checkpoint."""
+    """Write the model, its normalisation and (SAC, TQC) replay buffer as one checkpoint."""
     root = Path(out) / CHECKPOINTS
     root.mkdir(parents=True, exist_ok=True)
     name = f"model_{model.num_timesteps}_steps"
@@ -62,7 +65,7 @@ def save_checkpoint(model: BaseAlgorithm, out: Path, algo: str) -> Checkpoint:
     try:
         model.save(staging / "model.zip")
         model.get_vec_normalize_env().save(str(staging / "vecnormalize.pkl"))
-        if algo == "sac":
+        if algo in OFF_POLICY:
             model.save_replay_buffer(staging / "replay_buffer.pkl")
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)

@@ -24,7 +24,7 @@ from eval.commandline import (
     holds_marker,
     run_main,
 )
-from train.config import CONFIG_DIR, Config, load_config
+from train.config import ALGORITHMS, CONFIG_DIR, Config, load_config
 
 PROG = "python -m train"
 RUN = OutputKind(PROG, "run.json", ())  # the marker of a run folder (never replaced)
@@ -36,10 +36,11 @@ RESUMABLE = ("training.total_timesteps", "training.eval_freq", "training.checkpo
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROG,
-        description="Train a PPO or SAC agent on MarsParachute-v0 into a self-describing run "
-                    "folder (config, monitor and evaluation CSVs, best and final model, "
-                    "normalisation statistics, checkpoints, TensorBoard logs, learning curve).")
-    parser.add_argument("--algo", choices=["ppo", "sac"], required=True,
+        description="Train a PPO, SAC, RecurrentPPO or TQC agent on MarsParachute-v0 into a "
+                    "self-describing run folder (config, monitor and evaluation CSVs, best and "
+                    "final model, normalisation statistics, checkpoints, TensorBoard logs, "
+                    "learning curve).")
+    parser.add_argument("--algo", choices=sorted(ALGORITHMS), required=True,
                         help="algorithm; must match the config's 'algo'")
     parser.add_argument("--config", default=None,
                         help=f"YAML config (default: {CONFIG_DIR}/<algo>.yaml, or with --resume "

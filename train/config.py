@@ -2,7 +2,8 @@
 
 A config has four sections:
 
-``algo``       ``ppo`` or ``sac``
+``algo``       ``ppo``, ``sac`` (Stable-Baselines3), ``recurrent_ppo`` (an LSTM policy) or
+               ``tqc`` (truncated quantile critics; both sb3-contrib)
 ``env``        MarsParachute-v0 settings (keyword arguments of the env) plus ``num_envs``
 ``training``   the pipeline: budget, evaluation, checkpoints, normalisation
 ``algorithm``  keyword arguments of the Stable-Baselines3 algorithm class
@@ -27,9 +28,13 @@ from eval.commandline import UsageError, check_range
 
 with requires_extra("train"):
     import yaml
+    from sb3_contrib import TQC, RecurrentPPO
     from stable_baselines3 import PPO, SAC
 
-ALGORITHMS = {"ppo": PPO, "sac": SAC}
+ALGORITHMS = {"ppo": PPO, "sac": SAC, "recurrent_ppo": RecurrentPPO, "tqc": TQC}
+POLICY_NAMES = {"ppo": "MlpPolicy", "sac": "MlpPolicy", "recurrent_ppo": "MlpLstmPolicy",
+                "tqc": "MlpPolicy"}
+OFF_POLICY = ("sac", "tqc")  # a replay buffer (checkpointed with the model)
 CONFIG_DIR = Path(__file__).parent / "configs"
 INF = math.inf
 # key -> (low, high, low_open): the values a run can work with (numbers only; SAC's ent_coef
@@ -42,6 +47,7 @@ RANGES = {
     "training.eval_seed": (0, 2**32 - 1, False),
     "training.checkpoint_freq": (1, INF, False),
     "training.torch_threads": (1, INF, False),
+    "training.frame_stack": (1, 64, False),
     "algorithm.learning_rate": (0, INF, True),
     "algorithm.n_steps": (1, INF, False),
     "algorithm.batch_size": (2, INF, False),
@@ -86,6 +92,9 @@ class TrainingSection:
     # the policy acts on [-action_bound, action_bound] and the env clips to [-1, 1]: above 1,
     # a tanh-squashed SAC policy can hold full thrust (see chute_env.envs.sb3.WideActionVecEnv)
     action_bound: float = 1.0
+    # the policy sees its last frame_stack observations side by side (SB3's VecFrameStack;
+    # agents.learned.ModelPolicy keeps the same history when it flies): 1 = the observation only
+    frame_stack: int = 1
     torch_threads: int = 1
 
 
@@ -205,7 +214,7 @@ def _check_env(config: Config) -> None:
 
 def _check_together(config: Config) -> None:
     """The values that are only wrong together."""
-    if config.algo == "ppo":
+    if config.algo not in OFF_POLICY:
         rollout = _algorithm_value(config, "n_steps") * config.env.num_envs
         batch = _algorithm_value(config, "batch_size")
         if not 2 <= batch <= rollout:

@@ -1,4 +1,5 @@
-"""The training pipeline: one run of PPO or SAC on MarsParachute-v0 into a self-describing folder.
+"""The training pipeline: one run of an algorithm of ``train.config.ALGORITHMS`` (PPO, SAC,
+RecurrentPPO, TQC) on MarsParachute-v0 into a self-describing folder.
 
 Run folder layout::
 
@@ -32,8 +33,9 @@ import torch
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.utils import set_random_seed
-from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
+from agents.learned import ModelPolicy
 from chute_env.envs.sb3 import MONITOR_KEYWORDS, NativeVecEnv, WideActionVecEnv
 from chute_env.envs.vector import MarsParachuteVectorEnv
 from eval import metrics
@@ -41,7 +43,7 @@ from eval.api import provenance
 from eval.commandline import write_atomic
 from eval.runner import fly
 from train.checkpoints import Checkpoint, CheckpointCallback
-from train.config import ALGORITHMS, Config, ConfigError
+from train.config import ALGORITHMS, OFF_POLICY, POLICY_NAMES, Config, ConfigError
 
 # the versions run.json records besides chute-env's
 TRAIN_PACKAGES = ("gymnasium", "stable-baselines3", "torch", "numpy", "scipy", "numba")
@@ -61,19 +63,16 @@ class TimedVecEnv(NativeVecEnv):
         return result
 
 
-class TrainingPolicy:
-    """The model being trained as a :class:`agents.policy.Policy`: its VecNormalize's observation
-    scaling (when it has one), then SB3's ``predict``."""
+class TrainingPolicy(ModelPolicy):
+    """The model being trained as a :class:`agents.policy.Policy`: its history of frames, its
+    VecNormalize's current observation scaling (when it has one), then SB3's ``predict``."""
 
-    def __init__(self, model) -> None:
-        self.model = model
+    def __init__(self, model, frame_stack: int) -> None:
+        super().__init__(model, frame_stack)
 
-    def predict(self, observation: np.ndarray, state=None, episode_start=None,
-                deterministic: bool = True):
-        vecnormalize = self.model.get_vec_normalize_env()
-        if vecnormalize is not None:
-            observation = vecnormalize.normalize_obs(observation)
-        return self.model.predict(observation, state, episode_start, deterministic)
+    @property
+    def normalizer(self):
+        return self.model.get_vec_normalize_env()
 
 
 def run_episodes(policy, env_kwargs: dict, episodes: int, seed: int,
@@ -122,7 +121,8 @@ class EvaluationCallback(BaseCallback):
 
     def evaluate(self) -> dict:
         summary = {"timesteps": self.num_timesteps,
-                   **summarize(run_episodes(TrainingPolicy(self.model), self.env_kwargs,
+                   **summarize(run_episodes(TrainingPolicy(self.model, self.training.frame_stack),
+                                            self.env_kwargs,
                                             self.training.eval_episodes,
                                             self.training.eval_seed))}
         new_file = not self.csv_path.exists()
@@ -175,14 +175,22 @@ class RunRecord:
 def check_buildable(config: Config) -> None:
     """Build the algorithm once on the run's env settings, so that whatever Stable-Baselines3
     itself refuses (an invalid ``policy_kwargs``, ...) fails before the run folder is touched."""
-    env = VecNormalize(NativeVecEnv(config.env.num_envs, seed=0, **config.env_kwargs()))
+    env = VecNormalize(stacked(NativeVecEnv(config.env.num_envs, seed=0,
+                                            **config.env_kwargs()), config))
     try:
-        ALGORITHMS[config.algo]("MlpPolicy", env, device="cpu", verbose=0, **config.algorithm)
+        ALGORITHMS[config.algo](POLICY_NAMES[config.algo], env, device="cpu", verbose=0,
+                                **config.algorithm)
     except Exception as error:  # SB3 and torch refuse settings with many exception types
         raise ConfigError(f"config section 'algorithm': {config.algo.upper()} refuses it "
                           f"({type(error).__name__}: {error})") from None
     finally:
         env.close()
+
+
+def stacked(env, config: Config):
+    """``env`` with the config's history of observations (VecFrameStack), or as it is."""
+    frames = config.training.frame_stack
+    return env if frames == 1 else VecFrameStack(env, frames)
 
 
 def describe_run(out: Path, config: Config, seed: int, argv: list[str]) -> dict:
@@ -212,19 +220,20 @@ def train(config: Config, seed: int, out: Path, checkpoint: Checkpoint | None = 
     monitor_name = f"monitor_resume{len(description['resumed_from'])}" if checkpoint else "monitor"
     env = base if config.training.action_bound == 1.0 else WideActionVecEnv(
         base, config.training.action_bound)
-    env = VecMonitor(env, filename=str(out / monitor_name), info_keywords=MONITOR_KEYWORDS)
+    env = stacked(VecMonitor(env, filename=str(out / monitor_name),
+                             info_keywords=MONITOR_KEYWORDS), config)
     algorithm = ALGORITHMS[config.algo]
     gamma = config.algorithm.get("gamma", 0.99)
     if checkpoint is not None:
         env = VecNormalize.load(str(checkpoint.path / "vecnormalize.pkl"), env)
         model = algorithm.load(checkpoint.path / "model.zip", env=env, device="cpu",
                                tensorboard_log=str(out / "tensorboard"))
-        if config.algo == "sac":
+        if config.algo in OFF_POLICY:
             model.load_replay_buffer(checkpoint.path / "replay_buffer.pkl")
     else:
         env = VecNormalize(env, norm_obs=config.training.normalize_observations,
                            norm_reward=config.training.normalize_reward, gamma=gamma)
-        model = algorithm("MlpPolicy", env, seed=seed, device="cpu", verbose=0,
+        model = algorithm(POLICY_NAMES[config.algo], env, seed=seed, device="cpu", verbose=0,
                           tensorboard_log=str(out / "tensorboard"), **config.algorithm)
     record = RunRecord(run_path, description, base, previous)
     checkpoints = CheckpointCallback(out, config.algo, config.training.checkpoint_freq,
