@@ -31,6 +31,8 @@ generated from the record.
 The distributions are data: a frozen :class:`Randomization` passed to the env, with named
 :data:`PRESETS`.  Draws happen only in :func:`draw_conditions`, in a fixed order that does not
 depend on the policy, so every policy evaluated on the same seed meets the same conditions.
+:meth:`Randomization.outside` says which fields of a record lie outside what a randomization
+can draw (its support): the test of whether an episode is in a policy's training distribution.
 """
 
 from __future__ import annotations
@@ -149,6 +151,127 @@ class Randomization:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    def outside(self, conditions: Conditions) -> tuple[str, ...]:
+        """The fields of ``conditions`` that :func:`draw_conditions` cannot produce with this
+        randomization, in the record's order (empty: the record lies inside its support).
+
+        The support is exactly what the draw makes: a magnitude in its range (either sign where
+        ``random_signs``, else positive); shear, gust, turbulence kind and thruster failure
+        present only where their probability is above 0, absent only where it is below 1 (a
+        wrong presence or kind is reported as ``gust``, ``turbulence`` or
+        ``thrusters.failed_thruster``); a sinusoid's phase in [-pi, pi]; each dispersion factor
+        within 1 +- its 3-sigma spread (the draw truncates at 3 sigma); seeds below
+        ``SEED_LIMIT``; the thruster conditions at their defaults unless ``hardware`` is set
+        (then scales within 1 +- ``scale``, misalignments within +- ``misalignment_rad``, the
+        failure altitude and fraction in their ranges when failed and 0 otherwise; the valve
+        and build-up figures, never drawn, at their defaults).  A field the randomization
+        never varies is inside only at its nominal value.  Bounds carry a tolerance of float
+        round-off only (:data:`ROUND_OFF` relative).  A gust band's width (``top_m - bottom_m``
+        against ``gust_width_m``) is reported as ``gust.top_m``."""
+        c = conditions
+        out: list[str] = []
+        for name in ("offset_m", "wind_m_s"):
+            if not _signed_within(getattr(c, name), getattr(self, name), self.random_signs):
+                out.append(name)
+        if not _optional(c.shear_m_s_per_km, self.shear_probability,
+                         lambda v: _signed_within(v, self.shear_m_s_per_km, self.random_signs)):
+            out.append("shear_m_s_per_km")
+        g = c.gust
+        if not _present_allowed(g is not None, self.gust_probability):
+            out.append("gust")
+        elif g is not None:
+            for name, ok in (
+                    ("speed_m_s", _signed_within(g.speed_m_s, self.gust_speed_m_s,
+                                                 self.random_signs)),
+                    ("top_m", _within(g.top_m - g.bottom_m, *self.gust_width_m)),
+                    ("bottom_m", _within(g.bottom_m, *self.gust_bottom_m)),
+                    ("ramp_m", _within(g.ramp_m, *self.gust_ramp_m))):
+                if not ok:
+                    out.append(f"gust.{name}")
+        out += self._turbulence_outside(c.turbulence)
+        for name in DISPERSION_KEYS:
+            spread = getattr(self.dispersion, name)
+            if not _within(getattr(c.dispersion, name), 1.0 - spread, 1.0 + spread):
+                out.append(f"dispersion.{name}")
+        if not c.noise_seed < SEED_LIMIT:
+            out.append("noise_seed")
+        out += [f"thrusters.{name}" for name in _thrusters_outside(c.thrusters, self.hardware)]
+        return tuple(out)
+
+    def _turbulence_outside(self, t: Sinusoid | Dryden | None) -> list[str]:
+        dryden, sine = self.dryden_probability, self.sine_probability
+        if t is None:
+            return [] if dryden + sine < 1.0 else ["turbulence"]
+        if isinstance(t, Dryden):
+            if dryden <= 0.0:
+                return ["turbulence"]
+            checks = (("intensity_m_s", _within(t.intensity_m_s, *self.dryden_intensity_m_s)),
+                      ("length_m", _within(t.length_m, *self.dryden_length_m)),
+                      ("seed", t.seed < SEED_LIMIT))
+        else:
+            if sine <= 0.0:
+                return ["turbulence"]
+            checks = (("amplitude_m_s", _within(t.amplitude_m_s, *self.sine_amplitude_m_s)),
+                      ("omega_rad_s", _within(t.omega_rad_s, *self.sine_omega_rad_s)),
+                      ("phase_rad", _within(t.phase_rad, -math.pi, math.pi)))
+        return [f"turbulence.{name}" for name, ok in checks if not ok]
+
+
+ROUND_OFF = 1e-9  # relative tolerance of Randomization.outside's bounds: float round-off only
+
+
+def _within(value: float, low: float, high: float) -> bool:
+    tolerance = ROUND_OFF * max(1.0, abs(low), abs(high))
+    return low - tolerance <= value <= high + tolerance
+
+
+def _signed_within(value: float, pair: tuple[float, float], random_signs: bool) -> bool:
+    """A magnitude drawn from ``pair`` with a random sign (or a positive one)."""
+    return _within(abs(value) if random_signs else value, *pair)
+
+
+def _present_allowed(present: bool, probability: float) -> bool:
+    """Drawn when ``u < probability``, u uniform in [0, 1): present only where the probability
+    is above 0, absent only where it is below 1."""
+    return probability > 0.0 if present else probability < 1.0
+
+
+def _optional(value: float, probability: float, inside) -> bool:
+    """A number that is 0 when its event is not drawn, ``inside`` when it is."""
+    return ((probability < 1.0 and _within(value, 0.0, 0.0))
+            or (probability > 0.0 and inside(value)))
+
+
+def _thrusters_outside(t: ThrusterConditions, h: HardwareSpread | None) -> list[str]:
+    """The thruster fields :func:`_draw_thrusters` cannot produce (all at their defaults when
+    ``h`` is None: :func:`draw_conditions` then draws none)."""
+    nominal = ThrusterConditions()
+    allowed: dict[str, bool] = {}
+    if h is not None:
+        failed = t.failed_thruster != "none"
+        allowed = {
+            "scale_plus": _within(t.scale_plus, 1.0 - h.scale, 1.0 + h.scale),
+            "scale_minus": _within(t.scale_minus, 1.0 - h.scale, 1.0 + h.scale),
+            "misalignment_plus_rad": _within(t.misalignment_plus_rad, -h.misalignment_rad,
+                                             h.misalignment_rad),
+            "misalignment_minus_rad": _within(t.misalignment_minus_rad, -h.misalignment_rad,
+                                              h.misalignment_rad),
+            "propellant_kg": _within(t.propellant_kg, *h.propellant_kg),
+            "failed_thruster": _present_allowed(failed, h.failure_probability),
+            "failure_altitude_m": _within(t.failure_altitude_m, *h.failure_altitude_m)
+            if failed else _within(t.failure_altitude_m, 0.0, 0.0),
+            "failure_fraction": _within(t.failure_fraction, *h.failure_fraction)
+            if failed else _within(t.failure_fraction, 0.0, 0.0)}
+    out = []
+    for name in THRUSTER_KEYS:
+        value, default = getattr(t, name), getattr(nominal, name)
+        ok = allowed.get(name)
+        if ok is None:  # never drawn: inside only at its default
+            ok = value == default if isinstance(value, str) else _within(value, default, default)
+        if not ok:
+            out.append(name)
+    return out
+
 
 STANDARD_DISPERSION = DispersionSpread(density=0.10, drag=0.10, mass=0.02, thrust=0.03, isp=0.02)
 
@@ -212,6 +335,12 @@ DRYDEN_KEYS = ("intensity_m_s", "length_m", "seed")
 DISPERSION_KEYS = tuple(f.name for f in fields(Dispersion))
 THRUSTER_KEYS = tuple(f.name for f in fields(ThrusterConditions))
 NULLABLE = ("gust", "turbulence")
+# Every name Randomization.outside can return, in the record's (and its answer's) order
+OUTSIDE_FIELDS = ("offset_m", "wind_m_s", "shear_m_s_per_km", "gust",
+                  *(f"gust.{k}" for k in GUST_KEYS), "turbulence",
+                  *(f"turbulence.{k}" for k in SINE_KEYS + DRYDEN_KEYS),
+                  *(f"dispersion.{k}" for k in DISPERSION_KEYS), "noise_seed",
+                  *(f"thrusters.{k}" for k in THRUSTER_KEYS))
 TURBULENCE_KINDS = {"sine": (Sinusoid, SINE_KEYS), "dryden": (Dryden, DRYDEN_KEYS)}
 NONE = "none"
 

@@ -20,11 +20,14 @@ import platform
 import subprocess
 import time
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, fields, is_dataclass
 from importlib import metadata
 from pathlib import Path
 
 import chute_env
+from chute_env.conditions import OUTSIDE_FIELDS, Randomization, resolve_randomization
+from chute_env.envs.core import EnvSettings
+from chute_env.envs.core import env_settings as resolve_env_settings
 from eval import metrics, mission
 from eval.runner import PolicySpec, privileged, resolve_policies, run_policies
 from eval.suites import Suite, load_suite
@@ -125,7 +128,9 @@ def summarize(suite: Suite, specs: list[PolicySpec], by_name: dict[str, list[dic
         entry.update(metrics.mission_summary(rows))
         entry.update({"kind": spec.kind, "description": spec.description,
                       "privileged": privileged(spec.env_kwargs),
-                      "env_kwargs": env_settings(spec), "trained_on": spec.trained_on,
+                      "env_kwargs": env_settings(spec),
+                      "trained_on": distribution_name(spec.trained_on),
+                      "distribution": training_distribution(spec, suite),
                       "source": spec.target})
         if records:
             entry["oracle_relative"] = metrics.oracle_relative(rows, records)
@@ -197,6 +202,97 @@ def env_settings(spec: PolicySpec) -> dict:
     settings = {"control_rate_hz": 10.0, "observe_wind": False}
     settings.update(spec.env_kwargs)
     return settings
+
+
+# EnvSettings fields that are no distribution matter (the rest are compared): what the episode
+# is scored by, how finely it is integrated, and the agent's own control rate.
+NOT_DISTRIBUTION = {
+    "randomization": "the conditions: compared episode by episode (Randomization.outside)",
+    "control_period_s": "the agent flies at its own control rate",
+    "physics_dt_s": "the integration step", "physics_substeps": "the integration step",
+    "success_radius_m": "the scoring", "reward_weights": "the scoring",
+    "time_limit_s": "the episode's limit, not its conditions"}
+
+
+def distribution_name(trained_on: str | Randomization | None) -> str | None:
+    """A declared training distribution by name (a custom Randomization: "custom")."""
+    return trained_on if trained_on is None or isinstance(trained_on, str) else "custom"
+
+
+def _plain(value):
+    return asdict(value) if is_dataclass(value) and not isinstance(value, type) else value
+
+
+def env_outside(trained: dict, flown: dict) -> dict[str, dict]:
+    """The env settings that put a flight outside the training distribution: each setting
+    (an ``EnvSettings`` field, both sides resolved with the env's defaults) that differs between
+    the ``trained`` and ``flown`` keyword arguments, as ``{"trained": ..., "flown": ...}``.  Not
+    compared: :data:`NOT_DISTRIBUTION`; the navigation sensors only where either side flies
+    ``navigation="flight"`` (the truth navigation has none)."""
+    a, b = resolve_env_settings(**trained), resolve_env_settings(**flown)
+    out = {}
+    for f in fields(EnvSettings):
+        name = f.name
+        if name in NOT_DISTRIBUTION or (name == "navigation_sensors"
+                                        and "flight" not in (a.navigation, b.navigation)):
+            continue
+        before, after = getattr(a, name), getattr(b, name)
+        if before != after:
+            out[name] = {"trained": _plain(before), "flown": _plain(after)}
+    return out
+
+
+def training_distribution(spec: PolicySpec, suite: Suite) -> dict | None:
+    """Whether ``suite``, flown with ``spec``'s env settings, lies inside the training
+    distribution the policy declares (``spec.trained_on`` and ``spec.trained_env``; None, no
+    marking, for a policy that declares none: the classical laws).
+
+    An episode is outside when its conditions lie outside the training randomization's support
+    (``Randomization.outside``; the thruster conditions count only where the policy flies the
+    pulsed thrusters, since the ideal thruster ignores them) or when the policy flies env
+    settings it was not trained with (:func:`env_outside`: then every episode).  The suite is
+    ``in`` when no episode is outside.  Returns ``in_distribution``, ``episodes``,
+    ``episodes_outside``, ``conditions_outside`` (episodes outside by their conditions),
+    ``fields`` (episodes outside per field, in the record's order), ``env_settings`` and
+    ``reason`` (one line for the report)."""
+    if spec.trained_on is None:
+        return None
+    randomization = resolve_randomization(spec.trained_on)
+    env = env_outside(spec.trained_env or {}, spec.env_kwargs)
+    pulsed = resolve_env_settings(**spec.env_kwargs).thrusters == "pulsed"
+    counts: dict[str, int] = {}
+    outside = 0
+    for conditions in suite.episodes:
+        names = [f for f in randomization.outside(conditions)
+                 if pulsed or not f.startswith("thrusters.")]
+        outside += bool(names)
+        for f in names:
+            counts[f] = counts.get(f, 0) + 1
+    counts = {k: counts[k] for k in sorted(counts, key=OUTSIDE_FIELDS.index)}
+    n = len(suite.episodes)
+    episodes_outside = n if env else outside
+    name = distribution_name(spec.trained_on)
+    if not episodes_outside:
+        reason = f"in: all {n} episodes inside {name}, flown with its training env settings"
+    else:
+        parts = []
+        if outside:
+            parts.append(f"{outside} of {n} episodes' conditions outside {name} ("
+                         + ", ".join(f"{k} {v}" for k, v in counts.items()) + ")")
+        if env:
+            parts.append("flown with env settings it was not trained with (" + ", ".join(
+                f"{k}: trained {setting_text(v['trained'])}, flown {setting_text(v['flown'])}"
+                for k, v in env.items()) + "): every episode")
+        reason = f"out: {episodes_outside} of {n} episodes; " + "; ".join(parts)
+    return {"trained_on": name, "randomization": randomization.to_dict(),
+            "in_distribution": not episodes_outside, "episodes": n,
+            "episodes_outside": episodes_outside, "conditions_outside": outside,
+            "fields": counts, "env_settings": env, "reason": reason}
+
+
+def setting_text(value) -> str:
+    """An env setting of :func:`env_outside` in a sentence (a record's fields: "custom")."""
+    return "custom" if isinstance(value, dict) else str(value)
 
 
 def provenance(distributions: Iterable[str]) -> dict:

@@ -368,6 +368,41 @@ def mission_blocks(names: list[str], summary: dict) -> list:
     return blocks
 
 
+def _outside_by(d: dict) -> str:
+    """What puts a suite outside a training distribution: fields (episodes) and env settings."""
+    from eval.api import setting_text
+
+    parts = [f"{name} ({count})" for name, count in d["fields"].items()]
+    parts += [f"env {name}: {setting_text(v['trained'])} → {setting_text(v['flown'])}"
+              for name, v in d["env_settings"].items()]
+    return ", ".join(parts) or "—"
+
+
+def distribution_blocks(names: list[str], summary: dict) -> list:
+    """Per policy that declares a training distribution (the learned agents): whether this suite
+    lies inside it (``eval.api.training_distribution``); nothing when none declares one."""
+    policies = summary["policies"]
+    marked = [n for n in names if policies[n].get("distribution")]
+    if not marked:
+        return []
+    rows = []
+    for n in marked:
+        d = policies[n]["distribution"]
+        rows.append([label(n, policies), d["trained_on"],
+                     "in" if d["in_distribution"] else "**out**",
+                     f"{d['episodes_outside']} of {d['episodes']}", _outside_by(d)])
+    return [Heading("Training distribution", 3), Para(
+        "Whether this suite lies inside the distribution each learned agent (each policy that "
+        "declares one) was trained on: an episode is outside where its conditions lie outside "
+        "the support of the training randomization (what `draw_conditions` can draw from it, "
+        "`Randomization.outside`; the thruster conditions count only where the agent flies the "
+        "pulsed thrusters) or where the agent flies env settings it was not trained with (then "
+        "every episode; its own control rate is no distribution matter). Out of distribution: "
+        "some episode is outside. Outside by: the episodes outside by each field. The "
+        "classical laws declare no training distribution."),
+        Table(["policy", "trained on", "this suite", "episodes outside", "outside by"], rows)]
+
+
 def _oracle_row(o: dict) -> list[str]:
     return ["—", "oracle (clairvoyant bound, privileged)",
             f"{_percent(o['reachable_rate'])} (n={o['solved']})", "—", "100 %",
@@ -445,6 +480,7 @@ def write_report(folder: Path, result: EvaluationResult, trajectories: int) -> N
     blocks.append(Para("Success: miss distance ≤ 100 m at the hand-over altitude (1000 m); "
                        "interval: Wilson score. CVaR10: mean miss of the worst 10 % of "
                        "episodes. Fuel: hydrazine mass from the impulse and the episode's Isp."))
+    blocks += distribution_blocks(names, summary)
     blocks += mission_blocks(names, summary)
     others = [n for n in names if n != reference]
     if others:
@@ -504,7 +540,7 @@ def write_report(folder: Path, result: EvaluationResult, trajectories: int) -> N
         p = policies[spec.name]
         settings = ", ".join(f"{k}={v}" for k, v in sorted(p["env_kwargs"].items()))
         rows.append([label(spec.name, policies), spec.description, settings,
-                     spec.trained_on or "—"])
+                     p["trained_on"] or "—"])
     blocks.append(Table(["policy", "what", "env settings", "trained on"], rows))
     blocks.append(Para("Each policy flies with its own env settings (a learned agent with those "
                        "it was trained with; the baselines with the env defaults). The "

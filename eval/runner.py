@@ -11,7 +11,10 @@ of ``agents.guidance`` (``est``, ``zem``, ``mpc``, ``mpc_wind``), the shipped le
 anything flies).  A policy flies with the env settings it declares (a baseline's or a user
 object's ``env_kwargs`` attribute, a learned agent's training settings); one that sets a
 privileged setting (:data:`PRIVILEGED_SETTINGS`: ``observe_wind=True``, as ``ff`` and
-``mpc_wind`` do) is labelled privileged in its description.  A spec is small and picklable; the
+``mpc_wind`` do) is labelled privileged in its description.  A learned agent declares its
+training distribution (its config's randomization and env settings), a user's object may (a
+``trained_on`` attribute: a preset name or a ``Randomization``; its ``env_kwargs`` then are its
+training env settings); the classical laws declare none.  A spec is small and picklable; the
 policy itself is built inside the worker that flies it.
 
 Env settings
@@ -53,7 +56,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.policy import Policy
-from chute_env.conditions import Conditions
+from chute_env.conditions import Conditions, Randomization, resolve_randomization
 from chute_env.envs.core import STATE_KEYS
 from chute_env.envs.mars_parachute import BODY_NAMES
 from chute_env.physics import layout as L
@@ -73,15 +76,20 @@ class PolicySpec:
     (``target`` = run folder) or "user" (``target`` = ``module:attribute``, imported again in the
     worker: only strings travel, so the spec pickles whatever the user's object is).
     ``env_kwargs``: MarsParachute-v0 settings it flies with (``randomization`` excluded, see the
-    module docstring).  ``trained_on``: the randomization a
-    learned agent was trained with (for the report)."""
+    module docstring).  ``trained_on``: the training distribution a learned agent (or a user
+    policy with a ``trained_on`` attribute) declares, a preset name of
+    ``chute_env.conditions.PRESETS`` or a ``Randomization``, and ``trained_env`` the env settings
+    it was trained with (``randomization`` excluded; :meth:`flown_on` leaves them as they are):
+    ``eval.api.training_distribution`` marks a suite in or out of them.  None for the classical
+    laws: they declare no training distribution."""
 
     name: str
     kind: str
     target: str
     env_kwargs: dict = field(default_factory=dict)
     description: str = ""
-    trained_on: str | None = None
+    trained_on: str | Randomization | None = None
+    trained_env: dict | None = None
 
     def build(self):
         if self.kind == "baseline":
@@ -125,7 +133,8 @@ def _learned_spec(name: str, run_dir: Path, description: str) -> PolicySpec:
     env_kwargs = dict(agent.env_kwargs)
     trained_on = env_kwargs.pop("randomization")
     return PolicySpec(name, "learned", str(run_dir.resolve()), env_kwargs,
-                      f"{agent.algo.upper()} agent, run folder {description}", str(trained_on))
+                      f"{agent.algo.upper()} agent, run folder {description}", str(trained_on),
+                      dict(env_kwargs))
 
 
 BASELINE_DESCRIPTIONS = {
@@ -253,8 +262,16 @@ def _probe(target: str, policy, env_kwargs: dict) -> None:
 def _user_spec(target: str) -> PolicySpec:
     policy, env_kwargs = load_user_policy(target)
     _probe(target, policy, env_kwargs)
+    trained_on = getattr(policy, "trained_on", None)  # a declared training distribution
+    if trained_on is not None:
+        try:
+            resolve_randomization(trained_on)
+        except ValueError as error:
+            raise ValueError(f"policy {target!r}: trained_on must name its training "
+                             f"distribution: {error}") from None
     return PolicySpec(target, "user", target, env_kwargs,
-                      _described(f"user policy {target}", env_kwargs))
+                      _described(f"user policy {target}", env_kwargs), trained_on,
+                      dict(env_kwargs) if trained_on is not None else None)
 
 
 def resolve_policies(tokens: Iterable[str]) -> list[PolicySpec]:
@@ -265,8 +282,7 @@ def resolve_policies(tokens: Iterable[str]) -> list[PolicySpec]:
         count = seen.get(spec.name, 0) + 1
         seen[spec.name] = count
         if count > 1:
-            spec = PolicySpec(f"{spec.name}#{count}", spec.kind, spec.target, spec.env_kwargs,
-                              spec.description, spec.trained_on)
+            spec = replace(spec, name=f"{spec.name}#{count}")
         specs.append(spec)
     return specs
 

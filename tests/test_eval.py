@@ -521,6 +521,11 @@ def test_end_to_end_report(tmp_path, learned_run):
     assert on_disk["policies"]["zero"]["benchmark_bar"]["all_met"] is False
     assert on_disk["policies"]["zero"]["fuel_p50_kg"] == 0.0
     assert on_disk["policies"]["tiny_ppo"]["env_kwargs"]["control_rate_hz"] == 5.0
+    # trained on the train preset: the 26 m/s wind and the 20 m/s gust lie outside it
+    ood = on_disk["policies"]["tiny_ppo"]["distribution"]
+    assert (ood["in_distribution"], ood["episodes_outside"], ood["fields"]) == (
+        False, 2, {"wind_m_s": 1, "gust.speed_m_s": 1})
+    assert on_disk["policies"]["pid"]["distribution"] is None  # a classical law: no marking
     assert on_disk["suite"]["sha256"] == load_suite("paper").sha256
     assert "python -m eval --policies" in on_disk["command"]
 
@@ -540,6 +545,8 @@ def test_end_to_end_report(tmp_path, learned_run):
         assert fragment in md, fragment
     assert "**Warning**" not in md  # the re-flown trajectories match the table
     assert "Benchmark bar against pd" in md
+    assert ("| tiny_ppo | train | **out** | 2 of 11 | wind_m_s (1), gust.speed_m_s (1) |"
+            in md)
     for table in re.findall(r"(?:^\|.*\|\n)+", md, flags=re.MULTILINE):
         widths = {len(re.split(r"(?<!\\)\|", line)) for line in table.splitlines()}
         assert len(widths) == 1, table  # a literal | in a cell is escaped, headers included
