@@ -11,6 +11,7 @@ import argparse
 import subprocess
 import sys
 import time
+from typing import Any
 
 import numba
 import numpy as np
@@ -128,7 +129,7 @@ def env_figures(seconds: float) -> None:
               f"(MarsParachute-v0 is {single / baseline:.2f} x)")
     # the flight hardware's cost: the same randomisation, ideal vs pulsed thrusters + navigation
     ideal = gym.make("MarsParachute-v0", randomization="flight")
-    flight = gym.make("MarsParachute-v0", **FLIGHT_SETTINGS)
+    flight = gym.make("MarsParachute-v0", **dict[str, Any](FLIGHT_SETTINGS))
     flight_actions = rng.uniform(-1, 1, (2000, 1)).astype(np.float32)
     ideal_rate = _episode_steps_per_s(ideal, flight_actions, seconds)
     flight_rate = _episode_steps_per_s(flight, flight_actions, seconds)

@@ -43,7 +43,6 @@ import csv
 import json
 import math
 import os
-import shlex
 import sys
 from pathlib import Path
 
@@ -53,7 +52,7 @@ from eval.commandline import (
     UsageError,
     check_output,
     check_range,
-    run_main,
+    command_main,
     staged_output,
 )
 from eval.report import fmt, write_report
@@ -141,14 +140,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> dict:
     """Run the evaluation; returns the summary dict (tests call this directly)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(argv)
-
-    def body() -> dict:
-        suite, specs, reference = validate(args)
-        return run(suite, specs, reference, args, f"{PROG} {shlex.join(argv)}")
-
-    return run_main(PROG, body, f"nothing was written ({args.out} is as it was)")
+    return command_main(PROG, build_parser(), argv, validate, run,
+                        lambda args: f"nothing was written ({args.out} is as it was)")
 
 
 def validate(args: argparse.Namespace) -> tuple:

@@ -20,9 +20,11 @@ run leaves the previous output as it was.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
+import shlex
 import shutil
 import sys
 import tempfile
@@ -52,6 +54,18 @@ def run_main(prog: str, body: Callable[[], T], interrupted: str = "nothing was w
     except KeyboardInterrupt:
         print(f"{prog}: interrupted; {interrupted}", file=sys.stderr)
         raise SystemExit(130) from None
+
+
+def command_main(prog: str, parser: argparse.ArgumentParser, argv: list[str] | None,
+                 validate: Callable[[argparse.Namespace], tuple], run: Callable[..., T],
+                 interrupted: Callable[[argparse.Namespace], str]) -> T:
+    """The shape of every command's ``main(argv)``: parse ``argv`` (the process's arguments when
+    None), check everything (``validate(args)``: what ``run`` needs), then ``run(*checked,
+    args, command)`` with ``command`` the line that reproduces it, under :func:`run_main`."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(argv)
+    command = f"{prog} {shlex.join(argv)}"
+    return run_main(prog, lambda: run(*validate(args), args, command), interrupted(args))
 
 
 def check_range(name: str, value: float, low: float = -math.inf, high: float = math.inf,

@@ -31,7 +31,6 @@ import argparse
 import json
 import math
 import os
-import shlex
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -44,7 +43,7 @@ from eval.commandline import (
     UsageError,
     check_output,
     check_range,
-    run_main,
+    command_main,
     staged_output,
 )
 from eval.report import fmt
@@ -159,14 +158,8 @@ def validate(args: argparse.Namespace) -> tuple:
 def main(argv: list[str] | None = None) -> dict:
     """Fly every policy on the nominal vehicle and on each variant; returns model_error.json's
     content (tests call this directly)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(argv)
-
-    def body() -> dict:
-        suite, specs, names = validate(args)
-        return run(suite, specs, names, args, f"{PROG} {shlex.join(argv)}")
-
-    return run_main(PROG, body, f"nothing was written ({args.out} is as it was)")
+    return command_main(PROG, build_parser(), argv, validate, run,
+                        lambda args: f"nothing was written ({args.out} is as it was)")
 
 
 def run(suite, specs, names: list[str], args: argparse.Namespace, command: str) -> dict:
@@ -206,23 +199,22 @@ def summarize(flown: dict, names: list[str], seed: int) -> dict:
     policies = {}
     for k, policy in enumerate(nominal.rows):
         base = nominal.summary["policies"][policy]
-        entry = {"nominal": {"success_rate": base["success_rate"],
-                             "miss_p50_m": base["miss_p50_m"]}, "variants": {}}
+        variants: dict[str, dict] = {}
         for j, name in enumerate(names):
             other = flown[name]
             paired = metrics.paired_differences(other.rows[policy], nominal.rows[policy],
                                                 seed=seed + 1000 * k + j)["success"]
             summary = other.summary["policies"][policy]
-            entry["variants"][name] = {
+            variants[name] = {
                 "success_rate": summary["success_rate"], "miss_p50_m": summary["miss_p50_m"],
                 "numerical_failures": summary.get("numerical_failures", 0),
                 "loss_points": 100.0 * paired["mean"],
                 "loss_ci95_points": [100.0 * c for c in paired["ci95"]]}
-        losses = [v["loss_points"] for v in entry["variants"].values()]
-        entry["worst_variant"] = max(entry["variants"], key=lambda n: entry["variants"][n][
-            "loss_points"]) if losses else None
-        entry["worst_loss_points"] = max(losses) if losses else None
-        policies[policy] = entry
+        worst = max(variants, key=lambda n: variants[n]["loss_points"], default=None)
+        policies[policy] = {
+            "nominal": {"success_rate": base["success_rate"], "miss_p50_m": base["miss_p50_m"]},
+            "variants": variants, "worst_variant": worst,
+            "worst_loss_points": None if worst is None else variants[worst]["loss_points"]}
     return {"policies": policies}
 
 

@@ -64,7 +64,6 @@ import argparse
 import json
 import math
 import os
-import shlex
 import sys
 import time
 from dataclasses import dataclass
@@ -79,7 +78,7 @@ from chute_env.envs.core import Descents, EnvSettings, env_settings, settings_ve
 from chute_env.envs.spec import OBS_INDEX, OBS_SCALE, observation_offset
 from chute_env.physics import episode as E
 from chute_env.physics import kernel
-from eval.commandline import UsageError, check_range, run_main, write_atomic
+from eval.commandline import UsageError, check_range, command_main, write_atomic
 
 PROG = "python -m eval.oracle"
 RESULTS_DIR = Path(__file__).parent / "oracle_results"
@@ -650,14 +649,8 @@ def validate(args: argparse.Namespace):
 
 def main(argv: list[str] | None = None) -> dict:
     """Solve and store; returns the results file's content (tests call this directly)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(argv)
-
-    def body() -> dict:
-        suite, path, data = validate(args)
-        return run(suite, path, data, args, f"{PROG} {shlex.join(argv)}")
-
-    return run_main(PROG, body, "the episodes solved so far are kept in the results file")
+    return command_main(PROG, build_parser(), argv, validate, run,
+                        lambda args: "the episodes solved so far are kept in the results file")
 
 
 def run(suite, path: Path, data: dict | None, args, command: str) -> dict:
