@@ -1,0 +1,179 @@
+"""``python -m train.seeds``: one configuration trained on several seeds, as independent jobs.
+
+Example (two seeds at once on this machine, then the same on a Ray cluster)::
+
+    python -m train.seeds --algo ppo --config ppo.yaml --seeds 2,3 --workers 2 --out runs
+    python -m train.seeds --algo sac --seeds 8,9,10 --backend ray --ray-address HOST:PORT
+
+Each seed is one ``python -m train`` run (``train.cli.main``) into ``OUT/<config>_seed<N>``, with
+the same ``--config``, ``--timesteps`` and ``--set`` values; its run folder describes itself as
+any other (command, seed, revision, timing, learning curve).  Everything is checked before the
+first seed starts: the seeds (whole numbers in the seed range, no repeats), the config with its
+overrides (built once, as ``python -m train`` builds it), each run folder (missing or empty; with
+``--resume``, a run of this configuration to continue).  ``--backend local`` runs ``--workers``
+seeds at a time in spawned single-threaded processes (``eval.runner.spawn_pool``), ``ray`` as
+Ray tasks of one CPU each (``eval.runner.run_ray``: a local Ray, or the cluster at
+``--ray-address``, whose nodes need the checkout).  A seed's result does not depend on how many
+run beside it (each run is seeded and single-threaded; its wall time does).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from pathlib import Path
+
+from eval.commandline import UsageError, check_output, check_range, command_main, holds_marker
+
+PROG = "python -m train.seeds"
+MAX_SEEDS = 64
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from train.cli import SEED_RANGE
+    from train.config import ALGORITHMS, CONFIG_DIR
+
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("--algo", choices=sorted(ALGORITHMS), required=True,
+                        help="algorithm; must match the config's 'algo'")
+    parser.add_argument("--config", default=None,
+                        help=f"YAML config (default: {CONFIG_DIR}/<algo>.yaml); a bare file "
+                             "name is also looked up there")
+    parser.add_argument("--seeds", required=True,
+                        help=f"comma-separated seeds, whole numbers in [{SEED_RANGE[0]}, "
+                             f"{SEED_RANGE[1]}], at most {MAX_SEEDS}, e.g. 1,2,3")
+    parser.add_argument("--timesteps", type=int, default=None,
+                        help="total environment steps of each run (overrides "
+                             "training.total_timesteps)")
+    parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                        help="override one config value in every run (YAML syntax); repeatable")
+    parser.add_argument("--out", type=Path, default=Path("runs"),
+                        help="folder of the run folders <config>_seed<N>. Default: runs")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="seeds trained at once (local processes or Ray CPUs). Default: 1")
+    parser.add_argument("--backend", choices=("local", "ray"), default="local",
+                        help="local: spawned processes on this machine; ray: Ray tasks (pip "
+                             "install 'chute-env[ray]'), locally or on --ray-address")
+    parser.add_argument("--ray-address", default=None,
+                        help="address of a running Ray cluster (HOST:PORT, ray://HOST:PORT or "
+                             "auto), with --backend ray")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue each seed's run folder from its newest complete checkpoint")
+    return parser
+
+
+def parse_seeds(text: str) -> list[int]:
+    from train.cli import SEED_RANGE
+
+    tokens = [t.strip() for t in text.split(",") if t.strip()]
+    if not tokens:
+        raise UsageError(f"--seeds must list seeds, e.g. 1,2,3; got {text!r}")
+    seeds = []
+    for token in tokens:
+        try:
+            seed = int(token)
+        except ValueError:
+            raise UsageError(f"--seeds: {token!r} is not a whole number") from None
+        check_range("--seeds", seed, *SEED_RANGE)
+        seeds.append(seed)
+    if len(set(seeds)) != len(seeds):
+        raise UsageError(f"--seeds must not repeat a seed, got {text!r}")
+    check_range("number of --seeds", len(seeds), 1, MAX_SEEDS)
+    return seeds
+
+
+def run_argv(args: argparse.Namespace, seed: int, out: Path) -> list[str]:
+    """The ``python -m train`` arguments of one seed."""
+    argv = ["--algo", args.algo, "--seed", str(seed), "--out", str(out), "--no-progress"]
+    if args.config is not None:
+        argv += ["--config", args.config]
+    if args.timesteps is not None:
+        argv += ["--timesteps", str(args.timesteps)]
+    for item in args.set:
+        argv += ["--set", item]
+    return argv + (["--resume"] if args.resume else [])
+
+
+def validate(args: argparse.Namespace) -> tuple:
+    """The (seed, run folder, train argv) jobs; :class:`UsageError` for anything refused."""
+    from train.cli import RUN
+    from train.config import load_config
+    from train.run import check_buildable
+
+    seeds = parse_seeds(args.seeds)
+    cap = os.cpu_count() or 1
+    check_range("--workers", args.workers, 1, cap if args.backend == "local" else math.inf)
+    if args.ray_address is not None and args.backend != "ray":
+        raise UsageError("--ray-address needs --backend ray")
+    if args.backend == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise UsageError("--backend ray needs Ray: pip install 'chute-env[ray]'") from None
+    overrides = list(args.set)
+    if args.timesteps is not None:
+        check_range("--timesteps", args.timesteps, 1)
+        overrides.append(f"training.total_timesteps={args.timesteps}")
+    config_name = args.config or f"{args.algo}.yaml"
+    config = load_config(config_name, overrides)
+    if config.algo != args.algo:
+        raise UsageError(f"--algo {args.algo} does not match the config's algo '{config.algo}'")
+    jobs = []
+    for seed in seeds:
+        out = Path(args.out) / f"{Path(config_name).stem}_seed{seed}"
+        if args.resume:
+            if not holds_marker(out, RUN):
+                raise UsageError(f"--resume: {out} is not a run folder of python -m train")
+        elif holds_marker(out, RUN):
+            raise UsageError(f"{out} already holds a run (run.json): continue the seeds with "
+                             "--resume, or choose another --out")
+        else:
+            check_output(out, None, option=f"seed {seed}'s run folder")
+        jobs.append((seed, str(out), run_argv(args, seed, out)))
+    check_buildable(config)
+    return (jobs,)
+
+
+def train_seed(job: tuple) -> tuple[int, str]:
+    """Worker entry point: one seed's ``python -m train`` -> (seed, run folder)."""
+    from train.cli import main
+
+    seed, out, argv = job
+    main(argv)
+    return seed, out
+
+
+def run(jobs: list[tuple], args: argparse.Namespace, command: str) -> list[str]:
+    done: list[str] = []
+
+    def collect(seed: int, out: str) -> None:
+        done.append(out)
+        print(f"{PROG}: seed {seed} done: {out}", file=sys.stderr)
+
+    if args.backend == "ray":
+        from eval.runner import run_ray
+
+        run_ray(train_seed, jobs, args.workers, collect, args.ray_address)
+    elif args.workers == 1 or len(jobs) == 1:
+        for job in jobs:
+            collect(*train_seed(job))
+    else:
+        from eval.runner import spawn_pool
+
+        with spawn_pool(min(args.workers, len(jobs))) as pool:
+            for result in pool.imap_unordered(train_seed, jobs):
+                collect(*result)
+    return sorted(done)
+
+
+def main(argv: list[str] | None = None) -> list[str]:
+    """Train every seed; returns the run folders (tests call this directly)."""
+    return command_main(PROG, build_parser(), argv, validate, run,
+                        lambda args: "each seed's run folder keeps its checkpoints: continue "
+                                     "them with the same command and --resume")
+
+
+if __name__ == "__main__":
+    main()
