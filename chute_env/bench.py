@@ -127,15 +127,18 @@ def env_figures(seconds: float) -> None:
                                         seconds)
         print(f"LunarLanderContinuous-v3 steps/s     : {baseline:12,.0f}  "
               f"(MarsParachute-v0 is {single / baseline:.2f} x)")
-    # the flight hardware's cost: the same randomisation, ideal vs pulsed thrusters + navigation
+    # the flight hardware's cost: the same randomisation, ideal vs pulsed thrusters + navigation,
+    # measured in alternating short bursts (the median ratio of the pairs: a load that comes and
+    # goes meets both alike)
     ideal = gym.make("MarsParachute-v0", randomization="flight")
     flight = gym.make("MarsParachute-v0", **dict[str, Any](FLIGHT_SETTINGS))
-    flight_actions = rng.uniform(-1, 1, (2000, 1)).astype(np.float32)
-    ideal_rate = _episode_steps_per_s(ideal, flight_actions, seconds)
-    flight_rate = _episode_steps_per_s(flight, flight_actions, seconds)
-    print(f"flight setting step time / ideal      : {ideal_rate / flight_rate:12.2f} x  "
-          f"(pulsed thrusters + navigation, flight randomization: {flight_rate:,.0f} "
-          "steps/s)")
+    flight_actions = rng.uniform(-1, 1, (500, 1)).astype(np.float32)
+    pairs = [(_episode_steps_per_s(ideal, flight_actions, seconds / 10),
+              _episode_steps_per_s(flight, flight_actions, seconds / 10)) for _ in range(10)]
+    ratios = sorted(i / f for i, f in pairs)
+    print(f"flight setting step time / ideal      : {float(np.median(ratios)):12.2f} x  "
+          f"(median of 10 alternating pairs, range {ratios[0]:.2f}-{ratios[-1]:.2f}; "
+          "pulsed thrusters + navigation, flight randomization)")
     for threads in (1, 2):
         vec = gym.make_vec("MarsParachute-v0", num_envs=64, threads=threads)
         actions = rng.uniform(-1, 1, (200, 64, 1)).astype(np.float32)
