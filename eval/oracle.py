@@ -425,6 +425,7 @@ def solve(conditions: Conditions, block_s: float | None = BLOCK_S,
     out.update(oracle_miss_m=miss, oracle_final_offset_m=stage1.best.offset_m,
                oracle_miss_fuel_kg=stage1.best.fuel_kg)
     histories["miss"] = blocks.history(stage1.best.u)
+    found = []  # stage 2's best histories
     for key, radius in (("100m", s.success_radius_m), ("floor", max(miss, MISS_FLOOR_M))):
         out[f"radius_{key}_m"] = radius
         if miss > radius:  # nothing lands within it: no propellant figure
@@ -438,6 +439,16 @@ def solve(conditions: Conditions, block_s: float | None = BLOCK_S,
                     f"status_fuel_{key}": stage2.status,
                     f"iterations_fuel_{key}": stage2.iterations})
         histories[f"fuel_{key}"] = blocks.history(best.u)
+        found.append(best)
+    closest = min(found, key=lambda b: abs(b.offset_m), default=None)
+    out["miss_from_stage_2"] = closest is not None and abs(closest.offset_m) < miss
+    if out["miss_from_stage_2"]:
+        # A stage-2 history landing closer is the better stage-1 answer: with the pulsed
+        # thrusters' quantised impulses stage 1 can stall short of one (the floor radius stays
+        # the one stage 2 was solved for, max(stage 1's miss, 1 m))
+        out.update(oracle_miss_m=abs(closest.offset_m), oracle_final_offset_m=closest.offset_m,
+                   oracle_miss_fuel_kg=closest.fuel_kg)
+        histories["miss"] = blocks.history(closest.u)
     out.update(flights=flights, wall_s=time.perf_counter() - started)
     return {**out, "histories": histories}
 
@@ -727,10 +738,11 @@ def method(env: dict) -> dict:
 
 DEFINITIONS = {
     "oracle_miss_m": "stage 1: least |payload y| at the hand-over altitude over open-loop "
-                     "histories within +-T_max",
+                     "histories within +-T_max (or a stage-2 history's, where one lands "
+                     "closer: miss_from_stage_2)",
     "oracle_fuel_kg_100m": "stage 2: least propellant with miss <= 100 m (None: unreachable)",
     "oracle_fuel_kg_floor": "stage 2: least propellant with miss <= radius_floor_m = "
-                            "max(oracle_miss_m, 1 m)",
+                            "max(stage 1's miss, 1 m)",
     "status_*": "optimal (the LP predicts no further decrease on a fresh sensitivity), "
                 "iteration_limit, trust_region (no accepted step down to the smallest trust "
                 "region), infeasible (no history found within the radius)",
