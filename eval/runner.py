@@ -65,7 +65,7 @@ from chute_env.physics.episode import attitude_from_vertical
 CHUNK_EPISODES = 32  # episodes per work unit (fixed: it is part of the determinism contract)
 BATCH_WIDTH = 16  # vehicles flown side by side in one vector env
 BACKENDS = ("local", "ray")
-LEARNED_NAMES = ("ppo", "sac")
+LEARNED_NAMES = ("ppo", "sac", "ppo_flight")  # agents/pretrained/NAME
 
 
 @dataclass(frozen=True)
