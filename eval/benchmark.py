@@ -400,8 +400,12 @@ def _holds_cache(path: Path) -> bool:
 
 
 def write_cache(path: Path, entries: dict, command: str) -> None:
-    """Write the cache (atomically): the entries of this ``chute_env`` version."""
+    """Write the cache (atomically): the entries of this ``chute_env`` version, with those
+    another run of the command added to the file meanwhile (``entries`` takes them too)."""
     _still_ours(path, "--cache", _holds_cache)
+    if path.exists():
+        for key, entry in read_cache(path).items():
+            entries.setdefault(key, entry)
     current = {k: e for k, e in entries.items() if e.get("chute_env") == chute_env.__version__}
     record = {"command": command, "format": CACHE_FORMAT,
               "note": "cache of python -m eval.benchmark: one entry per (policy, suite, env "
@@ -696,7 +700,8 @@ def markdown(tables: dict) -> str:
              "`success_rate` (miss <= 100 m), `mission_success_rate` (`eval.mission`), "
              "`miss_p50_m` and `total_propellant_mean_kg` (parachute phase and divert).", "",
              "Per configuration and suite: one row per run (its seed from `run.json`), the "
-             "across-seed mean with its 95 % Student-t interval (n - 1 degrees of freedom), the "
+             "across-seed mean with its 95 % Student-t interval (n - 1 degrees of freedom; not "
+             "clipped to the range of the figure), the "
              "seed-to-seed standard deviation (ddof 1), the median seed (by success rate; the "
              "lower middle run for an even number of seeds) and the best classical law flown "
              "without privileged information on that suite (`eval.metrics.best_classical`: "

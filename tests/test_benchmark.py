@@ -327,6 +327,11 @@ def test_cache_keys_and_other_versions(tmp_path, monkeypatch):
     entries = {key: {"chute_env": chute_env.__version__}, "old": {"chute_env": "0.0.1"}}
     benchmark.write_cache(tmp_path / "benchmark.json", entries, PROG)
     assert list(benchmark.read_cache(tmp_path / "benchmark.json")) == [key]
+    # a second run writing the same cache keeps what the first added meanwhile
+    other = {"other": {"chute_env": chute_env.__version__}}
+    benchmark.write_cache(tmp_path / "benchmark.json", other, PROG)
+    assert sorted(benchmark.read_cache(tmp_path / "benchmark.json")) == sorted([key, "other"])
+    assert sorted(other) == sorted([key, "other"])
 
 
 # --- rendering of several seeds ----------------------------------------------------------------
