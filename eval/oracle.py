@@ -440,17 +440,36 @@ def solve(conditions: Conditions, block_s: float | None = BLOCK_S,
                     f"iterations_fuel_{key}": stage2.iterations})
         histories[f"fuel_{key}"] = blocks.history(best.u)
         found.append(best)
-    closest = min(found, key=lambda b: abs(b.offset_m), default=None)
-    out["miss_from_stage_2"] = closest is not None and abs(closest.offset_m) < miss
-    if out["miss_from_stage_2"]:
-        # A stage-2 history landing closer is the better stage-1 answer: with the pulsed
-        # thrusters' quantised impulses stage 1 can stall short of one (the floor radius stays
-        # the one stage 2 was solved for, max(stage 1's miss, 1 m))
+    out["taken_from_other_stage"] = _best_of_all(out, histories, [stage1.best, *found], blocks)
+    out.update(flights=flights, wall_s=time.perf_counter() - started)
+    return {**out, "histories": histories}
+
+
+def _best_of_all(out: dict, histories: dict, found: list[Iterate], blocks: Blocks) -> list[str]:
+    """Each figure from the best history any stage found: the closest for ``oracle_miss_m``, the
+    cheapest landing within the radius for each ``oracle_fuel_kg_*`` (with the pulsed
+    thrusters' quantised impulses one SLP can stall short of a history another stage found;
+    the floor radius stays the one stage 2 was solved for, max(stage 1's miss, 1 m)).  Updates
+    ``out`` and ``histories``; returns the figures taken from another stage's history."""
+    taken = []
+    closest = min(found, key=lambda b: abs(b.offset_m))
+    if abs(closest.offset_m) < out["oracle_miss_m"]:
         out.update(oracle_miss_m=abs(closest.offset_m), oracle_final_offset_m=closest.offset_m,
                    oracle_miss_fuel_kg=closest.fuel_kg)
         histories["miss"] = blocks.history(closest.u)
-    out.update(flights=flights, wall_s=time.perf_counter() - started)
-    return {**out, "histories": histories}
+        taken.append("oracle_miss_m")
+    for key in ("100m", "floor"):
+        figure = f"oracle_fuel_kg_{key}"
+        if out.get(figure) is None:
+            continue
+        within = [b for b in found if abs(b.offset_m) <= out[f"radius_{key}_m"]]
+        cheapest = min(within, key=lambda b: b.fuel_kg)
+        if cheapest.fuel_kg < out[figure]:
+            out.update({figure: cheapest.fuel_kg,
+                        f"oracle_fuel_miss_{key}_m": abs(cheapest.offset_m)})
+            histories[f"fuel_{key}"] = blocks.history(cheapest.u)
+            taken.append(figure)
+    return taken
 
 
 def flown_settings(env: dict | None = None) -> EnvSettings:
@@ -738,8 +757,8 @@ def method(env: dict) -> dict:
 
 DEFINITIONS = {
     "oracle_miss_m": "stage 1: least |payload y| at the hand-over altitude over open-loop "
-                     "histories within +-T_max (or a stage-2 history's, where one lands "
-                     "closer: miss_from_stage_2)",
+                     "histories within +-T_max (each figure from the best history any stage "
+                     "found: taken_from_other_stage lists those another stage gave)",
     "oracle_fuel_kg_100m": "stage 2: least propellant with miss <= 100 m (None: unreachable)",
     "oracle_fuel_kg_floor": "stage 2: least propellant with miss <= radius_floor_m = "
                             "max(stage 1's miss, 1 m)",

@@ -98,9 +98,10 @@ def test_a_row_that_beats_the_bound_is_found():
     assert oracle.bound_violations({GUST_EPISODE: closer}, failed) == []
 
 
-def test_a_closer_stage_2_history_becomes_the_least_miss(paper, monkeypatch):
-    """Stage 1 stalling at 0.8 m while stage 2's floor solve lands at 0.4 m (seen once with the
-    pulsed thrusters): the record's least miss is the closer history's, flagged."""
+def test_each_figure_takes_the_best_history_of_any_stage(paper, monkeypatch):
+    """Stage 1 stalling at 0.8 m while stage 2's floor solve lands at 0.4 m, and the 100 m solve
+    stalling above the floor's propellant (both seen with the pulsed thrusters): each figure is
+    the best history's, and the record says which came from another stage."""
     def slp(episode, blocks, start, radius_m, max_iterations=oracle.MAX_ITERATIONS):
         offset = {None: 0.8, 100.0: 99.0}.get(radius_m, 0.4)  # stage 1, 100 m, floor
         best = oracle.Iterate(np.zeros(blocks.count), offset, 1.0 + offset / 100.0, 600, False)
@@ -108,9 +109,12 @@ def test_a_closer_stage_2_history_becomes_the_least_miss(paper, monkeypatch):
 
     monkeypatch.setattr(oracle, "slp", slp)
     result = oracle.solve(paper.episodes[GUST_EPISODE])
-    assert result["oracle_miss_m"] == 0.4 and result["miss_from_stage_2"]
+    assert result["oracle_miss_m"] == 0.4
     assert result["radius_floor_m"] == 1.0 and result["oracle_fuel_miss_floor_m"] == 0.4
     assert result["oracle_miss_fuel_kg"] == result["oracle_fuel_kg_floor"]
+    # the floor history (1.004 kg within 0.4 m) is also the cheapest within 100 m (1.99 kg there)
+    assert result["oracle_fuel_kg_100m"] == result["oracle_fuel_kg_floor"]
+    assert result["taken_from_other_stage"] == ["oracle_miss_m", "oracle_fuel_kg_100m"]
 
 
 def test_the_pulsed_sensitivity_step_points_into_the_bounds(paper):
