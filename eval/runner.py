@@ -447,28 +447,29 @@ THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"
                     "NUMBA_NUM_THREADS")
 
 
-def _threads_env(worker: bool = False) -> None:
+def _threads_env() -> None:
     # One core per worker: numpy/torch thread pools would fight each other over 2 cores.
     for var in THREAD_VARIABLES:
         os.environ.setdefault(var, "1")
-    if worker:  # Ctrl-C is the parent's: it terminates the pool (no traceback per worker)
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def spawn_pool(workers: int):
     """A spawn-context pool of ``workers`` single-threaded workers that ignore Ctrl-C.
 
-    The workers are started inside this call with one thread per library in their environment;
-    the parent's environment is restored at once (numba refuses a changed NUMBA_NUM_THREADS
-    once its own threads run, at its next compilation)."""
+    The workers are started inside this call with one thread per library in their environment
+    and SIGINT ignored, which a spawned interpreter inherits from its first instruction (Ctrl-C
+    is the parent's: it terminates the pool, with no traceback from a worker still importing);
+    the parent's environment and handler are restored at once (numba refuses a changed
+    NUMBA_NUM_THREADS once its own threads run, at its next compilation)."""
     import multiprocessing
 
     saved = {var: os.environ.get(var) for var in THREAD_VARIABLES}
+    handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
     _threads_env()
     try:
-        return multiprocessing.get_context("spawn").Pool(workers, initializer=_threads_env,
-                                                         initargs=(True,))
+        return multiprocessing.get_context("spawn").Pool(workers, initializer=_threads_env)
     finally:
+        signal.signal(signal.SIGINT, handler)
         for var, value in saved.items():
             if value is None:
                 os.environ.pop(var, None)
