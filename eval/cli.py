@@ -50,6 +50,7 @@ from eval import api, metrics
 from eval.commandline import (
     OutputKind,
     UsageError,
+    check_backend,
     check_output,
     check_range,
     command_main,
@@ -152,17 +153,9 @@ def validate(args: argparse.Namespace) -> tuple:
     if args.episodes is not None:
         preset = args.suite.startswith("preset:")
         check_range("--episodes", args.episodes, 1, MAX_PRESET_EPISODES if preset else math.inf)
-    local_cap = LOCAL_WORKERS_PER_CPU * (os.cpu_count() or 1)
-    check_range("--workers", args.workers, 1, local_cap if args.backend == "local" else math.inf)
+    check_backend(args, LOCAL_WORKERS_PER_CPU)
     check_range("--trajectories", args.trajectories, 0, MAX_TRAJECTORIES)
     check_range("--seed", args.seed, 0)
-    if args.ray_address is not None and args.backend != "ray":
-        raise UsageError("--ray-address needs --backend ray")
-    if args.backend == "ray":
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            raise UsageError("--backend ray needs Ray: pip install 'chute-env[ray]'") from None
     check_output(args.out, OUTPUT)
     try:
         suite = load_suite(args.suite, args.episodes, args.seed)

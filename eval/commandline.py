@@ -68,6 +68,20 @@ def command_main(prog: str, parser: argparse.ArgumentParser, argv: list[str] | N
     return run_main(prog, lambda: run(*validate(args), args, command), interrupted(args))
 
 
+def check_backend(args: argparse.Namespace, workers_per_cpu: int) -> None:
+    """``--workers``, ``--backend`` and ``--ray-address`` (when the command has it) together:
+    at most ``workers_per_cpu`` local workers per CPU, an address only with Ray, Ray installed."""
+    local_cap = workers_per_cpu * (os.cpu_count() or 1)
+    check_range("--workers", args.workers, 1, local_cap if args.backend == "local" else math.inf)
+    if getattr(args, "ray_address", None) is not None and args.backend != "ray":
+        raise UsageError("--ray-address needs --backend ray")
+    if args.backend == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise UsageError("--backend ray needs Ray: pip install 'chute-env[ray]'") from None
+
+
 def check_range(name: str, value: float, low: float = -math.inf, high: float = math.inf,
                 low_open: bool = False) -> None:
     """Refuse ``value`` outside ``[low, high]`` (``(low, high]`` with ``low_open``), and any

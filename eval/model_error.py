@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 from dataclasses import replace
@@ -41,6 +40,7 @@ from eval import api, metrics
 from eval.commandline import (
     OutputKind,
     UsageError,
+    check_backend,
     check_output,
     check_range,
     command_main,
@@ -123,8 +123,7 @@ def validate(args: argparse.Namespace) -> tuple:
     before any episode flies)."""
     check_range("--episodes", args.episodes, 1)
     check_range("--seed", args.seed, 0)
-    local_cap = LOCAL_WORKERS_PER_CPU * (os.cpu_count() or 1)
-    check_range("--workers", args.workers, 1, local_cap if args.backend == "local" else math.inf)
+    check_backend(args, LOCAL_WORKERS_PER_CPU)
     check_output(args.out, OUTPUT)
     names = list(VARIANTS) if args.variants.strip() == "all" else [
         v.strip() for v in args.variants.split(",") if v.strip()]

@@ -63,7 +63,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 import time
 from dataclasses import dataclass
@@ -78,7 +77,7 @@ from chute_env.envs.core import Descents, EnvSettings, env_settings, settings_ve
 from chute_env.envs.spec import OBS_INDEX, OBS_SCALE, observation_offset
 from chute_env.physics import episode as E
 from chute_env.physics import kernel
-from eval.commandline import UsageError, check_range, command_main, write_atomic
+from eval.commandline import UsageError, check_backend, check_range, command_main, write_atomic
 
 PROG = "python -m eval.oracle"
 RESULTS_DIR = Path(__file__).parent / "oracle_results"
@@ -650,15 +649,7 @@ def validate(args: argparse.Namespace):
                          f"suite has no frozen identity), got {args.suite!r}")
     check_range("--episodes", args.episodes, 1)
     check_range("--full-sample", args.full_sample, 0)
-    cap = LOCAL_WORKERS_PER_CPU * (os.cpu_count() or 1)
-    check_range("--workers", args.workers, 1, cap if args.backend == "local" else math.inf)
-    if args.ray_address is not None and args.backend != "ray":
-        raise UsageError("--ray-address needs --backend ray")
-    if args.backend == "ray":
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            raise UsageError("--backend ray needs Ray: pip install 'chute-env[ray]'") from None
+    check_backend(args, LOCAL_WORKERS_PER_CPU)
     try:
         suite = load_suite(args.suite)
     except SuiteError as error:

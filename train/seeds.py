@@ -20,12 +20,17 @@ run beside it (each run is seeded and single-threaded; its wall time does).
 from __future__ import annotations
 
 import argparse
-import math
-import os
 import sys
 from pathlib import Path
 
-from eval.commandline import UsageError, check_output, check_range, command_main, holds_marker
+from eval.commandline import (
+    UsageError,
+    check_backend,
+    check_output,
+    check_range,
+    command_main,
+    holds_marker,
+)
 
 PROG = "python -m train.seeds"
 MAX_SEEDS = 64
@@ -103,15 +108,7 @@ def validate(args: argparse.Namespace) -> tuple:
     from train.run import check_buildable
 
     seeds = parse_seeds(args.seeds)
-    cap = os.cpu_count() or 1
-    check_range("--workers", args.workers, 1, cap if args.backend == "local" else math.inf)
-    if args.ray_address is not None and args.backend != "ray":
-        raise UsageError("--ray-address needs --backend ray")
-    if args.backend == "ray":
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            raise UsageError("--backend ray needs Ray: pip install 'chute-env[ray]'") from None
+    check_backend(args, 1)  # one training per core
     overrides = list(args.set)
     if args.timesteps is not None:
         check_range("--timesteps", args.timesteps, 1)
