@@ -40,7 +40,8 @@ close to linear in the history (the thrust is small against the drag), so each i
    LP feasible; the exact-penalty weight mu exceeds the constraint's multiplier);
 3. flies the step's history (the true nonlinear descent) and accepts it when the merit
    (stage 1: |y| + eps fuel; stage 2: fuel + mu max(|y| - m, 0)) falls, with the usual
-   trust-region update on the ratio of actual to predicted decrease.
+   trust-region update on the ratio of actual to predicted decrease (predicted: the LP's change
+   of its objective, applied to the flown merit; a pulsed pair's propellant is not w.|u|).
 
 Each stage runs from several starts (zero thrust, full thrust toward the target, the PD's own
 history averaged over the blocks; stage 2 also from stage 1's best history) and keeps the best;
@@ -290,9 +291,16 @@ def _lp_step(x: Iterate, g: np.ndarray, w: np.ndarray, trust: float,
     bounds = ([(max(-1.0 - ui, -trust), min(1.0 - ui, trust)) for ui in x.u]
               + [(0.0, None)] * (n + 1))
     res = linprog(cost, A_ub=upper, b_ub=rhs, bounds=bounds, method="highs")
+    current = _merit(x, radius_m)
     if res.status != 0:
-        return np.zeros(n), _merit(x, radius_m)
-    return res.x[:n], float(res.fun)
+        return np.zeros(n), current
+    # The prediction is the LP's *change* from du = 0 applied to the flown merit: the LP's
+    # propellant w.|u| is the nominal thruster's, and a pulsed one's (thrust scale, build-up and
+    # tail-off) differs from it by a few %, more than any decrease near the optimum
+    t0 = np.abs(x.u)
+    at_zero = (abs(x.offset_m) + FUEL_TIE_M_PER_KG * float(w @ t0) if radius_m is None
+               else float(w @ t0) + PENALTY_KG_PER_M * max(abs(x.offset_m) - m, 0.0))
+    return res.x[:n], current - (at_zero - float(res.fun))
 
 
 def slp(episode: Episode, blocks: Blocks, start: np.ndarray, radius_m: float | None,

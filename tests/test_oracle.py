@@ -117,6 +117,26 @@ def test_each_figure_takes_the_best_history_of_any_stage(paper, monkeypatch):
     assert result["taken_from_other_stage"] == ["oracle_miss_m", "oracle_fuel_kg_100m"]
 
 
+def test_the_lp_predicts_the_change_from_the_flown_merit():
+    """The LP's propellant is the nominal thruster's w.|u|; a pulsed pair flies a few % off it
+    (thrust scale, build-up, tail-off).  The predicted merit is the flown merit plus the LP's
+    change, so a step that saves propellant within the radius is predicted as a decrease (the
+    absolute LP value once hid it: flight-heldout episode 46 stopped at full thrust, 1.3 kg
+    above its 100 m optimum)."""
+    w, g = np.full(6, 0.2), np.linspace(25.0, 5.0, 6)
+    u = np.full(6, -1.0)
+    x = oracle.Iterate(u, -0.05, 0.97 * float(w @ np.abs(u)), 600, False)  # 3 % below w.|u|
+    for radius in (None, 100.0):
+        du, predicted = oracle._lp_step(x, g, w, 0.0, radius)  # no step allowed
+        assert np.all(du == 0.0)
+        assert predicted == pytest.approx(oracle._merit(x, radius), abs=1e-12)
+    du, predicted = oracle._lp_step(x, g, w, 1.0, 100.0)
+    saved_kg = float(w @ (np.abs(u) - np.abs(u + du)))
+    assert saved_kg > 0.5  # the late, least effective blocks are cut
+    assert abs(x.offset_m + g @ du) <= 100.0
+    assert predicted == pytest.approx(x.fuel_kg - saved_kg, abs=1e-9)
+
+
 def test_the_pulsed_sensitivity_step_points_into_the_bounds(paper):
     """With pulsed thrusters a block at full thrust is perturbed toward less thrust (a full
     period cannot be exceeded), by at least one minimum on-time; the ideal thruster's step
