@@ -171,6 +171,47 @@ def test_flight_navigation_error_statistics_match_the_sensors():
     assert np.all(np.abs(errors.mean(axis=0)) < 0.2 * sigma)
 
 
+def test_fused_multiply_add_rounds_once_compiled_and_in_python():
+    """``jit.fma`` (the covariance propagation's sums) is a * b + c rounded once, compiled and
+    as plain Python (NUMBA_DISABLE_JIT), where a * b + c in two roundings differs."""
+    from fractions import Fraction
+
+    import numba
+
+    from chute_env.physics.jit import fma
+
+    compiled = numba.njit(lambda a, b, c: fma(a, b, c))
+    rng = np.random.default_rng(3)
+    cases = [(0.1, 10.0, -1.0)] + [tuple(rng.standard_normal(3) * 10.0 ** rng.integers(-8, 8, 3))
+                                   for _ in range(200)]
+    for a, b, c in cases:
+        exact = float(Fraction(a) * Fraction(b) + Fraction(c))
+        assert fma(a, b, c) == compiled(a, b, c) == exact
+    assert fma(0.1, 10.0, -1.0) == 2.0 ** -54 != 0.1 * 10.0 - 1.0
+
+
+def test_covariance_propagation_is_f_p_f_transpose():
+    """The filter's prediction P <- F P F^T + Q, summed in scalars, against numpy's matrices."""
+    from dataclasses import fields
+
+    from chute_env.physics import navigation as N
+
+    sensors = np.array([float(getattr(NavigationSensors(), f.name))  # the env's sensor vector
+                        for f in fields(NavigationSensors) if f.name != "latency_steps"])
+    rng = np.random.default_rng(4)
+    for dt in (0.05, 0.1, 0.2):
+        nav = np.zeros(N.N_NAV)
+        m = rng.standard_normal((3, 3))
+        p = m @ m.T * 100.0
+        nav[N.P0:N.P0 + 9] = p.ravel()
+        nav[N.NEXT_FIX_S] = np.inf
+        N.advance(nav, sensors, np.zeros(N.N_STEP_DRAWS), 1.0, dt, 1e9)  # no fix up there
+        f = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+        q = np.diag([0.0, sensors[N.N_VRW] ** 2 * dt, 0.0])
+        np.testing.assert_allclose(nav[N.P0:N.P0 + 9].reshape(3, 3), f @ p @ f.T + q,
+                                   rtol=1e-14, atol=1e-12)
+
+
 def test_fixes_pull_the_position_error_down_to_the_fix_accuracy():
     sensors = NavigationSensors()
     env = MarsParachuteEnv(randomization="nominal", navigation="flight")

@@ -308,13 +308,9 @@ class Descents:
         """The navigation solution in place of the truth, seen ``latency_steps`` late."""
         for i in range(self.num_slots):
             self._nav_draws[i] = self._noise_rngs[i].standard_normal(N.N_STEP_DRAWS)
-        N.step_batch(self.nav, self._sensors, self._nav_draws, self.states,
-                     self.book[:, E.T_S].copy(), self.settings.control_period_s,
-                     self._obs_index, self._obs_offset, self._inv_scale, OBS_LIMIT, self.obs,
-                     self.navigation_error)
-        self._history[:, 1:] = self._history[:, :-1]
-        self._history[:, 0] = self.obs
-        self.obs[:] = self._history[:, -1]
+        N.step_batch(self.nav, self._sensors, self._nav_draws, self.states, self.book[:, E.T_S],
+                     self.settings.control_period_s, self._obs_index, self._obs_offset,
+                     self._inv_scale, OBS_LIMIT, self.obs, self.navigation_error, self._history)
 
     @property
     def rewards(self) -> np.ndarray:

@@ -20,10 +20,8 @@ the next fix and the attitude errors; ``sensors`` the flat vector of the sensor 
 
 import math
 
-import numpy as np
-
 from chute_env.physics import layout as L
-from chute_env.physics.jit import jit, jit_inline
+from chute_env.physics.jit import fma, jit, jit_inline
 
 # --- nav columns ---
 (E_Y, E_V, E_B, H_Y, H_V, H_B) = range(6)  # true error, then the filter's estimate of it
@@ -58,6 +56,22 @@ def start(nav, sensors, draws):
 
 
 @jit_inline
+def _dot3(a0, a1, a2, b0, b1, b2):
+    """a . b summed as a BLAS 3 x 3 kernel sums it: a product, then fused multiply-adds in order
+    (so the covariance keeps the bits of the matrix products this replaced, without their
+    allocation and library call)."""
+    return fma(a2, b2, fma(a1, b1, a0 * b0))
+
+
+@jit_inline
+def _times_row(f, r, p):
+    """Row r of F P (both row-major 9-tuples)."""
+    return (_dot3(f[3 * r], f[3 * r + 1], f[3 * r + 2], p[0], p[3], p[6]),
+            _dot3(f[3 * r], f[3 * r + 1], f[3 * r + 2], p[1], p[4], p[7]),
+            _dot3(f[3 * r], f[3 * r + 1], f[3 * r + 2], p[2], p[5], p[8]))
+
+
+@jit_inline
 def advance(nav, sensors, draws, t_s, dt, payload_altitude_m):
     """Propagate the errors and the filter over one control step ending at ``t_s``; fuse a fix
     when one is due.  ``draws``: N_STEP_DRAWS standard normals."""
@@ -68,9 +82,14 @@ def advance(nav, sensors, draws, t_s, dt, payload_altitude_m):
     nav[H_Y] = h_y + dt * h_v + 0.5 * dt * dt * h_b
     nav[H_V] = h_v + dt * h_b
     # P <- F P F^T + Q, F = [[1, dt, dt^2/2], [0, 1, dt], [0, 0, 1]], Q = diag(0, q dt, 0)
-    f = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-    p = nav[P0:P0 + 9].reshape(3, 3)
-    p[:, :] = f @ p.copy() @ f.T
+    f = (1.0, dt, 0.5 * dt * dt, 0.0, 1.0, dt, 0.0, 0.0, 1.0)
+    p = (nav[P0], nav[P0 + 1], nav[P0 + 2], nav[P0 + 3], nav[P0 + 4], nav[P0 + 5], nav[P0 + 6],
+         nav[P0 + 7], nav[P0 + 8])
+    fp = (_times_row(f, 0, p), _times_row(f, 1, p), _times_row(f, 2, p))
+    for r in range(3):  # (F P) F^T: row r of F P times row c of F
+        for c in range(3):
+            nav[P0 + 3 * r + c] = _dot3(fp[r][0], fp[r][1], fp[r][2], f[3 * c], f[3 * c + 1],
+                                        f[3 * c + 2])
     nav[P0 + 4] += sensors[N_VRW] ** 2 * dt
     for body in range(3):
         nav[ATTITUDE_RAD + body] += nav[GYRO_BIAS_RAD_S + body] * dt
@@ -115,11 +134,26 @@ def start_slot(i, nav, sensors, start_draws, step_draws, states, obs_index, obs_
             obs, error)
 
 
+@jit_inline
+def _delay(i, history, obs):
+    """Row i sees its observation ``history.shape[1] - 1`` control steps late: this step's
+    enters the history, the oldest is observed."""
+    h = history[i]
+    for lag in range(h.shape[0] - 1, 0, -1):
+        for k in range(obs.shape[1]):
+            h[lag, k] = h[lag - 1, k]
+    for k in range(obs.shape[1]):
+        h[0, k] = obs[i, k]
+        obs[i, k] = h[h.shape[0] - 1, k]
+
+
 @jit
 def step_batch(nav, sensors, draws, states, times_s, dt, obs_index, obs_offset, inv_scale,
-               limit, obs, error):
-    """Every row after a control step: propagate, fuse a due fix, observe."""
+               limit, obs, error, history):
+    """Every row after a control step: propagate, fuse a due fix, observe (``history``: the
+    latency's buffer of observations)."""
     for i in range(nav.shape[0]):
         advance(nav[i], sensors, draws[i], times_s[i], dt, states[i, PAYLOAD + L.Z])
         observe(i, nav[i], sensors, draws[i], states, obs_index, obs_offset, inv_scale, limit,
                 obs, error)
+        _delay(i, history, obs)
