@@ -45,6 +45,7 @@ close to linear in the history (the thrust is small against the drag), so each i
 
 Each stage runs from several starts (zero thrust, full thrust toward the target, the PD's own
 history averaged over the blocks; stage 2 also from stage 1's best history) and keeps the best;
+with pulsed thrusters stage 1 ends with a coordinate search on the quantised miss (:func:`polish`);
 stage 2 reports only a history whose *flown* miss is within m.  Everything is deterministic: the
 same episode gives the same history and metrics.
 
@@ -94,6 +95,7 @@ MAX_ITERATIONS = 60
 DECREASE_TOLERANCE = 1e-4  # stop when the LP predicts less merit decrease than this (m or kg)
 RADIUS_MARGIN_M = 1e-3  # stage 2's LP aims this far inside the radius
 MIN_TRUST = 1e-4  # stop when the trust region is this small (fraction of T_max)
+POLISH_ROUNDS = 8  # pulsed thrusters: at most this many rounds of stage 1's coordinate polish
 HORIZON_MARGIN_S = 5.0  # blocks beyond the zero-thrust descent time, for slower descents
 DEFAULT_EPISODES = 300
 FULL_SAMPLE = 50
@@ -381,6 +383,33 @@ def slp(episode: Episode, blocks: Blocks, start: np.ndarray, radius_m: float | N
     return Solution(best, status, iterations, flights)
 
 
+def polish(episode: Episode, blocks: Blocks, x: Iterate) -> tuple[Iterate, int]:
+    """Stage 1's end with pulsed thrusters: the flown miss is a staircase in the commands (on-time
+    quanta, minimum on-time), on which the SLP's trust region stalls up to a metre or so from
+    the target.  A coordinate search on the staircase itself: each round flies side by side one
+    row per block, that block's command moved by the step its sensitivity says cancels the
+    offset, and keeps the closest row while it is closer.  Returns (iterate, descents flown)."""
+    flights = 0
+    for _ in range(POLISH_ROUNDS):
+        if abs(x.offset_m) <= TARGET_TOLERANCE_M:
+            break
+        g, rows = _sensitivity(episode, blocks, x)
+        flights += rows
+        moved = np.flatnonzero((blocks.flown_steps(x.steps) > 0) & (g != 0.0))
+        u = np.repeat(x.u[None, :], moved.size + 1, axis=0)  # row 0: x itself
+        u[np.arange(1, moved.size + 1), moved] = np.clip(x.u[moved] - x.offset_m / g[moved],
+                                                         -1.0, 1.0)
+        f = episode.fly(blocks.history(u), np.concatenate([[0], moved * blocks.size]))
+        flights += moved.size + 1
+        miss = np.where(f.failed, np.inf, f.miss_m)
+        r = int(np.argmin(miss[1:])) + 1
+        if not miss[r] < abs(x.offset_m):
+            break
+        x = Iterate(u[r], float(f.final_offset_m[r]), float(f.fuel_kg[r]), int(f.steps[r]),
+                    False)
+    return x, flights
+
+
 # --- the two stages ---------------------------------------------------------------------------
 def _pick(solutions: list[Solution], radius_m: float | None) -> Solution:
     found = [s for s in solutions if s.best is not None]
@@ -397,7 +426,8 @@ def solve(conditions: Conditions, block_s: float | None = BLOCK_S,
     """Both stages on one episode.  ``block_s`` None: one free command per control step.
 
     Starts: zero thrust, full thrust toward the target and the PD's history for stage 1; stage
-    1's best, zero thrust and the PD's history for stage 2.  ``warm``: per-step histories by
+    1's best, zero thrust and the PD's history for stage 2 (pulsed thrusters: stage 1's best
+    after :func:`polish`, and the SLP's own end as a fourth start).  ``warm``: per-step histories by
     problem (``"miss"``, ``"fuel_100m"``, ``"fuel_floor"``: another parametrisation's optima);
     with it each problem has two starts, the warm one and zero thrust (stage 1) or stage 1's
     best (stage 2).  Returns the metrics (``oracle_miss_m``,
@@ -420,6 +450,13 @@ def solve(conditions: Conditions, block_s: float | None = BLOCK_S,
         return _pick([slp(episode, blocks, u, radius_m) for u in starts], radius_m)
 
     stage1 = run("miss", None, [zero, np.full(blocks.count, toward), pd])
+    stage2_starts = [zero, pd]
+    if episode.pulsed and stage1.best is not None:
+        polished, polish_flights = polish(episode, blocks, stage1.best)
+        if polished is not stage1.best:  # the SLP's own end stays a start of stage 2
+            stage2_starts.append(stage1.best.u)
+        stage1 = Solution(polished, stage1.status, stage1.iterations,
+                          stage1.flights + polish_flights)
     out = {"block_steps": size, "blocks": blocks.count,
            "unguided_miss_m": float(unguided.miss_m[0]), "status_miss": stage1.status,
            "iterations_miss": stage1.iterations}
@@ -438,7 +475,7 @@ def solve(conditions: Conditions, block_s: float | None = BLOCK_S,
         if miss > radius:  # nothing lands within it: no propellant figure
             out.update({f"oracle_fuel_kg_{key}": None, f"status_fuel_{key}": "infeasible"})
             continue
-        stage2 = run(f"fuel_{key}", radius, [stage1.best.u, zero, pd])
+        stage2 = run(f"fuel_{key}", radius, [stage1.best.u, *stage2_starts])
         flights += stage2.flights
         best = stage2.best
         out.update({f"oracle_fuel_kg_{key}": best.fuel_kg,
@@ -751,6 +788,9 @@ def method(env: dict) -> dict:
         if env.get("thrusters") == "pulsed":
             out["fd_step"] = ("max(fd_step, the episode's minimum on-time / control period), "
                               "pointing into [-1, 1]")
+            out["stage1_polish"] = (f"up to {POLISH_ROUNDS} rounds of one-block moves that "
+                                    "cancel the offset on the block's sensitivity, flown side "
+                                    "by side; the SLP's own end is also a start of stage 2")
     return out
 
 

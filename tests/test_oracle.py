@@ -117,6 +117,20 @@ def test_each_figure_takes_the_best_history_of_any_stage(paper, monkeypatch):
     assert result["taken_from_other_stage"] == ["oracle_miss_m", "oracle_fuel_kg_100m"]
 
 
+def test_the_pulsed_polish_closes_in_on_the_quantised_target(paper):
+    """With pulsed thrusters the flown miss is a staircase in the commands: from a history that
+    misses by some metres, the polish lands closer (flown, not predicted) and never worse."""
+    conditions = paper.episodes[GUST_EPISODE]
+    episode = oracle.Episode(conditions, oracle.flown_settings(FLIGHT_ENV))
+    blocks = oracle.Blocks(10, 80)
+    start = oracle._iterate(episode, blocks, np.full(blocks.count, 0.05))
+    assert abs(start.offset_m) > 5.0
+    polished, flights = oracle.polish(episode, blocks, start)
+    assert abs(polished.offset_m) < 0.1 * abs(start.offset_m) and flights > 0
+    again = oracle._iterate(episode, blocks, polished.u)  # the record is the flown history's
+    assert again.offset_m == polished.offset_m and again.fuel_kg == polished.fuel_kg
+
+
 def test_the_lp_predicts_the_change_from_the_flown_merit():
     """The LP's propellant is the nominal thruster's w.|u|; a pulsed pair flies a few % off it
     (thrust scale, build-up, tail-off).  The predicted merit is the flown merit plus the LP's
