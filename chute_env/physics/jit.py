@@ -45,6 +45,6 @@ def _llvm_fma(typingctx, a, b, c):
     return types.float64(types.float64, types.float64, types.float64), codegen
 
 
-@overload(fma, jit_options={"cache": True})
+@overload(fma)
 def _fma_compiled(a, b, c):
     return lambda a, b, c: _llvm_fma(a, b, c)
