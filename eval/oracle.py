@@ -247,17 +247,24 @@ def _iterate(episode: Episode, blocks: Blocks, u: np.ndarray) -> Iterate:
                    bool(f.failed[0]))
 
 
+def _fly_moves(episode: Episode, blocks: Blocks, x: Iterate, moved: np.ndarray,
+               values: np.ndarray) -> Flights:
+    """Row 0: x's history; row r: block ``moved[r - 1]`` (ascending) set to ``values[r - 1]``,
+    flown from row 0's state where it departs from it, all rows in one batched call."""
+    u = np.repeat(x.u[None, :], moved.size + 1, axis=0)
+    u[np.arange(1, moved.size + 1), moved] = values
+    return episode.fly(blocks.history(u), np.concatenate([[0], moved * blocks.size]))
+
+
 def _sensitivity(episode: Episode, blocks: Blocks, x: Iterate) -> tuple[np.ndarray, int]:
     """d(final offset)/d(u_j) [m per unit fraction] of every block flown, one batched call."""
     flown = np.flatnonzero(blocks.flown_steps(x.steps) > 0)
-    u = np.repeat(x.u[None, :], flown.size + 1, axis=0)
     # The ideal thruster is linear in the command beyond +-1 too; a pulsed one saturates at a
     # full period, so its step points into [-1, 1]
     step = np.full(flown.size, episode.fd_step)
     if episode.pulsed:
         step[x.u[flown] > 0.0] *= -1.0
-    u[np.arange(1, flown.size + 1), flown] += step
-    f = episode.fly(blocks.history(u), np.concatenate([[0], flown * blocks.size]))
+    f = _fly_moves(episode, blocks, x, flown, x.u[flown] + step)
     g = np.zeros(blocks.count)
     g[flown] = (f.final_offset_m[1:] - f.final_offset_m[0]) / step
     return g, flown.size + 1
@@ -396,17 +403,16 @@ def polish(episode: Episode, blocks: Blocks, x: Iterate) -> tuple[Iterate, int]:
         g, rows = _sensitivity(episode, blocks, x)
         flights += rows
         moved = np.flatnonzero((blocks.flown_steps(x.steps) > 0) & (g != 0.0))
-        u = np.repeat(x.u[None, :], moved.size + 1, axis=0)  # row 0: x itself
-        u[np.arange(1, moved.size + 1), moved] = np.clip(x.u[moved] - x.offset_m / g[moved],
-                                                         -1.0, 1.0)
-        f = episode.fly(blocks.history(u), np.concatenate([[0], moved * blocks.size]))
+        values = np.clip(x.u[moved] - x.offset_m / g[moved], -1.0, 1.0)
+        f = _fly_moves(episode, blocks, x, moved, values)
         flights += moved.size + 1
         miss = np.where(f.failed, np.inf, f.miss_m)
         r = int(np.argmin(miss[1:])) + 1
         if not miss[r] < abs(x.offset_m):
             break
-        x = Iterate(u[r], float(f.final_offset_m[r]), float(f.fuel_kg[r]), int(f.steps[r]),
-                    False)
+        u = x.u.copy()
+        u[moved[r - 1]] = values[r - 1]
+        x = Iterate(u, float(f.final_offset_m[r]), float(f.fuel_kg[r]), int(f.steps[r]), False)
     return x, flights
 
 
