@@ -279,6 +279,29 @@ def oracle_summary(records: dict[int, dict]) -> dict:
             "fuel_100m_mean_kg": statistic(np.mean, fuel)}
 
 
+def bound_violations(records: dict[int, dict], rows: list[dict],
+                     tolerance_m: float = 0.5) -> list[str]:
+    """Where a policy's episodes (``eval`` rows: ``episode``, ``miss_distance_m``,
+    ``fuel_kg``, ``numerical_failure``) beat the oracle's records: a miss smaller than
+    ``oracle_miss_m`` by more than ``tolerance_m``, or a landing within a radius m with less
+    propellant than ``oracle_fuel_kg(m)``.  Empty: the bound holds on every common episode."""
+    found = []
+    for row in rows:
+        record = records.get(int(row["episode"]))
+        if record is None or record.get("oracle_miss_m") is None or row["numerical_failure"]:
+            continue
+        miss, fuel = float(row["miss_distance_m"]), float(row["fuel_kg"])
+        where = f"episode {row['episode']}"
+        if miss < record["oracle_miss_m"] - tolerance_m:
+            found.append(f"{where}: miss {miss:.3f} m < oracle {record['oracle_miss_m']:.3f} m")
+        for key in ("100m", "floor"):
+            bound = record.get(f"oracle_fuel_kg_{key}")
+            if bound is not None and miss <= record[f"radius_{key}_m"] and fuel < bound:
+                found.append(f"{where}: within {record[f'radius_{key}_m']:.3f} m on {fuel:.4f} "
+                             f"kg < oracle {bound:.4f} kg")
+    return found
+
+
 def oracle_relative(rows: list[dict], records: dict[int, dict]) -> dict:
     """A policy against the oracle, on the episodes with an oracle record:
 
@@ -287,7 +310,9 @@ def oracle_relative(rows: list[dict], records: dict[int, dict]) -> dict:
     * propellant over the oracle's: at 100 m, ``fuel_kg - oracle_fuel_kg_100m`` on the episodes
       the policy lands within 100 m (mean, median, and the ratio of the sums); at the policy's
       own miss, ``fuel_kg - oracle_bound_kg(miss)`` (:func:`oracle_bound_kg`).  Either excess is
-      >= 0 when the bound holds (``eval.oracle.bound_violations``)."""
+      >= 0 when the bound holds;
+    * the rows that beat the bound (:func:`bound_violations`): a policy beating the
+      clairvoyant optimum is a bug in the optimum, so every evaluation checks it."""
     common = [r for r in rows if r["episode"] in records]
     on_reachable = [r for r in common if reachable(records[r["episode"]])]
     successes = int(column(on_reachable, "success").sum()) if on_reachable else 0
@@ -315,7 +340,8 @@ def oracle_relative(rows: list[dict], records: dict[int, dict]) -> dict:
                                        if landed and bound.sum() > 0 else None),
             "fuel_over_oracle_own_miss_episodes": int(own_excess.size),
             "fuel_over_oracle_own_miss_mean_kg": statistic(np.mean, own_excess),
-            "fuel_over_oracle_own_miss_p50_kg": statistic(percentile(50), own_excess)}
+            "fuel_over_oracle_own_miss_p50_kg": statistic(percentile(50), own_excess),
+            "bound_violations": bound_violations(records, common)}
 
 
 # The classical laws a learned agent is measured against (agents.baselines, agents.guidance);

@@ -574,29 +574,6 @@ def replay(conditions: Conditions, history: np.ndarray, env_kwargs: dict | None 
     return info
 
 
-def bound_violations(records: dict[int, dict], rows: list[dict],
-                     tolerance_m: float = 0.5) -> list[str]:
-    """Where a policy's episodes (``eval`` rows: ``episode``, ``miss_distance_m``,
-    ``fuel_kg``, ``numerical_failure``) beat the oracle's records: a miss smaller than
-    ``oracle_miss_m`` by more than ``tolerance_m``, or a landing within a radius m with less
-    propellant than ``oracle_fuel_kg(m)``.  Empty: the bound holds on every common episode."""
-    found = []
-    for row in rows:
-        record = records.get(int(row["episode"]))
-        if record is None or record.get("oracle_miss_m") is None or row["numerical_failure"]:
-            continue
-        miss, fuel = float(row["miss_distance_m"]), float(row["fuel_kg"])
-        where = f"episode {row['episode']}"
-        if miss < record["oracle_miss_m"] - tolerance_m:
-            found.append(f"{where}: miss {miss:.3f} m < oracle {record['oracle_miss_m']:.3f} m")
-        for key in ("100m", "floor"):
-            bound = record.get(f"oracle_fuel_kg_{key}")
-            if bound is not None and miss <= record[f"radius_{key}_m"] and fuel < bound:
-                found.append(f"{where}: within {record[f'radius_{key}_m']:.3f} m on {fuel:.4f} "
-                             f"kg < oracle {bound:.4f} kg")
-    return found
-
-
 # --- the results files -----------------------------------------------------------------------
 def results_path(suite_name: str, folder: Path = RESULTS_DIR) -> Path:
     return Path(folder) / f"{suite_name}.json"

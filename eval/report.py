@@ -353,18 +353,28 @@ def mission_blocks(names: list[str], summary: dict) -> list:
                      f"(n={r['fuel_over_oracle_100m_episodes']})",
                      fmt(r["fuel_ratio_oracle_100m"], 2),
                      f"{fmt(r['fuel_over_oracle_own_miss_mean_kg'], 2)} "
-                     f"(n={r['fuel_over_oracle_own_miss_episodes']})"])
+                     f"(n={r['fuel_over_oracle_own_miss_episodes']})",
+                     str(len(r["bound_violations"]))])
     blocks += [Heading("Against the oracle", 3), Para(
         "On the episodes with oracle results. Miss regret: policy miss − oracle miss. "
         "Propellant over the oracle at 100 m: policy propellant − the least propellant that "
         "lands within 100 m, on the episodes the policy lands (mean, and the ratio of the "
         "sums); at the policy's own miss: against the oracle's least propellant at the "
         "tightest radius it stores that holds the policy's miss (max(oracle miss, 1 m) or "
-        "100 m). Both are ≥ 0 while the bound holds."),
+        "100 m). Both are ≥ 0 while the bound holds. Bound violations: episodes the policy "
+        "lands closer than the oracle's miss − 0.5 m, or within a radius on less propellant "
+        "than the oracle's least there (`eval.metrics.bound_violations`)."),
         Table(["policy", "episodes", "reachable", "success on reachable [95 % CI]",
                "miss regret p50 / p95 [m]", "propellant − oracle at 100 m, mean [kg]",
-               "propellant / oracle at 100 m", "propellant − oracle at own miss, mean [kg]"],
-              rows)]
+               "propellant / oracle at 100 m", "propellant − oracle at own miss, mean [kg]",
+               "bound violations"], rows)]
+    beaten = [f"{label(n, policies)}, {v}" for n in order
+              for v in policies[n]["oracle_relative"]["bound_violations"]]
+    if beaten:
+        blocks.append(Para(
+            f"**The oracle is not a bound on {len(beaten)} episode(s)**: a policy cannot beat "
+            "the clairvoyant optimum, so the oracle's solve of these episodes is at fault "
+            "(report it with the suite and episode): " + "; ".join(beaten) + "."))
     return blocks
 
 

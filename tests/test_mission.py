@@ -190,6 +190,10 @@ def test_oracle_relative_on_hand_made_rows():
     assert r["fuel_over_oracle_own_miss_episodes"] == 2
     assert r["fuel_over_oracle_own_miss_mean_kg"] == pytest.approx(0.3)
     assert metrics.oracle_bound_kg(records[0], 0.8) == 0.9
+    assert r["bound_violations"] == []
+    beaten = metrics.oracle_relative(_rows([0.8], fuel=[0.85]), records)  # 0.85 < 0.9 kg
+    assert beaten["bound_violations"] == ["episode 0: within 1.000 m on 0.8500 kg < oracle "
+                                          "0.9000 kg"]
     assert metrics.oracle_bound_kg(records[2], 320.0) is None
     o = metrics.oracle_summary(records)
     assert o["reachable"] == 2 and o["reachable_rate"] == pytest.approx(2 / 3)
@@ -252,7 +256,8 @@ def _tables(md: str) -> list[str]:
 def test_end_to_end_mission_columns_and_oracle_row(monkeypatch, tmp_path):
     import eval.oracle
 
-    records = {i: _record(0.5 + i, 0.1 * i, 0.5) for i in range(3)}  # 3 of the 4 flown
+    records = {i: _record(0.5 + i, 0.1 * i, 0.5) for i in range(2)}  # 3 of the 4 flown,
+    records[2] = _record(1e6, None, 1e3)  # episode 2's a broken solve: every policy beats it
     monkeypatch.setattr(eval.oracle, "oracle_metrics", lambda suite: records)
     out = tmp_path / "report"
     summary = main(["--policies", "pd,zem,mpc_wind", "--suite", "paper", "--episodes", "4",
@@ -267,6 +272,8 @@ def test_end_to_end_mission_columns_and_oracle_row(monkeypatch, tmp_path):
     assert summary["powered_descent"] == mission.parameters()
     for name, entry in policies.items():
         assert entry["oracle_relative"]["episodes"] == 3
+        assert any(v.startswith("episode 2: miss ") for v in
+                   entry["oracle_relative"]["bound_violations"])
         assert 0.0 <= entry["mission_success_rate"] <= entry["success_rate"]
         assert entry["total_propellant_mean_kg"] > entry["fuel_mean_kg"]
         if name != "pd":
@@ -283,7 +290,8 @@ def test_end_to_end_mission_columns_and_oracle_row(monkeypatch, tmp_path):
     for fragment in ("## Mission figures", "### Against the oracle", "mpc_wind (privileged)",
                      "oracle (clairvoyant bound, privileged)", "divert Δv p50 / p95",
                      "total propellant mean [kg]", "success on reachable", "miss regret",
-                     "vs best classical", "Oracle results for 3 of the 4 episodes", "not a CEP"):
+                     "vs best classical", "Oracle results for 3 of the 4 episodes", "not a CEP",
+                     "bound violations", "**The oracle is not a bound on "):
         assert fragment in md, fragment
     assert "CEP" not in md.replace("not a CEP", "")
     # privileged policies are labelled in every table that lists them

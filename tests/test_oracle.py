@@ -10,7 +10,7 @@ import pytest
 
 import chute_env
 from chute_env.conditions import Conditions
-from eval import oracle, runner
+from eval import metrics, oracle, runner
 from eval.suites import FLIGHT_ENV, load_suite
 
 # The paper's gust case (Sec. II-D): 20 m/s between 3900 and 4000 m, no offset; the cheapest
@@ -83,7 +83,7 @@ def test_no_policy_beats_the_bound(solved):
     for name in ("pd", "pid"):
         rows = runner.run_chunk(runner.resolve_policy(name).flown_on(env),
                                 [(GUST_EPISODE, conditions.to_dict())])
-        assert oracle.bound_violations({GUST_EPISODE: record}, rows) == []
+        assert metrics.bound_violations({GUST_EPISODE: record}, rows) == []
 
 
 def test_a_row_that_beats_the_bound_is_found():
@@ -91,11 +91,11 @@ def test_a_row_that_beats_the_bound_is_found():
               "radius_floor_m": 1.0, "oracle_fuel_kg_floor": 0.3}
     cheat = [{"episode": GUST_EPISODE, "miss_distance_m": 0.5, "fuel_kg": 0.0,
               "numerical_failure": False}]  # within 1 m on no propellant
-    assert len(oracle.bound_violations({GUST_EPISODE: record}, cheat)) == 1
+    assert len(metrics.bound_violations({GUST_EPISODE: record}, cheat)) == 1
     closer = {**record, "oracle_miss_m": 2.0}  # and 1.5 m closer than the oracle
-    assert len(oracle.bound_violations({GUST_EPISODE: closer}, cheat)) == 2
+    assert len(metrics.bound_violations({GUST_EPISODE: closer}, cheat)) == 2
     failed = [{**cheat[0], "numerical_failure": True}]  # a failed episode has no miss
-    assert oracle.bound_violations({GUST_EPISODE: closer}, failed) == []
+    assert metrics.bound_violations({GUST_EPISODE: closer}, failed) == []
 
 
 def test_each_figure_takes_the_best_history_of_any_stage(paper, monkeypatch):
