@@ -733,20 +733,10 @@ def run(suite, path: Path, data: dict | None, args, command: str) -> dict:
         if bar is not None:
             bar.update(1)
 
+    from eval.runner import run_tasks
+
     try:
-        if args.backend == "ray":
-            from eval.runner import run_ray
-
-            run_ray(_task, jobs, args.workers, collect, args.ray_address)
-        elif args.workers == 1 or len(jobs) <= 1:
-            for job in jobs:
-                collect(*_task(job))
-        else:
-            from eval.runner import spawn_pool
-
-            with spawn_pool(min(args.workers, len(jobs))) as pool:
-                for result in pool.imap_unordered(_task, jobs):
-                    collect(*result)
+        run_tasks(_task, jobs, args.workers, collect, args.backend, args.ray_address)
     finally:
         if bar is not None:
             bar.close()

@@ -505,21 +505,30 @@ def run_policies(specs: list[PolicySpec], episodes: list[Conditions], workers: i
         if progress is not None:
             progress(len(rows))
 
+    run_tasks(_run_task, tasks, workers, collect, backend, ray_address)
+    for rows in results:
+        rows.sort(key=lambda r: r["episode"])
+    return results
+
+
+def run_tasks(function, tasks: list[tuple], workers: int, collect, backend: str = "local",
+              ray_address: str | None = None) -> None:
+    """``collect(*function(task))`` for every task, as each finishes: in this process (one
+    worker or one task), in a pool of ``workers`` spawned processes, or as Ray tasks
+    (``backend="ray"``, :func:`run_ray`).  ``function`` must be importable (a module-level
+    function) for the pool and Ray."""
     if backend == "ray":
-        run_ray(_run_task, tasks, workers, collect, ray_address)
-    elif workers == 1 or len(tasks) == 1:
+        run_ray(function, tasks, workers, collect, ray_address)
+    elif workers == 1 or len(tasks) <= 1:
         for task in tasks:
-            collect(*_run_task(task))
+            collect(*function(task))
     else:
         # spawn: fresh interpreters (no inherited numba/torch thread pools); the numba kernels
         # come from the on-disk cache.  Leaving the block terminates the workers: Ctrl-C or an
         # error stops at once, without running the queued tasks.
         with spawn_pool(min(workers, len(tasks))) as pool:
-            for result in pool.imap_unordered(_run_task, tasks):
+            for result in pool.imap_unordered(function, tasks):
                 collect(*result)
-    for rows in results:
-        rows.sort(key=lambda r: r["episode"])
-    return results
 
 
 def run_ray(function, tasks: list[tuple], workers: int, collect,

@@ -149,19 +149,9 @@ def run(jobs: list[tuple], args: argparse.Namespace, command: str) -> list[str]:
         done.append(out)
         print(f"{PROG}: seed {seed} done: {out}", file=sys.stderr)
 
-    if args.backend == "ray":
-        from eval.runner import run_ray
+    from eval.runner import run_tasks
 
-        run_ray(train_seed, jobs, args.workers, collect, args.ray_address)
-    elif args.workers == 1 or len(jobs) == 1:
-        for job in jobs:
-            collect(*train_seed(job))
-    else:
-        from eval.runner import spawn_pool
-
-        with spawn_pool(min(args.workers, len(jobs))) as pool:
-            for result in pool.imap_unordered(train_seed, jobs):
-                collect(*result)
+    run_tasks(train_seed, jobs, args.workers, collect, args.backend, args.ray_address)
     return sorted(done)
 
 
