@@ -313,3 +313,14 @@ def make_baseline(name: str, **kw) -> Baseline:
         raise ValueError(f"unknown baseline {name!r}; choose from {sorted(BASELINES)} "
                          f"(aliases {sorted(ALIASES)})")
     return BASELINES[key](**kw)
+
+
+def baseline_for(name: str, env_kwargs: dict) -> Baseline:
+    """A baseline by name (:func:`make_baseline`) built for the env settings it flies with: a
+    law with a control period takes their ``control_rate_hz`` (else the env default's)."""
+    key = ALIASES.get(name.lower(), name.lower())
+    rate = env_kwargs.get("control_rate_hz")
+    if (key in BASELINES and rate is not None
+            and "control_period_s" in inspect.signature(BASELINES[key]).parameters):
+        return make_baseline(key, control_period_s=1.0 / float(rate))
+    return make_baseline(key)

@@ -5,8 +5,10 @@ normalisation.
 deterministic)`` as the classical baselines (:class:`ModelPolicy`): it keeps the history of
 frames the agent was trained with (``training.frame_stack``), normalises raw env observations
 with the VecNormalize statistics saved beside the model, so evaluation code passes raw
-observations to every policy alike, carries a recurrent policy's LSTM state in ``state``, and
-clips its actions to the env's [-1, 1] like theirs.  ``env_kwargs`` are the env settings the
+observations to every policy alike, carries a recurrent policy's LSTM state in ``state``, adds
+the classical law's action to its own when it was trained as a residual on one
+(``training.residual``, ``agents.residual``), and clips its actions to the env's [-1, 1] like
+theirs.  ``env_kwargs`` are the env settings the
 agent was trained with.
 
 Loading checks the run folder as a whole and raises :class:`RunFolderError` for what does not
@@ -30,6 +32,8 @@ with requires_extra("eval"):  # a learned agent loads with SB3 (torch) and its Y
     import yaml
 
     from train.config import ALGORITHMS, ConfigError, parse_config
+
+from agents.residual import add_residual, residual_law
 
 PRETRAINED_DIR = Path(__file__).parent / "pretrained"
 STATS_FILES = {"best": "best_vecnormalize.pkl", "final": "vecnormalize.pkl"}
@@ -58,11 +62,14 @@ def stack_frames(history: np.ndarray | None, obs: np.ndarray, episode_start, fra
 class ModelPolicy:
     """An SB3 model as a :class:`agents.policy.Policy`: the history of ``frame_stack`` frames,
     the observation normalisation of :attr:`normalizer` (when it has one), the model's
-    ``predict`` (a recurrent model's LSTM state carried in ``state`` with the history), actions
-    clipped to [-1, 1].  ``state``: None at the first call, then what the last call returned."""
+    ``predict`` (a recurrent model's LSTM state carried in ``state`` with the history), plus
+    ``residual_on``'s action (a classical law, ``training.residual``; it sees the raw
+    observation and keeps its own state), actions clipped to [-1, 1].  ``state``: None at the
+    first call, then what the last call returned."""
 
-    def __init__(self, model, frame_stack: int = 1, normalizer=None) -> None:
+    def __init__(self, model, frame_stack: int = 1, normalizer=None, residual_on=None) -> None:
         self.model, self.frame_stack, self._normalizer = model, frame_stack, normalizer
+        self.residual_on = residual_on
 
     @property
     def normalizer(self):
@@ -71,18 +78,23 @@ class ModelPolicy:
     def predict(self, observation: np.ndarray, state: Any = None,
                 episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        obs = np.asarray(observation, dtype=np.float32)
-        history, recurrent = state if state is not None else (None, None)
+        raw = obs = np.asarray(observation, dtype=np.float32)
+        history, recurrent, law_state = state if state is not None else (None, None, None)
         if self.frame_stack > 1:
             obs = history = stack_frames(history, obs, episode_start, self.frame_stack)
         normalizer = self.normalizer
         if normalizer is not None and normalizer.norm_obs:
             obs = normalizer.normalize_obs(obs)
         actions, recurrent = self.model.predict(obs, recurrent, episode_start, deterministic)
+        if self.residual_on is not None:  # as agents.residual.ResidualVecEnv trained it
+            law_actions, law_state = self.residual_on.predict(raw, law_state, episode_start,
+                                                              deterministic=True)
+            actions = add_residual(law_actions, actions)
         # a policy trained with training.action_bound > 1 acts beyond ±1; the env would clip
         # it, and clipping here keeps every agent's predict() within the env's action space
-        state = None if history is None and recurrent is None else (history, recurrent)
-        return np.clip(actions, -1.0, 1.0), state
+        carried = (history, recurrent, law_state)
+        return np.clip(actions, -1.0, 1.0), (
+            None if all(part is None for part in carried) else carried)
 
 
 class LearnedAgent(ModelPolicy):
@@ -122,7 +134,8 @@ class LearnedAgent(ModelPolicy):
             raise RunFolderError(f"{model_path} acts on ±{self.model.action_space.high}, but its "
                                  f"config says training.action_bound {bound}")
         super().__init__(self.model, frames, self._load_stats(
-            run_dir / STATS_FILES[model], obs_shape, config.training.normalize_observations))
+            run_dir / STATS_FILES[model], obs_shape, config.training.normalize_observations),
+            residual_law(config.training.residual, self.env_kwargs))
         self.run_dir = run_dir
         self.name = run_dir.name
 

@@ -93,17 +93,9 @@ class PolicySpec:
 
     def build(self):
         if self.kind == "baseline":
-            import inspect
+            from agents.baselines import baseline_for
 
-            from agents.baselines import BASELINES
-
-            cls = BASELINES[self.target]
-            control_rate = self.env_kwargs.get("control_rate_hz")
-            kwargs = {}
-            if ("control_period_s" in inspect.signature(cls).parameters
-                    and control_rate is not None):
-                kwargs["control_period_s"] = 1.0 / float(control_rate)
-            return cls(**kwargs)
+            return baseline_for(self.target, self.env_kwargs)
         if self.kind == "user":
             return load_user_policy(self.target)[0]
         import torch

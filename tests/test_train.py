@@ -358,3 +358,89 @@ def test_a_history_run_folder_without_its_frames_is_refused(tmp_path):
     (out / "config.yaml").write_text(yaml.safe_dump(config))
     with pytest.raises(RunFolderError, match="frame_stack"):
         LearnedAgent(out)
+
+
+# --- residual learning: the agent's action added to a classical law's (agents.residual) --------
+class ZeroModel:
+    """A stand-in SB3 model that always acts 0 (a freshly initialised residual's mean)."""
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros(obs.shape[:-1] + (1,), dtype=np.float32), state
+
+
+def test_a_zero_residual_flies_exactly_its_law():
+    """ModelPolicy with residual_on=PID and a model that acts 0 flies the evaluation's episodes
+    bit for bit as the PID itself: the law sees the raw observation, keeps its integrator in
+    the carried state and resets it at each episode start."""
+    from agents.baselines import PID
+    from agents.learned import ModelPolicy
+
+    episodes = [(i, {"offset_m": 150.0 * i - 200.0, "wind_m_s": 4.0 - 2.0 * i})
+                for i in range(5)]
+    results = []
+    for policy in (PID(), ModelPolicy(ZeroModel(), residual_on=PID())):
+        env = MarsParachuteVectorEnv(num_envs=2, randomization="train")  # slots are reused
+        start, _ = env.reset(seed=1)
+        results.append(fly(policy, env, start, episodes)[0])
+        env.close()
+    assert [r["miss_distance_m"] for r in results[0]] == [r["miss_distance_m"]
+                                                          for r in results[1]]
+    assert [r["fuel_kg"] for r in results[0]] == [r["fuel_kg"] for r in results[1]]
+
+
+def test_residual_vec_env_adds_the_law_and_resets_it_at_each_episode():
+    """ResidualVecEnv with zero actions steps the env exactly as the PID driven by hand (the
+    law's state reset where an episode ended, through the autoresets); a residual of +2 holds
+    full thrust (the sum is clipped to [-1, 1])."""
+    from agents.baselines import PID
+    from agents.residual import ResidualVecEnv
+
+    kwargs = {"randomization": "train", "control_rate_hz": 2.0}
+    residual = ResidualVecEnv(NativeVecEnv(3, seed=7, **kwargs), "pid", 2.0)
+    by_hand, law = NativeVecEnv(3, seed=7, **kwargs), PID(control_period_s=0.5)
+    obs, ref = residual.reset(), by_hand.reset()
+    starts, state, ends = np.ones(3, dtype=bool), None, 0
+    for _ in range(200):  # 2 Hz: ~120 steps a descent, so every slot restarts
+        action, state = law.predict(ref, state, starts)
+        ref, ref_rewards, starts, _ = by_hand.step(action)
+        obs, rewards, dones, _ = residual.step(np.zeros((3, 1), dtype=np.float32))
+        np.testing.assert_array_equal(obs, ref)
+        np.testing.assert_array_equal(rewards, ref_rewards)
+        ends += int(dones.sum())
+    assert ends >= 3
+    full = ResidualVecEnv(NativeVecEnv(2, seed=3, **kwargs), "pd", 2.0)
+    ones = NativeVecEnv(2, seed=3, **kwargs)
+    full.reset(), ones.reset()
+    for _ in range(20):
+        np.testing.assert_array_equal(full.step(np.full((2, 1), 2.0, np.float32))[0],
+                                      ones.step(np.ones((2, 1), np.float32))[0])
+
+
+@pytest.mark.parametrize("law", ["mpc_wind", "ff_pid", "PID", "", 3])
+def test_a_residual_law_outside_the_list_is_refused(law):
+    """Only the non-privileged laws (agents.residual.RESIDUAL_LAWS), by their exact names."""
+    expected = "training.residual" if isinstance(law, str) else "type str"
+    with pytest.raises(ConfigError, match=expected):
+        parse_config({"algo": "ppo", "training": {"residual": law}})
+
+
+def test_a_residual_agent_trains_loads_and_flies_on_its_law(tmp_path):
+    """A tiny residual run: the folder's agent adds the PID at its control rate (the config's
+    5 Hz), and the RL Zoo file of such a config names the same wrapper."""
+    from agents.baselines import PID
+    from train import zoo
+
+    out = tiny_run(tmp_path, "ppo", timesteps=256,
+                   extra=["--set", "training.residual=pid", "--set", "env.control_rate_hz=5.0"])
+    agent = LearnedAgent(out)
+    assert isinstance(agent.residual_on, PID) and agent.residual_on.control_period_s == 0.2
+    width = gym.make("MarsParachute-v0", **agent.env_kwargs).observation_space.shape[0]
+    obs = np.zeros((2, width), dtype=np.float32)
+    obs[:, 0] = 0.5  # an offset: the PID commands thrust, the untrained residual little
+    action, state = agent.predict(obs, episode_start=np.ones(2, dtype=bool))
+    law_action, _ = PID(control_period_s=0.2).predict(obs, None, np.ones(2, dtype=bool))
+    assert state is not None and np.all(np.abs(action - law_action) < 0.5)
+    config = load_config(out / "config.yaml")
+    assert zoo.vec_env_wrappers(config)[0] == {
+        zoo.RESIDUAL: {"law": "pid", "control_rate_hz": 5.0}}
+    assert zoo.hyperparams(config)["vec_env_wrapper"] == zoo.vec_env_wrappers(config)

@@ -18,6 +18,8 @@ import numpy as np
 import pytest
 
 import chute_env  # noqa: F401  (registers MarsParachute-v0)
+from agents.baselines import BASELINES
+from agents.residual import NO_RESIDUAL, ResidualVecEnv, add_residual, residual_law
 from chute_env.envs.core import env_settings
 from chute_env.envs.sb3 import MONITOR_KEYWORDS, NativeVecEnv
 from train import zoo
@@ -25,8 +27,10 @@ from train.config import ALGORITHMS, CONFIG_DIR, Config, load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = zoo.config_names()
-TRAINED = ("ppo", "sac", "ppo_flight")  # trained with the RL Zoo below: each algorithm, and the
-# flight setting (four env settings the evaluation env must be given on the command line)
+# trained with the RL Zoo below: each algorithm, the flight setting (four env settings the
+# evaluation env must be given on the command line) and a residual on a law (the zoo imports
+# agents.residual.ResidualVecEnv for training and evaluation)
+TRAINED = ("ppo", "sac", "ppo_flight", "ppo_flight_residual")
 # a few thousand steps each: PPO one rollout of 16 x 256 (n_steps overridden from 512), SAC
 # 500 steps of learning after 500 of warm-up (learning_starts overridden from 5000); one
 # evaluation of one episode at the end
@@ -109,9 +113,10 @@ def test_the_zoo_reads_every_setting_as_our_config(name, tmp_path, capsys):
         assert kwargs.get("norm_reward", True) is training.normalize_reward
         assert kwargs.get("gamma", 0.99) == config.algorithm.get("gamma", 0.99)
     assert manager.monitor_kwargs == {"info_keywords": MONITOR_KEYWORDS}
-    # below VecNormalize: the action range and the history of observations of python -m train
+    # below VecNormalize: the residual law (innermost), the action range and the history of
+    # observations of python -m train
     frames = getattr(training, "frame_stack", 1)
-    if training.action_bound == 1.0 and frames == 1:
+    if training.action_bound == 1.0 and frames == 1 and training.residual == NO_RESIDUAL:
         assert vec_env_wrapper is None
     else:
         base = NativeVecEnv(1, seed=0, **config.env_kwargs())
@@ -121,6 +126,13 @@ def test_the_zoo_reads_every_setting_as_our_config(name, tmp_path, capsys):
         assert np.all(wrapped.action_space.low == -bound)
         assert wrapped.observation_space.shape == (
             frames * base.observation_space.shape[0], *base.observation_space.shape[1:])
+        chain = [wrapped]
+        while hasattr(chain[-1], "venv"):
+            chain.append(chain[-1].venv)
+        laws = [type(w.law) for w in chain if isinstance(w, ResidualVecEnv)]
+        assert laws == ([] if training.residual == NO_RESIDUAL
+                        else [BASELINES[training.residual]])
+        assert chain[-1] is base and (not laws or isinstance(chain[-2], ResidualVecEnv))
         wrapped.close()
     for key in ("learning_rate", "clip_range"):  # the zoo turns numbers into schedules
         if key in hyperparams:
@@ -145,13 +157,19 @@ def zoo_train(name: str, tmp_path: Path) -> tuple[Path, float]:
     return runs[0], wall
 
 
-def fly(model, vecnormalize, env_kwargs: dict, seed: int) -> tuple[float, int]:
-    """One deterministic episode of ``model`` on MarsParachute-v0: its return and length."""
+def fly(model, vecnormalize, config: Config, seed: int) -> tuple[float, int]:
+    """One deterministic episode of ``model`` on MarsParachute-v0 with ``config``'s settings (and
+    its residual law's action added, as ResidualVecEnv does): its return and length."""
+    env_kwargs = config.env_kwargs()
+    law = residual_law(config.training.residual, env_kwargs)
     env = gym.make(zoo.ENV_ID, **env_kwargs)
     obs, _ = env.reset(seed=seed)
-    total, steps, done = 0.0, 0, False
+    total, steps, done, state = 0.0, 0, False, None
     while not done:
         action, _ = model.predict(vecnormalize.normalize_obs(obs), deterministic=True)
+        if law is not None:
+            law_action, state = law.predict(obs, state, np.array([steps == 0]))
+            action = add_residual(law_action, action)
         obs, reward, terminated, truncated, _ = env.step(action)
         total, steps, done = total + float(reward), steps + 1, terminated or truncated
     env.close()
@@ -202,6 +220,6 @@ def test_zoo_trains_the_config_into_a_model_that_loads_and_acts(name, tmp_path):
     # (evaluated on the env's defaults, the episode would be another: twice the steps at 10 Hz).
     evaluation = np.load(run / "evaluations.npz")
     best = algorithm.load(run / "best_model.zip", device="cpu")
-    total, steps = fly(best, stats, env_kwargs, seed=0)
+    total, steps = fly(best, stats, config, seed=0)
     assert evaluation["ep_lengths"][-1][0] == steps
     assert evaluation["results"][-1][0] == pytest.approx(total, abs=1e-5)

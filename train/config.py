@@ -95,6 +95,8 @@ class TrainingSection:
     # the policy sees its last frame_stack observations side by side (SB3's VecFrameStack;
     # agents.learned.ModelPolicy keeps the same history when it flies): 1 = the observation only
     frame_stack: int = 1
+    # "none", or the classical law whose action the agent's is added to (agents.residual)
+    residual: str = "none"
     torch_threads: int = 1
 
 
@@ -206,6 +208,12 @@ def _check_env(config: Config) -> None:
         MarsParachuteEnv(**config.env_kwargs())
     except ValueError as error:
         raise ConfigError(f"config section 'env': {error}") from None
+    from agents.residual import check_residual
+
+    try:
+        check_residual(config.training.residual)
+    except ValueError as error:
+        raise ConfigError(str(error)) from None
     low, high = ACTION_BOUND_RANGE
     if not low <= config.training.action_bound <= high:
         raise ConfigError(f"'training.action_bound' must be in [{low:g}, {high:g}], got "

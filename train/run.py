@@ -36,6 +36,7 @@ from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
 from agents.learned import ModelPolicy
+from agents.residual import NO_RESIDUAL, ResidualVecEnv, residual_law
 from chute_env.envs.sb3 import MONITOR_KEYWORDS, NativeVecEnv, WideActionVecEnv
 from chute_env.envs.vector import MarsParachuteVectorEnv
 from eval import metrics
@@ -65,10 +66,12 @@ class TimedVecEnv(NativeVecEnv):
 
 class TrainingPolicy(ModelPolicy):
     """The model being trained as a :class:`agents.policy.Policy`: its history of frames, its
-    VecNormalize's current observation scaling (when it has one), then SB3's ``predict``."""
+    VecNormalize's current observation scaling (when it has one), then SB3's ``predict`` (plus
+    its residual law's action, a fresh law for each evaluation)."""
 
-    def __init__(self, model, frame_stack: int) -> None:
-        super().__init__(model, frame_stack)
+    def __init__(self, model, config: Config) -> None:
+        super().__init__(model, config.training.frame_stack, residual_on=residual_law(
+            config.training.residual, config.env_kwargs()))
 
     @property
     def normalizer(self):
@@ -100,7 +103,8 @@ class EvaluationCallback(BaseCallback):
 
     def __init__(self, out: Path, env_kwargs: dict, config: Config) -> None:
         super().__init__()
-        self.out, self.env_kwargs, self.training = out, env_kwargs, config.training
+        self.out, self.env_kwargs, self.config = out, env_kwargs, config
+        self.training = config.training
         self.csv_path = out / "evaluations.csv"
         self.best: tuple[float, float] = (-np.inf, -np.inf)
         self.next_eval = 0
@@ -121,7 +125,7 @@ class EvaluationCallback(BaseCallback):
 
     def evaluate(self) -> dict:
         summary = {"timesteps": self.num_timesteps,
-                   **summarize(run_episodes(TrainingPolicy(self.model, self.training.frame_stack),
+                   **summarize(run_episodes(TrainingPolicy(self.model, self.config),
                                             self.env_kwargs,
                                             self.training.eval_episodes,
                                             self.training.eval_seed))}
@@ -187,6 +191,12 @@ def check_buildable(config: Config) -> None:
         env.close()
 
 
+def residual(env, config: Config):
+    """``env`` flying the agent's actions added to the config's residual law, or as it is."""
+    law = config.training.residual
+    return env if law == NO_RESIDUAL else ResidualVecEnv(env, law, config.env.control_rate_hz)
+
+
 def stacked(env, config: Config):
     """``env`` with the config's history of observations (VecFrameStack), or as it is."""
     frames = config.training.frame_stack
@@ -218,8 +228,9 @@ def train(config: Config, seed: int, out: Path, checkpoint: Checkpoint | None = 
     env_kwargs = config.env_kwargs()
     base = TimedVecEnv(config.env.num_envs, seed=seed, **env_kwargs)
     monitor_name = f"monitor_resume{len(description['resumed_from'])}" if checkpoint else "monitor"
-    env = base if config.training.action_bound == 1.0 else WideActionVecEnv(
-        base, config.training.action_bound)
+    env = residual(base, config)
+    env = env if config.training.action_bound == 1.0 else WideActionVecEnv(
+        env, config.training.action_bound)
     env = stacked(VecMonitor(env, filename=str(out / monitor_name),
                              info_keywords=MONITOR_KEYWORDS), config)
     algorithm = ALGORITHMS[config.algo]

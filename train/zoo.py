@@ -19,6 +19,7 @@ How a config maps onto the RL Zoo (:func:`hyperparams`, :func:`command`):
                                           takes VecNormalize's gamma from ``gamma``, as we do)
 ``training.action_bound`` (above 1)       ``vec_env_wrapper``: ``WideActionVecEnv`` with ``bound``
 ``training.frame_stack`` (above 1)        ``vec_env_wrapper``: ``VecFrameStack``, below VecNormalize
+``training.residual`` (not ``none``)      ``vec_env_wrapper``: ``ResidualVecEnv``, innermost
 ``algo``                                  ``--algo`` (``recurrent_ppo``: ``ppo_lstm``), ``policy``
 ``algorithm.*``                           the same keys; ``policy_kwargs`` as a Python string
 our monitor's info keywords               ``monitor_kwargs``
@@ -47,6 +48,7 @@ from typing import Any
 import yaml
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
+from agents.residual import NO_RESIDUAL, ResidualVecEnv
 from chute_env.envs.core import env_settings
 from chute_env.envs.sb3 import MONITOR_KEYWORDS, WideActionVecEnv
 from train.config import ALGORITHMS, CONFIG_DIR, Config, load_config
@@ -58,6 +60,7 @@ ZOO_DIR = ROOT / ZOO_FOLDER
 LOG_FOLDER = "runs/zoo"  # ignored by git, like python -m train's runs/
 WIDE_ACTIONS = f"{WideActionVecEnv.__module__}.{WideActionVecEnv.__qualname__}"
 FRAME_STACK = "stable_baselines3.common.vec_env.VecFrameStack"
+RESIDUAL = f"{ResidualVecEnv.__module__}.{ResidualVecEnv.__qualname__}"
 # our algo -> the RL Zoo's --algo and the SB3 policy
 ZOO_ALGOS = {"ppo": ("ppo", "MlpPolicy"), "sac": ("sac", "MlpPolicy"),
              "tqc": ("tqc", "MlpPolicy"), "recurrent_ppo": ("ppo_lstm", "MlpLstmPolicy")}
@@ -65,7 +68,7 @@ ZOO_ALGOS = {"ppo": ("ppo", "MlpPolicy"), "sac": ("sac", "MlpPolicy"),
 # until it is mapped, instead of being left out of the zoo files unsaid
 TRAINING_KEYS = {"total_timesteps", "eval_freq", "eval_episodes", "eval_seed", "checkpoint_freq",
                  "normalize_observations", "normalize_reward", "action_bound", "frame_stack",
-                 "torch_threads"}
+                 "residual", "torch_threads"}
 
 
 def config_names() -> list[str]:
@@ -102,8 +105,11 @@ def zoo_algo(config: Config) -> tuple[str, str]:
 
 def vec_env_wrappers(config: Config) -> list[dict[str, dict]]:
     """What ``python -m train`` wraps around the vector env before VecNormalize, in its order:
-    the wide action range, then the history of observations."""
+    the residual law, the wide action range, then the history of observations."""
     wrappers = []
+    if config.training.residual != NO_RESIDUAL:
+        wrappers.append({RESIDUAL: {"law": config.training.residual,
+                                    "control_rate_hz": config.env.control_rate_hz}})
     if config.training.action_bound != 1.0:
         wrappers.append({WIDE_ACTIONS: {"bound": config.training.action_bound}})
     frames = getattr(config.training, "frame_stack", 1)
@@ -240,6 +246,11 @@ def render(name: str) -> str:
            "a --env-kwargs given on the command line replaces env_kwargs here)."
            if eval_env_kwargs(config) else "."),
     ])
+    if config.training.residual != NO_RESIDUAL:
+        header += comment([
+            f"training.residual {config.training.residual}: vec_env_wrapper {RESIDUAL}, the "
+            "wrapper python -m train uses (the env flies the law's action plus the agent's).",
+        ])
     if config.training.action_bound != 1.0:
         header += comment([
             f"training.action_bound {config.training.action_bound:g}: vec_env_wrapper "

@@ -1,0 +1,79 @@
+"""Residual learning: a learned policy's action added to a classical law's.
+
+With ``training.residual: LAW`` (``python -m train``) the agent does not command the thrust
+itself: the env flies ``clip(law(obs) + a, -1, 1)``, where ``law`` is one of
+:data:`RESIDUAL_LAWS` built for the run's control rate and fed the observations the env emits,
+and ``a`` is the agent's action.  A freshly initialised policy acts near zero, so training starts
+from the law's own performance and learns the corrections (residual policy learning: Silver et
+al. 2018, arXiv:1812.06298; Johannink et al., ICRA 2019).  The law reads only the observation,
+like the agent, so a residual agent is no more privileged than its law
+(``agents.baselines``: ``mpc_wind`` and ``ff_pid`` observe the wind and are not offered).
+
+:class:`ResidualVecEnv` does it during training; ``agents.learned.ModelPolicy`` does the same
+sum when the trained agent flies.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+
+from agents.baselines import baseline_for
+
+NO_RESIDUAL = "none"
+# the laws an agent may learn a residual on: those flown without privileged information
+RESIDUAL_LAWS = (NO_RESIDUAL, "pd", "pid", "est", "zem")
+
+
+def check_residual(name: str, field_name: str = "training.residual") -> str:
+    if name not in RESIDUAL_LAWS:
+        raise ValueError(f"{field_name} must be one of {list(RESIDUAL_LAWS)}, got {name!r}")
+    return name
+
+
+def residual_law(name: str, env_kwargs: dict):
+    """The law of ``training.residual`` built for the env settings the agent flies (its control
+    period), or None for ``"none"``."""
+    check_residual(name)
+    return None if name == NO_RESIDUAL else baseline_for(name, env_kwargs)
+
+
+def add_residual(law_actions: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    """The commanded fraction of T_max: the law's action plus the agent's, within [-1, 1]."""
+    return np.clip(np.asarray(law_actions, dtype=np.float32) + actions, -1.0, 1.0
+                   ).astype(np.float32)
+
+
+class ResidualVecEnv(VecEnvWrapper):
+    """A vector env whose actions are added to ``law``'s (``training.residual``; the law named
+    by ``law`` and built for ``control_rate_hz``): each step the law predicts from the last
+    observations, its state reset where an episode just began (every env after ``reset``, the
+    envs that were done after a step: their observation is the next episode's first)."""
+
+    def __init__(self, venv: VecEnv, law: str, control_rate_hz: float) -> None:
+        super().__init__(venv)
+        self.law = residual_law(law, {"control_rate_hz": control_rate_hz})
+        if self.law is None:
+            raise ValueError(f"ResidualVecEnv needs a law of {list(RESIDUAL_LAWS[1:])}, got "
+                             f"{law!r}")
+        self._obs = None  # the last observations the law has not acted on yet
+        self._state = None
+        self._starts = np.ones(self.num_envs, dtype=bool)
+
+    def reset(self):
+        obs = self.venv.reset()
+        self._obs, self._state = obs, None
+        self._starts = np.ones(self.num_envs, dtype=bool)
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        if self._obs is None:
+            raise RuntimeError("ResidualVecEnv: reset() before step()")
+        law_actions, self._state = self.law.predict(self._obs, self._state, self._starts,
+                                                    deterministic=True)
+        self.venv.step_async(add_residual(law_actions, actions))
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self._obs, self._starts = obs, np.asarray(dones, dtype=bool).copy()
+        return obs, rewards, dones, infos
