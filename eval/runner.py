@@ -124,9 +124,11 @@ def _learned_spec(name: str, run_dir: Path, description: str) -> PolicySpec:
         raise ValueError(f"policy {name!r}: {error}") from None
     env_kwargs = dict(agent.env_kwargs)
     trained_on = env_kwargs.pop("randomization")
+    law = agent.config["training"]["residual"]
+    residual = "" if agent.residual_on is None else f" (a residual on {law})"
     return PolicySpec(name, "learned", str(run_dir.resolve()), env_kwargs,
-                      f"{agent.algo.upper()} agent, run folder {description}", str(trained_on),
-                      dict(env_kwargs))
+                      f"{agent.algo.upper()} agent{residual}, run folder {description}",
+                      str(trained_on), dict(env_kwargs))
 
 
 BASELINE_DESCRIPTIONS = {

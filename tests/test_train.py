@@ -440,6 +440,9 @@ def test_a_residual_agent_trains_loads_and_flies_on_its_law(tmp_path):
     action, state = agent.predict(obs, episode_start=np.ones(2, dtype=bool))
     law_action, _ = PID(control_period_s=0.2).predict(obs, None, np.ones(2, dtype=bool))
     assert state is not None and np.all(np.abs(action - law_action) < 0.5)
+    from eval.runner import resolve_policy
+
+    assert "PPO agent (a residual on pid)" in resolve_policy(str(out)).description
     config = load_config(out / "config.yaml")
     assert zoo.vec_env_wrappers(config)[0] == {
         zoo.RESIDUAL: {"law": "pid", "control_rate_hz": 5.0}}
