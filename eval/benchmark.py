@@ -60,7 +60,14 @@ from scipy import stats
 
 import chute_env
 from eval import api, metrics
-from eval.commandline import PROJECT_ROOT, UsageError, check_range, command_main, write_atomic
+from eval.commandline import (
+    PROJECT_ROOT,
+    UsageError,
+    check_range,
+    command_main,
+    description,
+    write_atomic,
+)
 from eval.runner import PolicySpec, resolve_policy
 from eval.suites import SUITE_NAMES, Suite, SuiteError, canonical_json, load_suite
 
@@ -417,7 +424,7 @@ def write_cache(path: Path, entries: dict, command: str) -> None:
 # --- the command --------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog=PROG, description=__doc__.splitlines()[0].replace("``", ""),
+        prog=PROG, description=description(__doc__),
         epilog=f"Example (the shipped table): {PROG} --workers 1. Quick look: {PROG} --suites "
                "paper,nominal --classical pd --episodes 50 --out reports/BENCHMARK.md")
     parser.add_argument("--manifest", type=Path, default=DEFAULT_MANIFEST,

@@ -56,6 +56,13 @@ def run_main(prog: str, body: Callable[[], T], interrupted: str = "nothing was w
         raise SystemExit(130) from None
 
 
+def description(doc: str | None) -> str:
+    """A module docstring's first paragraph as one line of a parser's description (without
+    the reST literal quotes), so ``--help`` never cuts its first sentence short."""
+    first = (doc or "").strip().split("\n\n")[0]
+    return " ".join(first.split()).replace("``", "")
+
+
 def command_main(prog: str, parser: argparse.ArgumentParser, argv: list[str] | None,
                  validate: Callable[[argparse.Namespace], tuple], run: Callable[..., T],
                  interrupted: Callable[[argparse.Namespace], str]) -> T:

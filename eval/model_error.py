@@ -44,6 +44,7 @@ from eval.commandline import (
     check_output,
     check_range,
     command_main,
+    description,
     staged_output,
 )
 from eval.report import fmt
@@ -89,7 +90,7 @@ def variant_suite(suite, name: str):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog=PROG, description=__doc__.splitlines()[0],
+        prog=PROG, description=description(__doc__),
         epilog=f"Variants: {', '.join(VARIANTS)}. Example: {PROG} --policies pd,pid,ppo,sac "
                "--suite train-heldout --episodes 300 --workers 2")
     parser.add_argument("--policies", default=DEFAULT_POLICIES,
@@ -101,8 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
                         help=f"the suite's first N episodes. Default: {DEFAULT_EPISODES}")
     parser.add_argument("--variants", default="all",
-                        help=f"comma-separated variants ({', '.join(VARIANTS)}) or all. "
-                             "Default: all")
+                        help=(f"comma-separated variants ({', '.join(VARIANTS)}) or all. "
+                              "Default: all").replace("%", "%%"))  # argparse %-formats help
     parser.add_argument("--seed", type=int, default=0,
                         help="seed of the bootstrap (and a preset suite's base seed). Default: 0")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,

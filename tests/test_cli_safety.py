@@ -315,3 +315,27 @@ def test_staged_output_error_leaves_previous_output(tmp_path):
             (staging / "record.json").write_text("{}")
             raise RuntimeError("a worker failed")
     assert _snapshot(tmp_path) == before
+
+
+# --- --help --------------------------------------------------------------------------------------
+COMMANDS = {"python -m eval": "eval.cli", "python -m eval.oracle": "eval.oracle",
+            "python -m eval.benchmark": "eval.benchmark",
+            "python -m eval.model_error": "eval.model_error", "python -m eval.paper": "eval.paper",
+            "python -m eval.suites": "eval.suites", "python -m train": "train.cli",
+            "python -m train.seeds": "train.seeds", "python -m train.zoo": "train.zoo",
+            "python -m chute_env.bench": "chute_env.bench"}
+
+
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+def test_every_command_answers_help_with_whole_sentences(command, capsys):
+    """``--help`` prints the usage and a description whose first paragraph ends its sentence
+    (argparse %-formats every help text: a bare "%" in one is a traceback), and exits 0."""
+    import importlib
+
+    with pytest.raises(SystemExit) as stop:
+        importlib.import_module(COMMANDS[command]).main(["--help"])
+    assert stop.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage:")
+    paragraphs = out.split("\n\n")
+    assert paragraphs[1].strip().endswith("."), paragraphs[1]

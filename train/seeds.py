@@ -29,6 +29,7 @@ from eval.commandline import (
     check_output,
     check_range,
     command_main,
+    description,
     holds_marker,
 )
 
@@ -40,7 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     from train.cli import SEED_RANGE
     from train.config import ALGORITHMS, CONFIG_DIR
 
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=description(__doc__))
     parser.add_argument("--algo", choices=sorted(ALGORITHMS), required=True,
                         help="algorithm; must match the config's 'algo'")
     parser.add_argument("--config", default=None,

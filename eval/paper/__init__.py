@@ -39,7 +39,14 @@ import sys
 import time
 from pathlib import Path
 
-from eval.commandline import OutputKind, check_output, check_range, run_main, staged_output
+from eval.commandline import (
+    OutputKind,
+    check_output,
+    check_range,
+    description,
+    run_main,
+    staged_output,
+)
 from eval.paper import published
 from eval.paper.experiments import DEFAULT_CONTROL_RATE_HZ, reproduce
 from eval.paper.figures import write_figures
@@ -56,7 +63,7 @@ CONTROL_RATE_RANGE_HZ = (10.0, 1000.0)
 def main(argv: list[str] | None = None) -> dict:
     """Run the reproduction; returns the results dict written to results.json."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(prog=PROG, description=(__doc__ or "").split("\n\n")[0],
+    parser = argparse.ArgumentParser(prog=PROG, description=description(__doc__),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, required=True,
                         help="output folder: report.md, report.html, results.json, figures; "
