@@ -111,6 +111,8 @@ class LearnedAgent(ModelPolicy):
             config = parse_config(yaml.safe_load(config_path.read_text()))
         except (ConfigError, yaml.YAMLError) as error:
             raise RunFolderError(f"{config_path}: {error}") from None
+        except UnicodeDecodeError:
+            raise RunFolderError(f"{config_path}: not UTF-8 text") from None
         self.config = config.to_dict()
         self.algo = config.algo
         self.env_kwargs = config.env_kwargs()  # MarsParachute-v0 settings it was trained with

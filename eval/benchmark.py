@@ -380,7 +380,23 @@ def read_cache(path: Path) -> dict:
         raise UsageError(f"--cache {path} exists and is not an earlier output of {PROG} (a JSON "
                          f"object whose 'command' names it, format {CACHE_FORMAT}); it is left "
                          "as it is: move it or give another --cache")
-    return record["entries"]
+    entries = record["entries"]
+    whole = {key: entry for key, entry in entries.items() if _whole_entry(entry)}
+    if len(whole) < len(entries):
+        print(f"{PROG}: {len(entries) - len(whole)} entries of --cache {path} are incomplete "
+              "(edited?); they are flown again", file=sys.stderr)
+    return whole
+
+
+def _whole_entry(entry) -> bool:
+    """Whether a cache entry has everything :func:`cache_entry` writes that the tables read."""
+    return (isinstance(entry, dict)
+            and isinstance(entry.get("figures"), dict)
+            and all(key in entry["figures"] for key in FIGURES)
+            and isinstance(entry.get("per_episode"), dict)
+            and all(isinstance(entry["per_episode"].get(f), list) for f in EPISODE_FIELDS)
+            and all(key in entry for key in ("policy", "name", "suite", "episodes",
+                                             "privileged")))
 
 
 def _dump(value, indent: int = 0) -> str:
@@ -413,7 +429,8 @@ def write_cache(path: Path, entries: dict, command: str) -> None:
     if path.exists():
         for key, entry in read_cache(path).items():
             entries.setdefault(key, entry)
-    current = {k: e for k, e in entries.items() if e.get("chute_env") == chute_env.__version__}
+    current = {k: e for k, e in entries.items()
+               if _whole_entry(e) and e.get("chute_env") == chute_env.__version__}
     record = {"command": command, "format": CACHE_FORMAT,
               "note": "cache of python -m eval.benchmark: one entry per (policy, suite, env "
                       "version, episodes); BENCHMARK.md is rendered from it",
@@ -506,6 +523,9 @@ def validate(args: argparse.Namespace) -> Plan:
     if not suite_names:
         raise UsageError(f"--suites is empty: give frozen suites of {list(SUITE_NAMES)}")
     out = Path(args.out)
+    for option, path in (("--out", out), ("--cache", args.cache)):
+        if path is not None and not Path(path).name:
+            raise UsageError(f"{option} {str(path)!r} is not a file path")
     cache = Path(args.cache) if args.cache is not None else out.with_name(CACHE_NAME)
     if out.absolute() == cache.absolute():
         raise UsageError(f"--out and --cache are the same file ({out})")

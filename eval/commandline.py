@@ -133,16 +133,21 @@ def _owned(relative: PurePath, patterns: tuple[str, ...]) -> bool:
     return False
 
 
+def check_not_project(out: Path, option: str = "--out") -> None:
+    """Refuse the project's own folder and anything inside its source folders as an output."""
+    resolved = Path(out).resolve()
+    sources = [PROJECT_ROOT / name for name in SOURCE_FOLDERS]
+    if resolved == PROJECT_ROOT or any(s == resolved or s in resolved.parents for s in sources):
+        raise UsageError(f"{option} {out} is the project's own folder or inside its source "
+                         "folders; write outputs elsewhere (e.g. reports/ or runs/)")
+
+
 def check_output(out: Path, kind: OutputKind | None, option: str = "--out") -> None:
     """Refuse (:class:`UsageError`) an output folder the command may not write: see the module
     docstring.  ``kind`` None: the folder must be missing or empty (never replaced)."""
     out = Path(out)
     where = f"{option} {out}"
-    resolved = out.resolve()
-    sources = [PROJECT_ROOT / name for name in SOURCE_FOLDERS]
-    if resolved == PROJECT_ROOT or any(s == resolved or s in resolved.parents for s in sources):
-        raise UsageError(f"{where} is the project's own folder or inside its source folders; "
-                         "write outputs elsewhere (e.g. reports/ or runs/)")
+    check_not_project(out, option)
     if out.is_symlink():
         raise UsageError(f"{where} is a symbolic link; give the folder itself")
     if out.exists() and not out.is_dir():

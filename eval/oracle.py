@@ -79,7 +79,14 @@ from chute_env.envs.core import Descents, EnvSettings, env_settings, settings_ve
 from chute_env.envs.spec import OBS_INDEX, OBS_SCALE, observation_offset
 from chute_env.physics import episode as E
 from chute_env.physics import kernel
-from eval.commandline import UsageError, check_backend, check_range, command_main, write_atomic
+from eval.commandline import (
+    UsageError,
+    check_backend,
+    check_not_project,
+    check_range,
+    command_main,
+    write_atomic,
+)
 
 PROG = "python -m eval.oracle"
 RESULTS_DIR = Path(__file__).parent / "oracle_results"
@@ -612,7 +619,15 @@ def oracle_metrics(suite, folder: Path = RESULTS_DIR) -> dict[int, dict] | None:
         return None
     if not isinstance(data, dict) or data.get("key") != _key(suite):
         return None
-    return {int(i): record["production"] for i, record in data["episodes"].items()}
+    return {int(i): record["production"] for i, record in data["episodes"].items()
+            if _whole(record)}
+
+
+def _whole(record, part: str = "production") -> bool:
+    """Whether an episode's record holds a solve (``part``: its production one or its
+    full-dimensional one) as :func:`solve_episode` writes it; anything else is solved again."""
+    return (isinstance(record, dict) and isinstance(record.get(part), dict)
+            and "oracle_miss_m" in record[part] and "status_miss" in record[part])
 
 
 def full_sample(count: int, size: int = FULL_SAMPLE) -> list[int]:
@@ -676,13 +691,15 @@ def validate(args: argparse.Namespace):
         raise UsageError("--suite must be a named suite or a suite JSON file (a preset:NAME "
                          f"suite has no frozen identity), got {args.suite!r}")
     check_range("--episodes", args.episodes, 1)
-    check_range("--full-sample", args.full_sample, 0)
+    check_range("--full-sample", args.full_sample, 0, DEFAULT_EPISODES)  # of the first 300
     check_backend(args, LOCAL_WORKERS_PER_CPU)
     try:
         suite = load_suite(args.suite)
     except SuiteError as error:
         raise UsageError(f"--suite {args.suite}: {error}") from None
     out = Path(args.out)
+    if out.resolve() != RESULTS_DIR.resolve():  # the shipped results live in the sources
+        check_not_project(out)
     if out.is_symlink() or (out.exists() and not out.is_dir()):
         raise UsageError(f"--out {out} must be a folder (it is a file or a link)")
     path = results_path(suite.name, out)
@@ -713,7 +730,7 @@ def run(suite, path: Path, data: dict | None, args, command: str) -> dict:
 
     def needed(i: int) -> bool:
         record = episodes.get(str(i))
-        return record is None or (i in sampled and "full_dimensional" not in record)
+        return not _whole(record) or (i in sampled and not _whole(record, "full_dimensional"))
 
     jobs = [(i, suite.episodes[i].to_dict(), i in sampled, suite.env) for i in range(count)
             if needed(i)]

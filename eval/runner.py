@@ -61,6 +61,12 @@ from chute_env.envs.core import STATE_KEYS
 from chute_env.envs.mars_parachute import BODY_NAMES
 from chute_env.physics import layout as L
 from chute_env.physics.episode import attitude_from_vertical
+from eval.commandline import UsageError
+
+
+class PolicyFailed(UsageError):
+    """A user's policy raised while flying (its ``predict``): the run stops naming it."""
+
 
 CHUNK_EPISODES = 32  # episodes per work unit (fixed: it is part of the determinism contract)
 BATCH_WIDTH = 16  # vehicles flown side by side in one vector env
@@ -194,7 +200,7 @@ def load_user_policy(target: str):
         raise ValueError(f"policy {target!r}: a user policy is 'module:attribute'")
     try:
         module = importlib.import_module(module_name)
-    except Exception as error:  # any import-time failure of the user's module
+    except (Exception, SystemExit) as error:  # any import-time failure of the user's module
         raise ValueError(f"policy {target!r}: cannot import {module_name!r}: "
                          f"{type(error).__name__}: {error}") from None
     obj = module
@@ -209,7 +215,7 @@ def load_user_policy(target: str):
                              f"a factory")
         try:
             obj = obj()
-        except Exception as error:
+        except (Exception, SystemExit) as error:
             raise ValueError(f"policy {target!r}: the factory {attribute}() failed: "
                              f"{type(error).__name__}: {error}") from None
         if not callable(getattr(obj, "predict", None)):
@@ -237,7 +243,7 @@ def _probe(target: str, policy, env_kwargs: dict) -> None:
     try:
         out = policy.predict(obs, state=None, episode_start=np.ones(BATCH_WIDTH, dtype=bool),
                              deterministic=True)
-    except Exception as error:
+    except (Exception, SystemExit) as error:
         raise ValueError(f"policy {target!r}: predict() failed on a batch of "
                          f"{BATCH_WIDTH} observations of shape {obs.shape[1:]}: "
                          f"{type(error).__name__}: {error}") from None
@@ -307,7 +313,14 @@ def run_chunk(spec: PolicySpec, chunk: list[tuple[int, Conditions | dict]],
     """Fly the chunk's ``(index, conditions)`` episodes in the process's vector env of ``spec``
     (:func:`fly`); one metrics dict per episode, in index order."""
     policy, env, obs = _policy_and_env(spec)
-    results, obs = fly(policy, env, obs, chunk, record)
+    try:
+        results, obs = fly(policy, env, obs, chunk, record)
+    except (Exception, SystemExit) as error:
+        if spec.kind != "user":  # our own code: a bug, with its traceback
+            raise
+        raise PolicyFailed(f"policy {spec.target!r} failed while flying episodes "
+                           f"{chunk[0][0]} to {chunk[-1][0]}: {type(error).__name__}: "
+                           f"{error}") from None
     _CACHE[_key(spec)] = (policy, env, obs)
     return results
 

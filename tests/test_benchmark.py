@@ -317,6 +317,14 @@ def test_interrupted_run_resumes(workspace, monkeypatch, capsys):
     assert len(counting.flown) == 2 and ("tiny_seed3", "paper") not in counting.flown
 
 
+def _entry(version: str) -> dict:
+    """A cache entry with every part the tables read (``benchmark.cache_entry``'s keys)."""
+    return {"policy": "law:pd", "name": "pd", "kind": "baseline", "suite": "paper",
+            "episodes": 11, "privileged": [], "chute_env": version,
+            "figures": {key: 0.5 for key in benchmark.FIGURES},
+            "per_episode": {field: [] for field in benchmark.EPISODE_FIELDS}}
+
+
 def test_cache_keys_and_other_versions(tmp_path, monkeypatch):
     suite = load_suite("paper")
     key = cache_key("law:pd", suite, 11)
@@ -324,14 +332,31 @@ def test_cache_keys_and_other_versions(tmp_path, monkeypatch):
     assert cache_key("law:pd", suite, 3) != key
     flight = load_suite("flight-heldout", 3)
     assert "+env:" in cache_key("law:pd", flight, 3)  # its thrusters and navigation
-    entries = {key: {"chute_env": chute_env.__version__}, "old": {"chute_env": "0.0.1"}}
+    entries = {key: _entry(chute_env.__version__), "old": _entry("0.0.1")}
     benchmark.write_cache(tmp_path / "benchmark.json", entries, PROG)
     assert list(benchmark.read_cache(tmp_path / "benchmark.json")) == [key]
     # a second run writing the same cache keeps what the first added meanwhile
-    other = {"other": {"chute_env": chute_env.__version__}}
+    other = {"other": _entry(chute_env.__version__)}
     benchmark.write_cache(tmp_path / "benchmark.json", other, PROG)
     assert sorted(benchmark.read_cache(tmp_path / "benchmark.json")) == sorted([key, "other"])
     assert sorted(other) == sorted([key, "other"])
+
+
+@pytest.mark.parametrize("damage", [
+    lambda e: "bad", lambda e: {**e, "figures": None},
+    lambda e: {**e, "figures": {"success_rate": 1.0}},
+    lambda e: {k: v for k, v in e.items() if k != "per_episode"},
+    lambda e: {**e, "per_episode": {"success": 3}}])
+def test_an_incomplete_cache_entry_is_flown_again(tmp_path, capsys, damage):
+    """An entry edited by hand (or cut short) is dropped, said once, never read as figures."""
+    path = tmp_path / "benchmark.json"
+    version = chute_env.__version__
+    benchmark.write_cache(path, {"kept": _entry(version)}, PROG)
+    record = json.loads(path.read_text())
+    record["entries"]["edited"] = damage(_entry(version))
+    path.write_text(json.dumps(record))
+    assert list(benchmark.read_cache(path)) == ["kept"]
+    assert "1 entries of --cache" in capsys.readouterr().err
 
 
 # --- rendering of several seeds ----------------------------------------------------------------
@@ -416,6 +441,7 @@ def _with(argv: list[str], option: str, value: str) -> list[str]:
     ("--suites", "paper,mars", "--suites: unknown suite 'mars'"),
     ("--suites", "paper,paper", "--suites names 'paper' twice"),
     ("--suites", ",", "--suites is empty"),
+    ("--out", "", "--out '.' is not a file path"),
     ("--suites", "train-heldout.json", "unknown suite"),
     ("--episodes", "0", "--episodes must be >= 1, got 0"),
     ("--episodes", "-5", "--episodes must be >= 1"),

@@ -339,3 +339,49 @@ def test_every_command_answers_help_with_whole_sentences(command, capsys):
     assert out.startswith("usage:")
     paragraphs = out.split("\n\n")
     assert paragraphs[1].strip().endswith("."), paragraphs[1]
+
+
+# --- files that are not text, outputs in the project, empty options -----------------------------
+@pytest.fixture
+def binary(tmp_path) -> Path:
+    path = tmp_path / "garbage.json"
+    path.write_bytes(bytes(range(128, 256)) * 2)  # not UTF-8
+    return path
+
+
+def test_files_that_are_not_text_are_refused_naming_them(tmp_path, binary, capsys):
+    """A suite file, a training config and a run folder's config.yaml that are not UTF-8."""
+    with pytest.raises(SystemExit) as stop:
+        eval_main(["--policies", "pd", "--suite", str(binary), "--episodes", "1",
+                   "--out", str(tmp_path / "o"), "--no-progress"])
+    assert stop.value.code == 2 and "not UTF-8" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:
+        train_main(["--algo", "ppo", "--config", str(binary), "--out", str(tmp_path / "t")])
+    assert stop.value.code == 2 and f"config {binary}: cannot be read (not UTF-8 text)" in \
+        capsys.readouterr().err
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.yaml").write_bytes(binary.read_bytes())
+    with pytest.raises(ValueError, match="config.yaml: not UTF-8 text"):
+        runner.resolve_policy(str(run))
+    assert not (tmp_path / "o").exists() and not (tmp_path / "t").exists()
+
+
+def test_an_empty_config_option_is_refused(tmp_path, capsys):
+    from train import seeds
+
+    for main, extra in ((train_main, []), (seeds.main, ["--seeds", "1"])):
+        with pytest.raises(SystemExit) as stop:
+            main(["--algo", "ppo", "--config", "", "--out", str(tmp_path / "t"), *extra])
+        assert stop.value.code == 2 and "--config is empty" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()
+
+
+@pytest.mark.parametrize("out", ["", ".", "eval"])
+def test_seed_runs_are_never_written_into_the_project(out, capsys, monkeypatch):
+    from train import seeds
+
+    monkeypatch.setattr(seeds, "run", _no_work)
+    with pytest.raises(SystemExit) as stop:
+        seeds.main(["--algo", "ppo", "--seeds", "1", "--out", out])
+    assert stop.value.code == 2 and "the project's own folder" in capsys.readouterr().err

@@ -184,7 +184,7 @@ def _fake_solve(conditions: Conditions, full: bool, env: dict | None = None) -> 
     record = {"production": {"oracle_miss_m": abs(conditions.offset_m) / 10.0,
                              "status_miss": "optimal"}}
     if full:
-        record["full_dimensional"] = {"oracle_miss_m": 0.0}
+        record["full_dimensional"] = {"oracle_miss_m": 0.0, "status_miss": "optimal"}
     return record
 
 
@@ -241,6 +241,7 @@ def test_full_sample_is_added_on_resume(tmp_path, fake):
     (["--suite", "paper", "--workers", "0"], "--workers"),
     (["--suite", "paper", "--workers", "10000"], "--workers"),
     (["--suite", "paper", "--full-sample", "-1"], "--full-sample"),
+    (["--suite", "paper", "--full-sample", "301"], "--full-sample must be in [0, 300]"),
     (["--suite", "paper", "--ray-address", "localhost:1"], "--ray-address"),
 ])
 def test_bad_arguments_exit_2_naming_the_field(tmp_path, capsys, fake, args, named):
@@ -308,3 +309,28 @@ def test_workers_and_a_suite_file_give_the_same_results(tmp_path):
     assert results[0]["0"]["oracle_miss_m"] < 1e-9  # on target unguided: no thrust needed
     assert results[0]["0"]["oracle_fuel_kg_floor"] == 0.0
     assert results[0]["1"]["oracle_fuel_miss_floor_m"] <= 1.0
+
+
+@pytest.mark.parametrize("out", ["", ".", "eval", "agents/x"])
+def test_the_project_and_its_sources_are_refused_as_out(capsys, fake, out):
+    """Only the shipped results folder of the sources is the oracle's; the project's own folder
+    and the rest of its sources are refused, as every command refuses them."""
+    with pytest.raises(SystemExit) as exit_info:
+        oracle.main(["--suite", "paper", "--episodes", "1", "--out", out, "--no-progress"])
+    assert exit_info.value.code == 2
+    assert "the project's own folder" in capsys.readouterr().err and fake == []
+
+
+def test_an_incomplete_record_is_solved_again_and_never_read(tmp_path):
+    """A results file's episode that does not hold a solve (edited by hand) is left out of the
+    metrics the evaluation reads and counts as not solved."""
+    suite = load_suite("paper")
+    good = {"production": {"oracle_miss_m": 1.0, "status_miss": "optimal"}}
+    data = {"command": oracle.PROG, "key": oracle._key(suite),
+            "episodes": {"0": good, "1": "bad", "2": {"production": {"oracle_miss_m": 2.0}},
+                         "3": {**good, "full_dimensional": []}}}
+    (tmp_path / "paper.json").write_text(json.dumps(data))
+    assert sorted(oracle.oracle_metrics(suite, tmp_path)) == [0, 3]
+    assert [oracle._whole(r) for r in data["episodes"].values()] == [True, False, False, True]
+    assert not oracle._whole(data["episodes"]["3"], "full_dimensional")
+

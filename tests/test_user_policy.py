@@ -55,6 +55,26 @@ def make_nothing():
     return 42
 
 
+def make_and_exit():
+    raise SystemExit(3)  # a factory that ends the interpreter
+
+
+class FailsLater(HoldStill):
+    """Passes the startup probe, then raises in the middle of the episodes."""
+
+    calls = 0
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        FailsLater.calls += 1
+        if FailsLater.calls > 5:
+            raise RuntimeError("late boom")
+        return super().predict(observation, state, episode_start, deterministic)
+
+
+def fails_later():
+    return FailsLater()
+
+
 wrong_shape, no_tuple, raises = WrongShape(), NoTuple(), Raises()
 bad_env_kwargs = HoldStill()
 bad_env_kwargs.env_kwargs = {"control_rate_hz": -1.0}
@@ -87,6 +107,7 @@ def test_declared_env_settings_and_privilege():
     ("no_tuple", r"\(actions, state\)"),
     ("raises", "predict\\(\\) failed.*boom"),
     ("make_nothing", "returned int"),
+    ("make_and_exit", r"make_and_exit\(\) failed: SystemExit: 3"),
     ("not_callable", "no predict"),
     ("missing", "no attribute 'missing'"),
     ("bad_env_kwargs", "env_kwargs"),
@@ -105,3 +126,18 @@ def test_failed_import_is_refused_before_anything_flies(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "no_such_package.policies:make_policy" in err and "cannot import" in err
     assert not out.exists()
+
+
+def test_a_policy_that_fails_while_flying_stops_the_run_naming_it(tmp_path, capsys):
+    """A user's predict() that raises after the startup check: one line naming the policy, the
+    episodes and the error, exit 2, no output folder (never a traceback)."""
+    out = tmp_path / "eval"
+    with pytest.raises(SystemExit) as stop:
+        main(["--policies", f"pd,{HERE}:fails_later", "--suite", "paper", "--episodes", "2",
+              "--workers", "1", "--no-report", "--no-progress", "--out", str(out)])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert f"policy '{HERE}:fails_later' failed while flying episodes 0 to 1: RuntimeError: " \
+           "late boom" in err and "Traceback" not in err
+    assert not out.exists()
+

@@ -90,7 +90,8 @@ def _train(args: argparse.Namespace, argv: list[str]) -> Path:
             raise UsageError(f"--out {args.out} already holds a run (run.json): continue it "
                              "with --resume, or choose a new folder")
         check_output(args.out, None)
-        config = load_config(args.config or f"{args.algo}.yaml", overrides)
+        config = load_config(f"{args.algo}.yaml" if args.config is None else args.config,
+                             overrides)
         seed, checkpoint = 0 if args.seed is None else args.seed, None
     if config.algo != args.algo:
         raise UsageError(f"--algo {args.algo} does not match the config's algo '{config.algo}'")
@@ -109,7 +110,7 @@ def _resumable(args: argparse.Namespace, overrides: list[str]) -> tuple:
     if not holds_marker(out, RUN):
         raise UsageError(f"--resume: --out {out} is not a run folder of {PROG} (no run.json)")
     saved = load_config(out / "config.yaml")
-    config = load_config(args.config or out / "config.yaml", overrides)
+    config = load_config(out / "config.yaml" if args.config is None else args.config, overrides)
     changed = _differences(saved, config)
     if changed:
         raise UsageError("--resume cannot change " + "; ".join(changed) + ": the checkpoints "

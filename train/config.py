@@ -257,6 +257,8 @@ def apply_overrides(raw: dict, overrides: list[str]) -> dict:
 
 
 def load_config(path: str | Path, overrides: list[str] | None = None) -> Config:
+    if not str(path).strip():
+        raise ConfigError("--config is empty: give a config file (e.g. ppo.yaml)")
     path = Path(path)
     if not path.exists() and (CONFIG_DIR / path).exists():
         path = CONFIG_DIR / path
@@ -264,6 +266,8 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> Config:
         raw = yaml.safe_load(path.read_text())
     except OSError as error:
         raise ConfigError(f"config {path}: cannot be read ({error.strerror})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"config {path}: cannot be read (not UTF-8 text)") from None
     except yaml.YAMLError as error:
         raise ConfigError(f"config {path} is not valid YAML: {error}") from None
     return parse_config(apply_overrides(raw or {}, overrides or []))

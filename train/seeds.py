@@ -26,6 +26,7 @@ from pathlib import Path
 from eval.commandline import (
     UsageError,
     check_backend,
+    check_not_project,
     check_output,
     check_range,
     command_main,
@@ -114,10 +115,11 @@ def validate(args: argparse.Namespace) -> tuple:
     if args.timesteps is not None:
         check_range("--timesteps", args.timesteps, 1)
         overrides.append(f"training.total_timesteps={args.timesteps}")
-    config_name = args.config or f"{args.algo}.yaml"
+    config_name = f"{args.algo}.yaml" if args.config is None else args.config
     config = load_config(config_name, overrides)
     if config.algo != args.algo:
         raise UsageError(f"--algo {args.algo} does not match the config's algo '{config.algo}'")
+    check_not_project(Path(args.out))
     jobs = []
     for seed in seeds:
         out = Path(args.out) / f"{Path(config_name).stem}_seed{seed}"
