@@ -21,6 +21,7 @@ training:
   normalize_reward: true
   action_bound: 1.0
   frame_stack: 1
+  residual: none
   torch_threads: 1
 algorithm:
   learning_rate: 0.0003
