@@ -8,8 +8,7 @@ with the VecNormalize statistics saved beside the model, so evaluation code pass
 observations to every policy alike, carries a recurrent policy's LSTM state in ``state``, adds
 the classical law's action to its own when it was trained as a residual on one
 (``training.residual``, ``agents.residual``), and clips its actions to the env's [-1, 1] like
-theirs.  ``env_kwargs`` are the env settings the
-agent was trained with.
+theirs.  ``env_kwargs`` are the env settings the agent was trained with.
 
 Loading checks the run folder as a whole and raises :class:`RunFolderError` for what does not
 hold together: ``config.yaml`` missing or invalid (``train.config``), the model zip missing or

@@ -25,10 +25,9 @@ NO_RESIDUAL = "none"
 RESIDUAL_LAWS = (NO_RESIDUAL, "pd", "pid", "est", "zem")
 
 
-def check_residual(name: str, field_name: str = "training.residual") -> str:
+def check_residual(name: str) -> None:
     if name not in RESIDUAL_LAWS:
-        raise ValueError(f"{field_name} must be one of {list(RESIDUAL_LAWS)}, got {name!r}")
-    return name
+        raise ValueError(f"training.residual must be one of {list(RESIDUAL_LAWS)}, got {name!r}")
 
 
 def residual_law(name: str, env_kwargs: dict):
