@@ -30,7 +30,7 @@ from chute_env.extras import requires_extra
 with requires_extra("eval"):  # a learned agent loads with SB3 (torch) and its YAML config
     import yaml
 
-    from train.config import ALGORITHMS, ConfigError, parse_config
+    from train.config import ALGORITHMS, ConfigError, parse_config, yaml_problem
 
 from agents.residual import add_residual, residual_law
 
@@ -108,8 +108,10 @@ class LearnedAgent(ModelPolicy):
             raise RunFolderError(f"{run_dir} is not a run folder (no config.yaml)")
         try:
             config = parse_config(yaml.safe_load(config_path.read_text()))
-        except (ConfigError, yaml.YAMLError) as error:
+        except ConfigError as error:
             raise RunFolderError(f"{config_path}: {error}") from None
+        except yaml.YAMLError as error:
+            raise RunFolderError(f"{config_path}: not valid YAML: {yaml_problem(error)}") from None
         except UnicodeDecodeError:
             raise RunFolderError(f"{config_path}: not UTF-8 text") from None
         self.config = config.to_dict()

@@ -11,16 +11,19 @@ Output folders
 --------------
 An output folder (:func:`check_output`) may be replaced only when it is recognisably the
 command's own earlier output (:class:`OutputKind`): it holds the command's marker, a JSON record
-whose ``command`` names the command, and nothing but names the command writes.  A missing or
-empty folder is used as it is; anything else (a folder with other files, a file, a symbolic
-link, the project's source folders) is refused.  :func:`staged_output` writes into a temporary
-sibling folder and moves it into place only once everything is written: an interrupted or failed
-run leaves the previous output as it was.
+whose ``command`` names the command, nothing but names the command writes, and every file as the
+command wrote it (:data:`CHECKSUMS`, the sha256 of each file, checked with ``sha256sum -c``:
+a file edited by hand keeps the folder).  A missing or empty folder is used as it is; anything
+else (a folder with other files, a file, a symbolic link, the project's source folders) is
+refused.  :func:`staged_output` writes into a temporary sibling folder and moves it into place
+only once everything is written: an interrupted or failed run leaves the previous output as it
+was.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import os
@@ -38,6 +41,7 @@ from typing import TypeVar
 T = TypeVar("T")
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 SOURCE_FOLDERS = ("chute_env", "agents", "eval", "train", "tests", ".git")
+CHECKSUMS = "SHA256SUMS"  # in each staged output: "DIGEST  PATH" per file, as sha256sum writes
 
 
 class UsageError(Exception):
@@ -124,6 +128,36 @@ def holds_marker(out: Path, kind: OutputKind) -> bool:
     return isinstance(record, dict) and str(record.get("command", "")).startswith(kind.command)
 
 
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def write_checksums(folder: Path) -> None:
+    """Record the sha256 of every file under ``folder`` in its :data:`CHECKSUMS`."""
+    files = sorted(p for p in folder.rglob("*") if p.is_file() and p.name != CHECKSUMS)
+    write_atomic(folder / CHECKSUMS,
+                 "".join(f"{_digest(p)}  {p.relative_to(folder).as_posix()}\n" for p in files))
+
+
+def changed_files(folder: Path) -> list[str]:
+    """The files under ``folder`` that differ from its :data:`CHECKSUMS` (missing from it,
+    edited, or removed); none for a folder without the record (written before it existed)."""
+    try:
+        lines = (folder / CHECKSUMS).read_text().splitlines()
+    except FileNotFoundError:
+        return []
+    except (OSError, UnicodeDecodeError):
+        return [CHECKSUMS]
+    recorded = {}
+    for line in lines:
+        digest, _, name = line.partition("  ")
+        recorded[name] = digest
+    present = {p.relative_to(folder).as_posix(): p for p in folder.rglob("*")
+               if p.is_file() and p.name != CHECKSUMS}
+    return sorted(name for name in set(recorded) | set(present)
+                  if name not in present or recorded.get(name) != _digest(present[name]))
+
+
 def _owned(relative: PurePath, patterns: tuple[str, ...]) -> bool:
     parts = relative.parts
     for pattern in patterns:
@@ -164,11 +198,20 @@ def check_output(out: Path, kind: OutputKind | None, option: str = "--out") -> N
         raise UsageError(f"{where} is not empty and is not an earlier output of this command; "
                          "it is left as it is: choose a new or empty folder")
     entries = sorted(p.relative_to(out) for p in out.rglob("*"))
-    foreign = [str(p) for p in entries if not _owned(p, kind.owned)]
+    foreign = [str(p) for p in entries if not _owned(p, kind.owned + (CHECKSUMS,))]
     if foreign:
         raise UsageError(f"{where} holds files this command does not write "
-                         f"({', '.join(foreign[:5])}{', ...' if len(foreign) > 5 else ''}); it is "
-                         "left as it is: move them or choose another folder")
+                         f"({_first(foreign)}); it is left as it is: move them or choose another "
+                         "folder")
+    changed = changed_files(out)
+    if changed:
+        raise UsageError(f"{where}: files changed since this command wrote them "
+                         f"({_first(changed)}, against its {CHECKSUMS}); it is left as it is: "
+                         "keep them elsewhere or choose another folder")
+
+
+def _first(names: list[str]) -> str:
+    return ", ".join(names[:5]) + (", ..." if len(names) > 5 else "")
 
 
 @contextmanager
@@ -181,6 +224,7 @@ def staged_output(out: Path, kind: OutputKind) -> Iterator[Path]:
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
     try:
         yield staging
+        write_checksums(staging)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise

@@ -18,6 +18,7 @@ import yaml
 from eval import paper, runner
 from eval.cli import main as eval_main
 from eval.commandline import (
+    CHECKSUMS,
     PROJECT_ROOT,
     OutputKind,
     UsageError,
@@ -293,6 +294,43 @@ def test_output_rule_refuses_files_links_and_the_source_tree(tmp_path):
     assert afile.read_text() == "mine"
     with pytest.raises(UsageError, match="is not empty"):
         check_output(tmp_path, None)  # a command that never replaces: only missing or empty
+
+
+def _staged_own_output(out: Path) -> None:
+    with staged_output(out, KIND) as staging:
+        _own_output(staging)
+        (staging / "table.csv").write_text("a,b\n1,2\n")
+
+
+def test_staged_output_records_each_file_as_sha256sum_checks_it(tmp_path):
+    out = tmp_path / "out"
+    _staged_own_output(out)
+    listed = [line.split("  ")[1] for line in (out / CHECKSUMS).read_text().splitlines()]
+    assert listed == ["figures/a.png", "record.json", "table.csv"]
+    check = subprocess.run(["sha256sum", "-c", "--quiet", CHECKSUMS], cwd=out,
+                           capture_output=True, text=True)
+    assert check.returncode == 0, check.stdout + check.stderr
+    _staged_own_output(out)  # unchanged: replaced
+
+
+@pytest.mark.parametrize("edit", ["edited", "removed", "record edited", "record unreadable"])
+def test_output_edited_by_hand_is_kept(tmp_path, edit):
+    out = tmp_path / "out"
+    _staged_own_output(out)
+    if edit == "edited":
+        (out / "table.csv").write_text("a,b\n1,3\n")  # the user's own correction
+    elif edit == "removed":
+        (out / "figures" / "a.png").unlink()
+    elif edit == "record edited":
+        (out / CHECKSUMS).write_text((out / CHECKSUMS).read_text().replace("a", "b", 1))
+    else:
+        (out / CHECKSUMS).write_bytes(b"\xff\xfe")
+    expected = {"edited": "table.csv", "removed": "figures/a.png",
+                "record edited": "figures/a.png", "record unreadable": CHECKSUMS}[edit]
+    before = _snapshot(tmp_path)
+    with pytest.raises(UsageError, match=f"changed since this command wrote them \\({expected}"):
+        check_output(out, KIND)
+    assert _snapshot(tmp_path) == before
 
 
 def test_output_changed_during_the_run_is_kept(tmp_path):

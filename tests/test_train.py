@@ -262,10 +262,49 @@ def test_config_validation_names_the_key(raw, message):
         parse_config(raw)
 
 
-def test_yaml_scientific_float_pitfall_is_caught(tmp_path):
+@pytest.mark.parametrize("key, text, number", [
+    ("algorithm.learning_rate", "3e-4", 3e-4), ("env.control_rate_hz", "1e1", 10.0),
+    ("training.total_timesteps", "2e5", 200_000), ("algorithm.ent_coef", "1e-2", 0.01)])
+def test_yaml_scientific_float_pitfall_is_caught_and_its_spelling_loads(tmp_path, key, text,
+                                                                        number):
+    section, name = key.split(".")
     path = tmp_path / "bad.yaml"
-    path.write_text("algo: ppo\nalgorithm:\n  learning_rate: 3e-4\n")  # PyYAML: a string
-    with pytest.raises(ConfigError, match="algorithm.learning_rate"):
+    path.write_text(f"algo: ppo\n{section}:\n  {name}: {text}\n")  # PyYAML: a string
+    with pytest.raises(ConfigError, match=f"'{key}' .* YAML reads {text} as text; write ") as bad:
+        load_config(path)
+    written = str(bad.value).rsplit("write ", 1)[1]
+    path.write_text(f"algo: ppo\n{section}:\n  {name}: {written}\n")
+    config = load_config(path)
+    loaded = (config.algorithm[name] if section == "algorithm"
+              else getattr(getattr(config, section), name))
+    assert loaded == pytest.approx(number) and type(loaded) is type(number)
+
+
+@pytest.mark.parametrize("text, place", [
+    ("algo: ppo\ntraining:\n  total_timesteps: [1\n", "line 4, column 1: expected ',' or ']'"),
+    ("algo: ppo\n\tenv: {}\n", "line 2, column 1: found character '\\t'"),
+    ("algo: ppo\nenv: *x\n", "line 2, column 6: found undefined alias 'x'")])
+def test_a_yaml_syntax_error_is_one_line_naming_the_place(tmp_path, text, place):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as bad:
+        load_config(path)
+    assert "\n" not in str(bad.value) and f"not valid YAML: {place}" in str(bad.value)
+
+
+def test_a_yaml_syntax_error_in_a_set_value_is_one_line():
+    with pytest.raises(ConfigError) as bad:
+        load_config("ppo.yaml", ["env.num_envs=[1"])
+    assert str(bad.value) == (
+        "--set env.num_envs=[1: the value is not valid YAML (line 1, column 3: expected ',' or "
+        "']', but got '<stream end>' (while parsing a flow sequence that began at line 1, column "
+        "1))")
+
+
+def test_yaml_scientific_text_out_of_range_names_the_range(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("algo: ppo\ntraining:\n  total_timesteps: -1e6\n")
+    with pytest.raises(ConfigError, match=r"total_timesteps must be finite and >= 1, got -1000000"):
         load_config(path)
 
 

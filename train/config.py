@@ -152,8 +152,28 @@ def _check_type(name: str, value: Any, expected: type) -> None:
     if expected is float and isinstance(value, int) and not isinstance(value, bool):
         ok = True
     if not ok:
+        hint = _number_hint(name, value, expected)
         raise ConfigError(f"'{name}' must be of type {expected.__name__}, got "
-                          f"{type(value).__name__} ({value!r})")
+                          f"{type(value).__name__} ({value!r}){hint}")
+
+
+def _number_hint(name: str, text: Any, expected: type) -> str:
+    """For a number YAML read as text (YAML 1.1 reads ``1e9`` as a string): how to write it, once
+    it is in the key's range."""
+    try:
+        number = float(text) if isinstance(text, str) and expected in (int, float) else None
+    except ValueError:
+        number = None
+    if number is None or not math.isfinite(number):
+        return ""
+    _check_value(name, number)
+    # YAML 1.1 reads a float only with a point and a signed exponent: "1.0e+9"
+    mantissa, exponent = f"{number:e}".split("e")
+    mantissa = mantissa.rstrip("0")
+    mantissa += "0" if mantissa.endswith(".") else ""
+    written = (str(int(number)) if expected is int and number.is_integer()
+               else f"{mantissa}e{exponent[0]}{int(exponent[1:])}")
+    return f": YAML reads {text} as text; write {written}"
 
 
 def _check_algorithm(algo: str, values: Any) -> dict:
@@ -252,7 +272,8 @@ def apply_overrides(raw: dict, overrides: list[str]) -> dict:
         try:
             raw[section][key] = yaml.safe_load(value)
         except yaml.YAMLError as error:
-            raise ConfigError(f"--set {item}: the value is not valid YAML ({error})") from None
+            raise ConfigError(f"--set {item}: the value is not valid YAML "
+                              f"({yaml_problem(error)})") from None
     return raw
 
 
@@ -269,5 +290,18 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> Config:
     except UnicodeDecodeError:
         raise ConfigError(f"config {path}: cannot be read (not UTF-8 text)") from None
     except yaml.YAMLError as error:
-        raise ConfigError(f"config {path} is not valid YAML: {error}") from None
+        raise ConfigError(f"config {path} is not valid YAML: {yaml_problem(error)}") from None
     return parse_config(apply_overrides(raw or {}, overrides or []))
+
+
+def yaml_problem(error: yaml.YAMLError) -> str:
+    """PyYAML's error on one line: where (line and column, from 1) and what."""
+    if not isinstance(error, yaml.MarkedYAMLError) or error.problem_mark is None:
+        return " ".join(str(error).split())
+    mark = error.problem_mark
+    where = f"line {mark.line + 1}, column {mark.column + 1}: {error.problem}"
+    if error.context and error.context_mark is not None:
+        begun = error.context_mark
+        where += (f" ({error.context} that began at line {begun.line + 1}, column "
+                  f"{begun.column + 1})")
+    return where
