@@ -25,7 +25,9 @@ key: delete ``benchmark.json`` (or its entries) to fly them again.
 
 ``BENCHMARK.md`` has, per configuration and suite, one row per run (its seed from ``run.json``)
 with ``success_rate``, ``mission_success_rate``, ``miss_p50_m`` and
-``total_propellant_mean_kg`` (``eval.metrics`` / ``eval.mission``), then the across-seed mean
+``total_propellant_mean_kg`` (``eval.metrics`` / ``eval.mission``) and the success on the
+episodes the oracle can land (:func:`reachable_episodes`; counted from the cached per-episode
+success and the oracle results shipped when the table is built), then the across-seed mean
 with its Student-t 95 % interval (:func:`t_interval`), the seed-to-seed standard deviation
 (:func:`seed_sd`), the median seed's figures (:func:`median_index`) and the best classical law
 flown without privileged information on that suite (``eval.metrics.best_classical``); then the
@@ -85,11 +87,14 @@ BOOTSTRAP_RESAMPLES = 2000
 BOOTSTRAP_SEED = 0
 IQM_TRIM = 0.25  # rliable: the mean of the middle 50 % of the scores
 LOCAL_WORKERS_PER_CPU = 4
-# the table's figures: summary key -> (column heading, scale, decimals)
-FIGURES = {"success_rate": ("success %", 100.0, 1),
-           "mission_success_rate": ("mission success %", 100.0, 1),
-           "miss_p50_m": ("median miss [m]", 1.0, 1),
-           "total_propellant_mean_kg": ("mean total propellant [kg]", 1.0, 2)}
+# the table's figures: key -> (column heading, scale, decimals); those of the summary are cached,
+# the success on the reachable episodes is counted when the table is built, from the cached
+# per-episode success and the oracle results shipped then (eval.api.oracle_results)
+CACHED_FIGURES = {"success_rate": ("success %", 100.0, 1),
+                  "mission_success_rate": ("mission success %", 100.0, 1),
+                  "miss_p50_m": ("median miss [m]", 1.0, 1),
+                  "total_propellant_mean_kg": ("mean total propellant [kg]", 1.0, 2)}
+FIGURES = {**CACHED_FIGURES, "reachable_success_rate": ("success on reachable %", 100.0, 1)}
 EPISODE_FIELDS = ("success", "mission_success", "numerical_failure", "miss_distance_m",
                   "total_propellant_kg")
 ONE_SEED = "n/a (one seed)"
@@ -350,7 +355,7 @@ def cache_entry(policy: str, spec: PolicySpec, suite: Suite, result: api.Evaluat
     entry = {"policy": policy, "name": name, "kind": spec.kind, "suite": suite.name,
              "suite_sha256": suite_identity(suite), "chute_env": chute_env.__version__,
              "episodes": len(rows),
-             "figures": {key: summary[key] for key in (*FIGURES, "numerical_failures")},
+             "figures": {key: summary[key] for key in (*CACHED_FIGURES, "numerical_failures")},
              "privileged": summary["privileged"],
              "timing": {"wall_s": round(result.timing["wall_s"], 2),
                         "workers": result.timing["workers"]},
@@ -392,7 +397,7 @@ def _whole_entry(entry) -> bool:
     """Whether a cache entry has everything :func:`cache_entry` writes that the tables read."""
     return (isinstance(entry, dict)
             and isinstance(entry.get("figures"), dict)
-            and all(key in entry["figures"] for key in FIGURES)
+            and all(key in entry["figures"] for key in CACHED_FIGURES)
             and isinstance(entry.get("per_episode"), dict)
             and all(isinstance(entry["per_episode"].get(f), list) for f in EPISODE_FIELDS)
             and all(key in entry for key in ("policy", "name", "suite", "episodes",
@@ -627,11 +632,25 @@ def _values(rows: list[dict], key: str) -> list[float]:
     return [r[key] for r in rows if r[key] is not None]
 
 
+def reachable_episodes(suite: Suite) -> tuple[int, list[int]]:
+    """How many flown episodes of ``suite`` have shipped oracle results, and those of them the
+    oracle lands within the success radius (0 and none where it has no results)."""
+    records, _ = api.oracle_results(suite)
+    records = records or {}
+    return len(records), sorted(i for i, r in records.items() if metrics.reachable(r))
+
+
 def build_tables(plan: Plan, entries: dict) -> dict:
     """The content of BENCHMARK.md: per configuration and suite the runs' rows and their
     statistics, the best classical law, the distribution marking; the aggregates over runs."""
+    reachable = {suite.name: reachable_episodes(suite) for suite in plan.suites}
+
     def entry(policy: str, suite: Suite) -> dict:
-        return entries[cache_key(policy, suite, len(suite.episodes))]
+        cached = entries[cache_key(policy, suite, len(suite.episodes))]
+        success = cached["per_episode"]["success"]
+        on_reachable = [success[i] for i in reachable[suite.name][1]]
+        rate = sum(on_reachable) / len(on_reachable) if on_reachable else None
+        return {**cached, "figures": {**cached["figures"], "reachable_success_rate": rate}}
 
     configurations = []
     aggregates = []
@@ -658,7 +677,9 @@ def build_tables(plan: Plan, entries: dict) -> dict:
             shipped = next(m for (r, _), m in zip(runs, markings) if r.shipped)
             per_suite.append({
                 "suite": suite.name, "episodes": len(suite.episodes),
-                "suite_size": plan.full_sizes[suite.name], "rows": rows,
+                "suite_size": plan.full_sizes[suite.name],
+                "oracle_episodes": reachable[suite.name][0],
+                "reachable": len(reachable[suite.name][1]), "rows": rows,
                 "statistics": statistics, "median": {**rows[median], "run": median},
                 "best_classical": None if best is None else _figures_row(
                     best, None, classical[best]["figures"]),
@@ -725,7 +746,10 @@ def markdown(tables: dict) -> str:
              f"`{tables['manifest']}`) and each classical law fly the same episodes of "
              "each frozen suite (`eval.api.evaluate`, common random numbers).  Figures: "
              "`success_rate` (miss <= 100 m), `mission_success_rate` (`eval.mission`), "
-             "`miss_p50_m` and `total_propellant_mean_kg` (parachute phase and divert).", "",
+             "`miss_p50_m`, `total_propellant_mean_kg` (parachute phase and divert) and the "
+             "success on the reachable episodes (those the clairvoyant oracle, `eval.oracle`, "
+             "lands within 100 m, among the flown episodes with shipped oracle results; — where "
+             "a suite has none).", "",
              "Per configuration and suite: one row per run (its seed from `run.json`), the "
              "across-seed mean with its 95 % Student-t interval (n - 1 degrees of freedom; not "
              "clipped to the range of the figure), the "
@@ -764,6 +788,9 @@ def markdown(tables: dict) -> str:
             tag = " — outside the training distribution" if s["outside"] else ""
             flown = (f"{s['episodes']} episodes" if s["episodes"] == s["suite_size"]
                      else f"first {s['episodes']} of {s['suite_size']} episodes")
+            if s["oracle_episodes"]:
+                flown += (f"; the oracle's first {s['oracle_episodes']}, {s['reachable']} of "
+                          "them reachable")
             lines += [f"### {c['name']} on {s['suite']} ({flown}){tag}", "",
                       _row(["run", "seed", *(FIGURES[k][0] for k in FIGURES)]),
                       _row(["---"] * (2 + len(FIGURES)))]
@@ -772,9 +799,11 @@ def markdown(tables: dict) -> str:
                                    *(_cell(k, r[k]) for k in FIGURES)]))
             st = s["statistics"]
             lines.append(_row(["mean [95 % t-interval]", f"n = {len(s['rows'])}", *(
+                "—" if not st[k]["n"] else
                 f"{_cell(k, st[k]['mean'])}, {_interval(k, st[k]['ci95'])}" for k in FIGURES)]))
             lines.append(_row(["seed-to-seed SD", "", *(
-                ONE_SEED if st[k]["sd"] is None else _cell(k, st[k]["sd"]) for k in FIGURES)]))
+                "—" if not st[k]["n"] else ONE_SEED if st[k]["sd"] is None else
+                _cell(k, st[k]["sd"]) for k in FIGURES)]))
             m = s["median"]
             lines.append(_row([f"median seed (`{m['label'].removesuffix(' (shipped)')}`)",
                                str(m["seed"]), *(_cell(k, m[k]) for k in FIGURES)]))

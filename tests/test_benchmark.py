@@ -274,8 +274,11 @@ def test_end_to_end_tables_and_cache(workspace, monkeypatch, capsys):
     row = table["rows"][0]
     assert row["seed"] == 3 and table["rows"][1]["seed"] == 4
     assert row["label"] == "seeds/tiny_seed3" and table["rows"][1]["label"].endswith("(shipped)")
-    for key in benchmark.FIGURES:
+    for key in benchmark.CACHED_FIGURES:
         assert row[key] == pytest.approx(direct["tiny_seed3"][key], rel=1e-12)
+    # the success on the reachable episodes is the evaluation's own (the paper has the oracle)
+    assert row["reachable_success_rate"] == pytest.approx(
+        direct["tiny_seed3"]["oracle_relative"]["reachable_success_rate"], rel=1e-12)
     assert table["best_classical"]["label"] == "pd"
     assert table["best_classical"]["success_rate"] == direct["pd"]["success_rate"]
     rates = [r["success_rate"] for r in table["rows"]]
@@ -287,7 +290,8 @@ def test_end_to_end_tables_and_cache(workspace, monkeypatch, capsys):
     assert len(entry["per_episode"]["success"]) == 3
     assert sum(entry["per_episode"]["success"]) == 3 * entry["figures"]["success_rate"]
     assert "| `seeds/tiny_seed3` | 3 |" in text and "best classical: `pd`" in text
-    assert "IQM success %" in text and "first 3 of 11 episodes" in text
+    assert "IQM success %" in text
+    assert "first 3 of 11 episodes; the oracle's first 3, 3 of them reachable" in text
 
     # a second run flies nothing and writes the same table
     counting.flown.clear()
@@ -321,7 +325,7 @@ def _entry(version: str) -> dict:
     """A cache entry with every part the tables read (``benchmark.cache_entry``'s keys)."""
     return {"policy": "law:pd", "name": "pd", "kind": "baseline", "suite": "paper",
             "episodes": 11, "privileged": [], "chute_env": version,
-            "figures": {key: 0.5 for key in benchmark.FIGURES},
+            "figures": {key: 0.5 for key in benchmark.CACHED_FIGURES},
             "per_episode": {field: [] for field in benchmark.EPISODE_FIELDS}}
 
 
@@ -374,19 +378,25 @@ def test_three_seeds_render_with_their_statistics(tmp_path):
                 {"paper": 11}, laws, {}, tmp_path / "BENCHMARK.md", tmp_path / "benchmark.json",
                 tmp_path / "runs.json")
     marking = {"in_distribution": False, "reason": "out: 2 of 11 episodes (wind)"}
+    # per-episode success: the paper's episode 9 is the one the oracle cannot land (unreachable)
+    landed = {"seed 1": [1] * 9 + [1, 0], "seed 2": [1] * 11, "seed 3": [1] * 9 + [0, 1],
+              "law": [1] * 11}
     entries = {}
     for run, figures in zip(runs, [_figures(0.90, 0.80, 20.0, 3.0),
                                    _figures(0.95, 0.85, 10.0, 2.0),
                                    _figures(0.94, 0.90, 15.0, 2.5)]):
         entries[cache_key(f"model:{run.model_sha256}", suite, 11)] = {
-            "figures": figures, "privileged": [], "distribution": marking}
+            "figures": figures, "privileged": [], "distribution": marking,
+            "per_episode": {"success": landed[f"seed {run.seed}"]}}
     for name, figures, privileged in (("pd", _figures(0.6, 0.5, 80.0, 4.0), []),
                                       ("zem", _figures(0.8, 0.7, 30.0, 3.5), []),
                                       ("ff_pid", _figures(0.99, 0.9, 5.0, 2.0), ["wind"])):
         entries[cache_key(f"law:{name}", suite, 11)] = {
-            "figures": figures, "privileged": privileged, "distribution": None}
+            "figures": figures, "privileged": privileged, "distribution": None,
+            "per_episode": {"success": landed["law"]}}
     tables = build_tables(plan, entries)
     (table,) = tables["configurations"][0]["suites"]
+    assert [r["reachable_success_rate"] for r in table["rows"]] == [0.9, 1.0, 1.0]
     assert table["median"]["seed"] == 3  # 0.90, 0.94, 0.95: the middle one
     assert table["best_classical"]["label"] == "zem"  # ff_pid is privileged
     assert table["outside"] and table["distribution"] == marking
@@ -394,10 +404,11 @@ def test_three_seeds_render_with_their_statistics(tmp_path):
     text = markdown(tables)
     assert "| mean [95 % t-interval] | n = 3 | 93.0, [86.4, 99.6] |" in text
     assert "| seed-to-seed SD |  | 2.6 | 5.0 | 5.0 | 0.50 |" in text
-    assert "| median seed (`seeds/agent_seed3`) | 3 | 94.0 | 90.0 | 15.0 | 2.50 |" in text
+    assert "| median seed (`seeds/agent_seed3`) | 3 | 94.0 | 90.0 | 15.0 | 2.50 | 100.0 |" in text
     assert "| best classical: `zem` |  | 80.0 | 70.0 | 30.0 | 3.50 |" in text
     assert "| `seeds/agent_seed2 (shipped)` | 2 | 95.0 |" in text
     assert "**paper** (out: 2 of 11 episodes (wind))" in text
+    assert "### agent on paper (11 episodes; the oracle's first 11, 10 of them reachable)" in text
     aggregate = tables["aggregates"][0]
     assert aggregate["success_rate"]["iqm"] == pytest.approx(iqm([0.90, 0.95, 0.94]))
     # one seed: no interval, no deviation
@@ -408,6 +419,30 @@ def test_three_seeds_render_with_their_statistics(tmp_path):
     text = markdown(tables)
     assert "| mean [95 % t-interval] | n = 1 | 95.0, n/a (one seed) |" in text
     assert "| seed-to-seed SD |  | n/a (one seed) |" in text
+
+
+def test_a_suite_without_oracle_results_shows_no_reachable_figure(tmp_path):
+    suite = load_suite("preset:train", 3, seed=10_000_000)  # no frozen identity: no oracle
+    assert benchmark.reachable_episodes(suite) == (0, [])
+    runs = tuple(Run("agent", f"seeds/agent_seed{s}", tmp_path, s, "python -m train", 100,
+                     f"{s:064x}", s == 1) for s in (1, 2))
+    plan = Plan([Configuration("agent", runs, "")], [suite], {suite.name: 3},
+                [resolve_policy("pd")], {}, tmp_path / "BENCHMARK.md",
+                tmp_path / "benchmark.json", tmp_path / "runs.json")
+    entries = {cache_key(policy, suite, 3): {
+        "figures": _figures(1.0, 1.0, 5.0, 2.0), "privileged": [],
+        "per_episode": {"success": [1, 1, 1]}}
+        for policy in (*(f"model:{r.model_sha256}" for r in runs), "law:pd")}
+    tables = build_tables(plan, entries)
+    (table,) = tables["configurations"][0]["suites"]
+    assert [r["reachable_success_rate"] for r in table["rows"]] == [None, None]
+    tables.update(command=PROG, flown=0, wall_s=0.0)
+    text = markdown(tables)
+    assert "| mean [95 % t-interval] | n = 2 | 100.0, [100.0, 100.0] | " in text
+    for row in ("| mean [95 % t-interval] | n = 2 |", "| seed-to-seed SD |  |",
+                "| median seed (`seeds/agent_seed1`) | 1 |", "| best classical: `pd` |  |"):
+        line = next(line for line in text.splitlines() if line.startswith(row))
+        assert line.endswith(" | — |"), line
 
 
 # --- refused input ------------------------------------------------------------------------------
