@@ -128,20 +128,30 @@ def holds_marker(out: Path, kind: OutputKind) -> bool:
     return isinstance(record, dict) and str(record.get("command", "")).startswith(kind.command)
 
 
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+def _digest(path: Path) -> str | None:
+    """The sha256 of a file's bytes; None for a file that cannot be read."""
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+def _recorded_files(folder: Path) -> dict[str, Path]:
+    """Every file under ``folder`` but its own :data:`CHECKSUMS`, by its POSIX relative path."""
+    files = {p.relative_to(folder).as_posix(): p for p in folder.rglob("*") if p.is_file()}
+    files.pop(CHECKSUMS, None)
+    return dict(sorted(files.items()))
 
 
 def write_checksums(folder: Path) -> None:
     """Record the sha256 of every file under ``folder`` in its :data:`CHECKSUMS`."""
-    files = sorted(p for p in folder.rglob("*") if p.is_file() and p.name != CHECKSUMS)
-    write_atomic(folder / CHECKSUMS,
-                 "".join(f"{_digest(p)}  {p.relative_to(folder).as_posix()}\n" for p in files))
+    write_atomic(folder / CHECKSUMS, "".join(f"{_digest(path)}  {name}\n"
+                                             for name, path in _recorded_files(folder).items()))
 
 
 def changed_files(folder: Path) -> list[str]:
-    """The files under ``folder`` that differ from its :data:`CHECKSUMS` (missing from it,
-    edited, or removed); none for a folder without the record (written before it existed)."""
+    """The files under ``folder`` that differ from its :data:`CHECKSUMS` (added, edited,
+    removed or unreadable); none for a folder without the record (written before it existed)."""
     try:
         lines = (folder / CHECKSUMS).read_text().splitlines()
     except FileNotFoundError:
@@ -152,10 +162,13 @@ def changed_files(folder: Path) -> list[str]:
     for line in lines:
         digest, _, name = line.partition("  ")
         recorded[name] = digest
-    present = {p.relative_to(folder).as_posix(): p for p in folder.rglob("*")
-               if p.is_file() and p.name != CHECKSUMS}
-    return sorted(name for name in set(recorded) | set(present)
-                  if name not in present or recorded.get(name) != _digest(present[name]))
+    present = _recorded_files(folder)
+    changed = []
+    for name in sorted(set(recorded) | set(present)):
+        digest = _digest(present[name]) if name in present else None
+        if digest is None or digest != recorded.get(name):
+            changed.append(name)
+    return changed
 
 
 def _owned(relative: PurePath, patterns: tuple[str, ...]) -> bool:

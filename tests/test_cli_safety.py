@@ -313,7 +313,8 @@ def test_staged_output_records_each_file_as_sha256sum_checks_it(tmp_path):
     _staged_own_output(out)  # unchanged: replaced
 
 
-@pytest.mark.parametrize("edit", ["edited", "removed", "record edited", "record unreadable"])
+@pytest.mark.parametrize("edit", ["edited", "removed", "added", "record edited",
+                                  "record unreadable"])
 def test_output_edited_by_hand_is_kept(tmp_path, edit):
     out = tmp_path / "out"
     _staged_own_output(out)
@@ -321,11 +322,13 @@ def test_output_edited_by_hand_is_kept(tmp_path, edit):
         (out / "table.csv").write_text("a,b\n1,3\n")  # the user's own correction
     elif edit == "removed":
         (out / "figures" / "a.png").unlink()
+    elif edit == "added":
+        (out / "figures" / "b.png").write_bytes(b"a name the command writes, not its file")
     elif edit == "record edited":
         (out / CHECKSUMS).write_text((out / CHECKSUMS).read_text().replace("a", "b", 1))
     else:
         (out / CHECKSUMS).write_bytes(b"\xff\xfe")
-    expected = {"edited": "table.csv", "removed": "figures/a.png",
+    expected = {"edited": "table.csv", "removed": "figures/a.png", "added": "figures/b.png",
                 "record edited": "figures/a.png", "record unreadable": CHECKSUMS}[edit]
     before = _snapshot(tmp_path)
     with pytest.raises(UsageError, match=f"changed since this command wrote them \\({expected}"):
