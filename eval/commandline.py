@@ -160,8 +160,8 @@ def changed_files(folder: Path) -> list[str]:
         return [CHECKSUMS]
     recorded = {}
     for line in lines:
-        digest, _, name = line.partition("  ")
-        recorded[name] = digest
+        written, _, name = line.partition("  ")
+        recorded[name] = written
     present = _recorded_files(folder)
     changed = []
     for name in sorted(set(recorded) | set(present)):
