@@ -26,7 +26,7 @@ key: delete ``benchmark.json`` (or its entries) to fly them again.
 ``BENCHMARK.md`` has, per configuration and suite, one row per run (its seed from ``run.json``)
 with ``success_rate``, ``mission_success_rate``, ``miss_p50_m`` and
 ``total_propellant_mean_kg`` (``eval.metrics`` / ``eval.mission``) and the success on the
-episodes the oracle can land (:func:`reachable_episodes`; counted from the cached per-episode
+episodes the oracle can land (:func:`oracle_coverage`; counted from the cached per-episode
 success and the oracle results shipped when the table is built), then the across-seed mean
 with its Student-t 95 % interval (:func:`t_interval`), the seed-to-seed standard deviation
 (:func:`seed_sd`), the median seed's figures (:func:`median_index`) and the best classical law
@@ -632,7 +632,7 @@ def _values(rows: list[dict], key: str) -> list[float]:
     return [r[key] for r in rows if r[key] is not None]
 
 
-def reachable_episodes(suite: Suite) -> tuple[int, list[int]]:
+def oracle_coverage(suite: Suite) -> tuple[int, list[int]]:
     """How many flown episodes of ``suite`` have shipped oracle results, and those of them the
     oracle lands within the success radius (0 and none where it has no results)."""
     records, _ = api.oracle_results(suite)
@@ -643,12 +643,12 @@ def reachable_episodes(suite: Suite) -> tuple[int, list[int]]:
 def build_tables(plan: Plan, entries: dict) -> dict:
     """The content of BENCHMARK.md: per configuration and suite the runs' rows and their
     statistics, the best classical law, the distribution marking; the aggregates over runs."""
-    reachable = {suite.name: reachable_episodes(suite) for suite in plan.suites}
+    coverage = {suite.name: oracle_coverage(suite) for suite in plan.suites}
 
     def entry(policy: str, suite: Suite) -> dict:
         cached = entries[cache_key(policy, suite, len(suite.episodes))]
         success = cached["per_episode"]["success"]
-        on_reachable = [success[i] for i in reachable[suite.name][1]]
+        on_reachable = [success[i] for i in coverage[suite.name][1]]
         rate = sum(on_reachable) / len(on_reachable) if on_reachable else None
         return {**cached, "figures": {**cached["figures"], "reachable_success_rate": rate}}
 
@@ -678,8 +678,8 @@ def build_tables(plan: Plan, entries: dict) -> dict:
             per_suite.append({
                 "suite": suite.name, "episodes": len(suite.episodes),
                 "suite_size": plan.full_sizes[suite.name],
-                "oracle_episodes": reachable[suite.name][0],
-                "reachable": len(reachable[suite.name][1]), "rows": rows,
+                "oracle_episodes": coverage[suite.name][0],
+                "reachable": len(coverage[suite.name][1]), "rows": rows,
                 "statistics": statistics, "median": {**rows[median], "run": median},
                 "best_classical": None if best is None else _figures_row(
                     best, None, classical[best]["figures"]),

@@ -423,7 +423,7 @@ def test_three_seeds_render_with_their_statistics(tmp_path):
 
 def test_a_suite_without_oracle_results_shows_no_reachable_figure(tmp_path):
     suite = load_suite("preset:train", 3, seed=10_000_000)  # no frozen identity: no oracle
-    assert benchmark.reachable_episodes(suite) == (0, [])
+    assert benchmark.oracle_coverage(suite) == (0, [])
     runs = tuple(Run("agent", f"seeds/agent_seed{s}", tmp_path, s, "python -m train", 100,
                      f"{s:064x}", s == 1) for s in (1, 2))
     plan = Plan([Configuration("agent", runs, "")], [suite], {suite.name: 3},
