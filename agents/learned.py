@@ -28,9 +28,7 @@ import numpy as np
 from chute_env.extras import requires_extra
 
 with requires_extra("eval"):  # a learned agent loads with SB3 (torch) and its YAML config
-    import yaml
-
-    from train.config import ALGORITHMS, ConfigError, parse_config, yaml_problem
+    from train.config import ALGORITHMS, ConfigError, load_yaml, parse_config
 
 from agents.residual import add_residual, residual_law
 
@@ -107,13 +105,15 @@ class LearnedAgent(ModelPolicy):
         if not config_path.is_file():
             raise RunFolderError(f"{run_dir} is not a run folder (no config.yaml)")
         try:
-            config = parse_config(yaml.safe_load(config_path.read_text()))
+            raw = load_yaml(config_path.read_text(), str(config_path))
         except ConfigError as error:
-            raise RunFolderError(f"{config_path}: {error}") from None
-        except yaml.YAMLError as error:
-            raise RunFolderError(f"{config_path}: not valid YAML: {yaml_problem(error)}") from None
+            raise RunFolderError(str(error)) from None
         except UnicodeDecodeError:
             raise RunFolderError(f"{config_path}: not UTF-8 text") from None
+        try:
+            config = parse_config(raw)
+        except ConfigError as error:
+            raise RunFolderError(f"{config_path}: {error}") from None
         self.config = config.to_dict()
         self.algo = config.algo
         self.env_kwargs = config.env_kwargs()  # MarsParachute-v0 settings it was trained with

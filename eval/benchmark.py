@@ -234,11 +234,11 @@ def _run(manifest: Path, configuration: str, folder, shipped: bool) -> Run:
 
 
 def _algo(path: Path) -> str | None:
-    import yaml
+    from train.config import ConfigError, load_yaml
 
     try:
-        config = yaml.safe_load((path / "config.yaml").read_text())
-    except (OSError, yaml.YAMLError):
+        config = load_yaml((path / "config.yaml").read_text(), str(path / "config.yaml"))
+    except (OSError, UnicodeDecodeError, ConfigError):
         return None
     return config.get("algo") if isinstance(config, dict) else None
 

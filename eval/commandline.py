@@ -101,13 +101,20 @@ def check_range(name: str, value: float, low: float = -math.inf, high: float = m
     if math.isfinite(value) and above and value <= high:
         return
     sign = ">" if low_open else ">="
+    lo, hi = _bound(low), _bound(high)
     if high == math.inf:
-        allowed = f"finite and {sign} {low:g}" if isinstance(value, float) else f"{sign} {low:g}"
+        allowed = f"finite and {sign} {lo}" if isinstance(value, float) else f"{sign} {lo}"
     elif low == -math.inf:
-        allowed = f"<= {high:g}"
+        allowed = f"<= {hi}"
     else:
-        allowed = f"in {'(' if low_open else '['}{low:g}, {high:g}]"
+        allowed = f"in {'(' if low_open else '['}{lo}, {hi}]"
     raise UsageError(f"{name} must be {allowed}, got {value!r}")
+
+
+def _bound(limit: float) -> str:
+    """A range's limit as written: a whole number in full (4294967295, not 4.29497e+09)."""
+    return str(int(limit)) if math.isfinite(limit) and float(limit).is_integer() \
+        and abs(limit) < 1e16 else f"{limit:g}"
 
 
 @dataclass(frozen=True)
@@ -119,8 +126,15 @@ class OutputKind:
     owned: tuple[str, ...]  # every path it writes, as glob patterns relative to the folder
 
 
+def _regular(path: Path) -> bool:
+    """A regular file, not a link, a pipe or a device (never read anything else: a pipe hangs)."""
+    return path.is_file() and not path.is_symlink()
+
+
 def holds_marker(out: Path, kind: OutputKind) -> bool:
     """Whether ``out`` holds ``kind``'s marker, written by ``kind.command``."""
+    if not _regular(out / kind.marker):
+        return False
     try:
         record = json.loads((out / kind.marker).read_text())
     except (OSError, ValueError):
@@ -129,7 +143,10 @@ def holds_marker(out: Path, kind: OutputKind) -> bool:
 
 
 def _digest(path: Path) -> str | None:
-    """The sha256 of a file's bytes; None for a file that cannot be read."""
+    """The sha256 of a regular file's bytes; None for anything else (a link, a pipe: the
+    commands write neither) and for a file that cannot be read."""
+    if not _regular(path):
+        return None
     try:
         return hashlib.sha256(path.read_bytes()).hexdigest()
     except OSError:
@@ -137,8 +154,10 @@ def _digest(path: Path) -> str | None:
 
 
 def _recorded_files(folder: Path) -> dict[str, Path]:
-    """Every file under ``folder`` but its own :data:`CHECKSUMS`, by its POSIX relative path."""
-    files = {p.relative_to(folder).as_posix(): p for p in folder.rglob("*") if p.is_file()}
+    """Every entry under ``folder`` but its folders and its own :data:`CHECKSUMS`, by its POSIX
+    relative path."""
+    files = {p.relative_to(folder).as_posix(): p for p in folder.rglob("*")
+             if p.is_symlink() or not p.is_dir()}
     files.pop(CHECKSUMS, None)
     return dict(sorted(files.items()))
 
@@ -152,16 +171,21 @@ def write_checksums(folder: Path) -> None:
 def changed_files(folder: Path) -> list[str]:
     """The files under ``folder`` that differ from its :data:`CHECKSUMS` (added, edited,
     removed or unreadable); none for a folder without the record (written before it existed)."""
-    try:
-        lines = (folder / CHECKSUMS).read_text().splitlines()
-    except FileNotFoundError:
+    record = folder / CHECKSUMS
+    if not (record.exists() or record.is_symlink()):
         return []
+    try:
+        lines = record.read_text().splitlines() if _regular(record) else None
     except (OSError, UnicodeDecodeError):
-        return [CHECKSUMS]
-    recorded = {}
-    for line in lines:
+        lines = None
+    recorded: dict[str, str] = {}
+    for line in lines or []:
         written, _, name = line.partition("  ")
+        if len(written) != 64 or not name or name in recorded:
+            return [CHECKSUMS]  # not a line this module writes: the record itself was edited
         recorded[name] = written
+    if lines is None:
+        return [CHECKSUMS]
     present = _recorded_files(folder)
     changed = []
     for name in sorted(set(recorded) | set(present)):
@@ -235,6 +259,9 @@ def staged_output(out: Path, kind: OutputKind) -> Iterator[Path]:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    staging.chmod(0o777 & ~umask)  # a folder as mkdir makes it (mkdtemp's is private)
     try:
         yield staging
         write_checksums(staging)

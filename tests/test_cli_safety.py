@@ -313,8 +313,10 @@ def test_staged_output_records_each_file_as_sha256sum_checks_it(tmp_path):
     _staged_own_output(out)  # unchanged: replaced
 
 
-@pytest.mark.parametrize("edit", ["edited", "removed", "added", "record edited",
-                                  "record unreadable"])
+@pytest.mark.parametrize("edit", ["edited", "removed", "added", "added link", "added pipe",
+                                  "made a link", "record edited", "record unreadable",
+                                  "record blank line", "record duplicate", "record dangling link",
+                                  "record pipe"])
 def test_output_edited_by_hand_is_kept(tmp_path, edit):
     out = tmp_path / "out"
     _staged_own_output(out)
@@ -324,16 +326,55 @@ def test_output_edited_by_hand_is_kept(tmp_path, edit):
         (out / "figures" / "a.png").unlink()
     elif edit == "added":
         (out / "figures" / "b.png").write_bytes(b"a name the command writes, not its file")
+    elif edit == "added link":
+        (out / "figures" / "b.png").symlink_to(tmp_path / "nowhere")
+    elif edit == "added pipe":
+        os.mkfifo(out / "figures" / "b.png")
+    elif edit == "made a link":  # to a copy outside with the same bytes
+        (tmp_path / "copy.csv").write_bytes((out / "table.csv").read_bytes())
+        (out / "table.csv").unlink()
+        (out / "table.csv").symlink_to(tmp_path / "copy.csv")
+    elif edit == "record blank line":
+        (out / CHECKSUMS).write_text((out / CHECKSUMS).read_text() + "\n")
+    elif edit == "record duplicate":  # sha256sum -c would fail on the first line
+        (out / CHECKSUMS).write_text(f"{'0' * 64}  table.csv\n" + (out / CHECKSUMS).read_text())
+    elif edit in ("record dangling link", "record pipe"):  # a pipe would hang a reader
+        (out / CHECKSUMS).unlink()
+        if edit == "record pipe":
+            os.mkfifo(out / CHECKSUMS)
+        else:
+            (out / CHECKSUMS).symlink_to(tmp_path / "nowhere")
     elif edit == "record edited":
         (out / CHECKSUMS).write_text((out / CHECKSUMS).read_text().replace("a", "b", 1))
     else:
         (out / CHECKSUMS).write_bytes(b"\xff\xfe")
     expected = {"edited": "table.csv", "removed": "figures/a.png", "added": "figures/b.png",
+                "added link": "figures/b.png", "added pipe": "figures/b.png",
+                "made a link": "table.csv", "record blank line": CHECKSUMS,
+                "record duplicate": CHECKSUMS, "record dangling link": CHECKSUMS,
+                "record pipe": CHECKSUMS,
                 "record edited": "figures/a.png", "record unreadable": CHECKSUMS}[edit]
     before = _snapshot(tmp_path)
     with pytest.raises(UsageError, match=f"changed since this command wrote them \\({expected}"):
         check_output(out, KIND)
     assert _snapshot(tmp_path) == before
+
+
+def test_a_pipe_as_the_marker_is_not_read(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    os.mkfifo(out / "record.json")  # reading it would wait for a writer forever
+    with pytest.raises(UsageError, match="is not an earlier output of this command"):
+        check_output(out, KIND)
+
+
+def test_an_output_folder_has_the_permissions_of_the_umask(tmp_path):
+    previous = os.umask(0o022)
+    try:
+        _staged_own_output(tmp_path / "out")
+    finally:
+        os.umask(previous)
+    assert (tmp_path / "out").stat().st_mode & 0o777 == 0o755  # not mkdtemp's private 0o700
 
 
 def test_output_changed_during_the_run_is_kept(tmp_path):

@@ -221,7 +221,7 @@ def _spoil_yaml(run):
     (_spoil_config("training.action_bound", 1.5), "action_bound"),
     (_spoil_config("training.normalize_observations", False), "norm_obs"),
     (_spoil_config("env.control_rate_hz", "fast"), "env.control_rate_hz"),
-    (_spoil_yaml, "config.yaml: not valid YAML: line 3, column 1: "),
+    (_spoil_yaml, "config.yaml is not valid YAML: line 3, column 1: "),
 ])
 def test_cli_checks_a_run_folder_before_anything_flies(monkeypatch, tmp_path, capsys,
                                                        learned_run, spoil, message):

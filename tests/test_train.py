@@ -264,48 +264,91 @@ def test_config_validation_names_the_key(raw, message):
 
 @pytest.mark.parametrize("key, text, number", [
     ("algorithm.learning_rate", "3e-4", 3e-4), ("env.control_rate_hz", "1e1", 10.0),
-    ("training.total_timesteps", "2e5", 200_000), ("algorithm.ent_coef", "1e-2", 0.01)])
+    ("training.total_timesteps", "2e5", 200_000), ("algorithm.ent_coef", "1e-2", 0.01),
+    ("algorithm.learning_rate", "12345678e-12", 1.2345678e-5),
+    ("algorithm.gamma", "99999999e-8", 0.99999999),
+    ("algorithm.target_kl", "1e-2", 0.01)])  # a parameter whose default is None
 def test_yaml_scientific_float_pitfall_is_caught_and_its_spelling_loads(tmp_path, key, text,
                                                                         number):
     section, name = key.split(".")
     path = tmp_path / "bad.yaml"
     path.write_text(f"algo: ppo\n{section}:\n  {name}: {text}\n")  # PyYAML: a string
-    with pytest.raises(ConfigError, match=f"'{key}' .* YAML reads {text} as text; write ") as bad:
+    with pytest.raises(ConfigError, match=f"'{key}': YAML reads '{text}' as text, not a number; "
+                                          "write ") as bad:
         load_config(path)
     written = str(bad.value).rsplit("write ", 1)[1]
     path.write_text(f"algo: ppo\n{section}:\n  {name}: {written}\n")
     config = load_config(path)
     loaded = (config.algorithm[name] if section == "algorithm"
               else getattr(getattr(config, section), name))
-    assert loaded == pytest.approx(number) and type(loaded) is type(number)
+    assert loaded == number  # the spelling reads back as the very number, not rounded
+
+
+@pytest.mark.parametrize("raw, message", [
+    ({"env": {"reward_weights": {"miss": "1e-3"}}}, "'env.reward_weights.miss': YAML reads "
+                                                    "'1e-3' as text, not a number; write 0.001"),
+    ({"algorithm": {"policy_kwargs": {"net_arch": ["1e2", 64]}}},
+     r"'algorithm.policy_kwargs.net_arch\[0\]': .* write 100$"),
+    ({"training": {"total_timesteps": "inf"}}, "'inf' as text, not a number; every number here "
+                                               "must be finite"),
+    ({"training": {"total_timesteps": "1e400"}}, "must be finite"),
+    ({"algorithm": {"gamma": "nan"}}, "must be finite")])
+def test_number_text_is_refused_anywhere_in_a_config(raw, message):
+    with pytest.raises(ConfigError, match=message):
+        parse_config({"algo": "ppo", **raw})
+
+
+def test_a_number_spelled_out_of_range_names_the_range():
+    with pytest.raises(ConfigError, match="write -1000000$"):
+        load_config("ppo.yaml", ["training.total_timesteps=-1e6"])
+    with pytest.raises(ConfigError, match=r"total_timesteps must be >= 1, got -1000000$"):
+        load_config("ppo.yaml", ["training.total_timesteps=-1000000"])
+    with pytest.raises(ConfigError, match=r"eval_seed must be in \[0, 4294967295\], got "):
+        load_config("ppo.yaml", ["training.eval_seed=10000000000"])
+
+
+@pytest.mark.parametrize("algo, key, value, accepted", [
+    ("ppo", "target_kl", None, True), ("ppo", "target_kl", 0.02, True),
+    ("ppo", "target_kl", "abc", False),  # float | None: SB3 would fail mid-training
+    ("sac", "ent_coef", 0.001, True), ("sac", "ent_coef", "auto_0.1", True),  # str | float
+    ("sac", "ent_coef", [1], False), ("ppo", "ent_coef", "auto", False),  # PPO's: float
+    ("ppo", "learning_rate", True, False)])
+def test_algorithm_settings_take_the_types_sb3_annotates(algo, key, value, accepted):
+    raw = {"algo": algo, "algorithm": {key: value}}
+    if accepted:
+        assert parse_config(raw).algorithm[key] == value
+    else:
+        with pytest.raises(ConfigError, match=f"'algorithm.{key}' must be of type "):
+            parse_config(raw)
 
 
 @pytest.mark.parametrize("text, place", [
     ("algo: ppo\ntraining:\n  total_timesteps: [1\n", "line 4, column 1: expected ',' or ']'"),
     ("algo: ppo\n\tenv: {}\n", "line 2, column 1: found character '\\t'"),
-    ("algo: ppo\nenv: *x\n", "line 2, column 6: found undefined alias 'x'")])
-def test_a_yaml_syntax_error_is_one_line_naming_the_place(tmp_path, text, place):
+    ("algo: ppo\nenv: *x\n", "line 2, column 6: found undefined alias 'x'"),
+    ("algo: ppo\ntraining:\n  total_timesteps: !!int 1e9\n",
+     "a tagged value cannot be built (invalid literal for int() with base 10: '1e9')"),
+    ("algo: ppo\nalgorithm:\n  learning_rate: !!float abc\n", "a tagged value cannot be built"),
+    ("algo: ppo\nx: " + "[" * 20000 + "\n", "nested too deeply")])
+def test_a_yaml_error_is_one_line_naming_the_place(tmp_path, text, place):
     path = tmp_path / "bad.yaml"
     path.write_text(text)
     with pytest.raises(ConfigError) as bad:
         load_config(path)
-    assert "\n" not in str(bad.value) and f"not valid YAML: {place}" in str(bad.value)
+    assert str(bad.value).startswith(f"config {path} is not valid YAML: ")
+    assert "\n" not in str(bad.value) and place in str(bad.value)
 
 
-def test_a_yaml_syntax_error_in_a_set_value_is_one_line():
+def test_a_yaml_error_in_a_set_value_is_one_line():
     with pytest.raises(ConfigError) as bad:
         load_config("ppo.yaml", ["env.num_envs=[1"])
     assert str(bad.value) == (
-        "--set env.num_envs=[1: the value is not valid YAML (line 1, column 3: expected ',' or "
+        "--set env.num_envs=[1: the value is not valid YAML: line 1, column 3: expected ',' or "
         "']', but got '<stream end>' (while parsing a flow sequence that began at line 1, column "
-        "1))")
-
-
-def test_yaml_scientific_text_out_of_range_names_the_range(tmp_path):
-    path = tmp_path / "bad.yaml"
-    path.write_text("algo: ppo\ntraining:\n  total_timesteps: -1e6\n")
-    with pytest.raises(ConfigError, match=r"total_timesteps must be finite and >= 1, got -1000000"):
-        load_config(path)
+        "1)")
+    with pytest.raises(ConfigError, match=r"^--set algorithm.learning_rate=\[{53}\.\.\.: the "
+                                          "value is not valid YAML: nested too deeply$"):
+        load_config("ppo.yaml", ["algorithm.learning_rate=" + "[" * 20000])
 
 
 def test_shipped_configs_are_valid():

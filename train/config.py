@@ -21,6 +21,7 @@ import inspect
 import math
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
+from types import NoneType
 from typing import Any
 
 from chute_env.extras import requires_extra
@@ -133,7 +134,7 @@ def _typed_section(cls, values: Any, section: str):
         if key not in known:
             raise ConfigError(f"unknown key '{section}.{key}'; allowed: {sorted(known)}")
         default = cls().__dict__[key]
-        _check_type(f"{section}.{key}", value, type(default))
+        _check_type(f"{section}.{key}", value, (type(default),))
         _check_value(f"{section}.{key}", value)
     return cls(**values)
 
@@ -147,33 +148,36 @@ def _check_value(name: str, value: Any) -> None:
             raise ConfigError(str(error)) from None
 
 
-def _check_type(name: str, value: Any, expected: type) -> None:
-    ok = isinstance(value, expected) and not (expected is int and isinstance(value, bool))
-    if expected is float and isinstance(value, int) and not isinstance(value, bool):
-        ok = True
-    if not ok:
-        hint = _number_hint(name, value, expected)
-        raise ConfigError(f"'{name}' must be of type {expected.__name__}, got "
-                          f"{type(value).__name__} ({value!r}){hint}")
+def _is_a(value: Any, kind: type) -> bool:
+    """YAML's scalars as the settings take them: an int is a float too, a bool is no number."""
+    if isinstance(value, bool):
+        return kind is bool
+    if kind is float:
+        return isinstance(value, (int, float))
+    return isinstance(value, kind)
 
 
-def _number_hint(name: str, text: Any, expected: type) -> str:
-    """For a number YAML read as text (YAML 1.1 reads ``1e9`` as a string): how to write it, once
-    it is in the key's range."""
-    try:
-        number = float(text) if isinstance(text, str) and expected in (int, float) else None
-    except ValueError:
-        number = None
-    if number is None or not math.isfinite(number):
-        return ""
-    _check_value(name, number)
-    # YAML 1.1 reads a float only with a point and a signed exponent: "1.0e+9"
-    mantissa, exponent = f"{number:e}".split("e")
-    mantissa = mantissa.rstrip("0")
-    mantissa += "0" if mantissa.endswith(".") else ""
-    written = (str(int(number)) if expected is int and number.is_integer()
-               else f"{mantissa}e{exponent[0]}{int(exponent[1:])}")
-    return f": YAML reads {text} as text; write {written}"
+def _check_type(name: str, value: Any, allowed: tuple[type, ...]) -> None:
+    if not any(_is_a(value, kind) for kind in allowed):
+        names = " or ".join("None" if kind is NoneType else kind.__name__ for kind in allowed)
+        raise ConfigError(f"'{name}' must be of type {names}, got {type(value).__name__} "
+                          f"({value!r})")
+
+
+SCALARS = {"bool": bool, "int": int, "float": float, "str": str, "None": NoneType}
+
+
+def _scalar_types(parameter: inspect.Parameter) -> tuple[type, ...]:
+    """The YAML scalar types an algorithm's parameter takes, from its annotation (``float |
+    None``, ``str | float``) or else its default's type; none where it takes no scalar (a
+    dict, a callable) or the annotation is not a plain union."""
+    annotation = parameter.annotation
+    text = annotation.__name__ if isinstance(annotation, type) else str(annotation)
+    names = [part.strip() for part in text.split("|")]
+    if parameter.annotation is not inspect.Parameter.empty and all(n in SCALARS for n in names):
+        return tuple(SCALARS[n] for n in names)
+    default = parameter.default
+    return (type(default),) if isinstance(default, (bool, int, float, str)) else ()
 
 
 def _check_algorithm(algo: str, values: Any) -> dict:
@@ -186,9 +190,9 @@ def _check_algorithm(algo: str, values: Any) -> dict:
         if key not in parameters or key in reserved:
             allowed = sorted(set(parameters) - reserved)
             raise ConfigError(f"unknown key 'algorithm.{key}' for {algo}; allowed: {allowed}")
-        default = parameters[key].default
-        if isinstance(default, (bool, int, float, str)) and default is not None:
-            _check_type(f"algorithm.{key}", value, type(default))
+        scalars = _scalar_types(parameters[key])
+        if scalars:
+            _check_type(f"algorithm.{key}", value, scalars)
         _check_value(f"algorithm.{key}", value)
     return dict(values)
 
@@ -200,10 +204,43 @@ def _algorithm_value(config: Config, key: str) -> Any:
     return inspect.signature(ALGORITHMS[config.algo].__init__).parameters[key].default
 
 
+def _yaml_number(number: float) -> str:
+    """How to write ``number`` so that YAML 1.1 reads a number: a whole number as an integer,
+    else with a point and a signed exponent (``1.0e-05``; PyYAML reads ``1e-5`` as text)."""
+    if number.is_integer() and abs(number) < 1e15:
+        return str(int(number))
+    text = repr(number)  # the shortest text that reads back as the same float
+    if "e" not in text:
+        return text
+    mantissa, exponent = text.split("e")
+    mantissa += "" if "." in mantissa else ".0"
+    return f"{mantissa}e{exponent if exponent[0] in '+-' else '+' + exponent}"
+
+
+def _refuse_number_text(value: Any, path: str = "") -> None:
+    """Refuse a number that YAML read as text (``1e9``, ``3e-4``: YAML 1.1 wants a point and a
+    signed exponent), anywhere in a raw config, saying how to write it."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            _refuse_number_text(item, f"{path}.{key}" if path else str(key))
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            _refuse_number_text(item, f"{path}[{index}]")
+    elif isinstance(value, str):
+        try:
+            number = float(value)
+        except ValueError:
+            return
+        how = (f"write {_yaml_number(number)}" if math.isfinite(number)
+               else "every number here must be finite")
+        raise ConfigError(f"'{path}': YAML reads {value!r} as text, not a number; {how}")
+
+
 def parse_config(raw: Any) -> Config:
     if not isinstance(raw, dict):
         raise ConfigError(f"a config must be a mapping with sections algo, env, training, "
                           f"algorithm; got {raw!r}")
+    _refuse_number_text(raw)
     unknown = set(raw) - {"algo", "env", "training", "algorithm"}
     if unknown:
         raise ConfigError(f"unknown config section(s) {sorted(unknown)}; allowed: "
@@ -269,11 +306,8 @@ def apply_overrides(raw: dict, overrides: list[str]) -> dict:
         raw.setdefault(section, {})
         if not isinstance(raw[section], dict):
             raise ConfigError(f"cannot override '{path}': '{section}' is not a section")
-        try:
-            raw[section][key] = yaml.safe_load(value)
-        except yaml.YAMLError as error:
-            raise ConfigError(f"--set {item}: the value is not valid YAML "
-                              f"({yaml_problem(error)})") from None
+        shown = item if len(item) <= 80 else f"{item[:77]}..."
+        raw[section][key] = load_yaml(value, f"--set {shown}: the value")
     return raw
 
 
@@ -284,17 +318,30 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> Config:
     if not path.exists() and (CONFIG_DIR / path).exists():
         path = CONFIG_DIR / path
     try:
-        raw = yaml.safe_load(path.read_text())
+        text = path.read_text()
     except OSError as error:
         raise ConfigError(f"config {path}: cannot be read ({error.strerror})") from None
     except UnicodeDecodeError:
         raise ConfigError(f"config {path}: cannot be read (not UTF-8 text)") from None
-    except yaml.YAMLError as error:
-        raise ConfigError(f"config {path} is not valid YAML: {yaml_problem(error)}") from None
+    raw = load_yaml(text, f"config {path}")
     return parse_config(apply_overrides(raw or {}, overrides or []))
 
 
-def yaml_problem(error: yaml.YAMLError) -> str:
+def load_yaml(text: str, what: str) -> Any:
+    """``yaml.safe_load(text)``; any failure is a :class:`ConfigError` of one line, ``WHAT is not
+    valid YAML: ...``, with the line and column where PyYAML has them."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        problem = _yaml_problem(error)
+    except (ValueError, TypeError) as error:  # a tag's constructor: "!!int 1e9", "!!float x"
+        problem = f"a tagged value cannot be built ({error})"
+    except RecursionError:
+        problem = "nested too deeply"
+    raise ConfigError(f"{what} is not valid YAML: {problem}")
+
+
+def _yaml_problem(error: yaml.YAMLError) -> str:
     """PyYAML's error on one line: where (line and column, from 1) and what."""
     if not isinstance(error, yaml.MarkedYAMLError) or error.problem_mark is None:
         return " ".join(str(error).split())
