@@ -280,11 +280,14 @@ def oracle_summary(records: dict[int, dict]) -> dict:
 
 
 def bound_violations(records: dict[int, dict], rows: list[dict],
-                     tolerance_m: float = 0.5) -> list[str]:
+                     tolerance_m: float = 0.5, tolerance_kg: float = 1e-6) -> list[str]:
     """Where a policy's episodes (``eval`` rows: ``episode``, ``miss_distance_m``,
     ``fuel_kg``, ``numerical_failure``) beat the oracle's records: a miss smaller than
-    ``oracle_miss_m`` by more than ``tolerance_m``, or a landing within a radius m with less
-    propellant than ``oracle_fuel_kg(m)``.  Empty: the bound holds on every common episode."""
+    ``oracle_miss_m`` by more than ``tolerance_m``, or a landing within a radius m on less
+    propellant than ``oracle_fuel_kg(m)`` by more than ``tolerance_kg``, a rounding allowance:
+    full thrust for the whole descent, flown by a policy and by the oracle, differs by ~1e-13 kg
+    (the same history's propellant summed in another order).  Empty: the bound holds on every
+    common episode."""
     found = []
     for row in rows:
         record = records.get(int(row["episode"]))
@@ -296,7 +299,8 @@ def bound_violations(records: dict[int, dict], rows: list[dict],
             found.append(f"{where}: miss {miss:.3f} m < oracle {record['oracle_miss_m']:.3f} m")
         for key in ("100m", "floor"):
             bound = record.get(f"oracle_fuel_kg_{key}")
-            if bound is not None and miss <= record[f"radius_{key}_m"] and fuel < bound:
+            if (bound is not None and miss <= record[f"radius_{key}_m"]
+                    and fuel < bound - tolerance_kg):
                 found.append(f"{where}: within {record[f'radius_{key}_m']:.3f} m on {fuel:.4f} "
                              f"kg < oracle {bound:.4f} kg")
     return found

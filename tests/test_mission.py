@@ -194,6 +194,11 @@ def test_oracle_relative_on_hand_made_rows():
     beaten = metrics.oracle_relative(_rows([0.8], fuel=[0.85]), records)  # 0.85 < 0.9 kg
     assert beaten["bound_violations"] == ["episode 0: within 1.000 m on 0.8500 kg < oracle "
                                           "0.9000 kg"]
+    # the same propellant up to rounding (ood episode 189: SAC at full thrust, 1.2e-13 kg under
+    # the oracle's full-thrust history) is no violation; a milligram and a half under is one
+    for under_kg, listed in ((1.2e-13, False), (9e-7, False), (1.5e-6, True)):
+        rows = _rows([0.8], fuel=[0.9 - under_kg])
+        assert bool(metrics.oracle_relative(rows, records)["bound_violations"]) is listed
     assert metrics.oracle_bound_kg(records[2], 320.0) is None
     o = metrics.oracle_summary(records)
     assert o["reachable"] == 2 and o["reachable_rate"] == pytest.approx(2 / 3)
