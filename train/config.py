@@ -174,7 +174,7 @@ def _scalar_types(parameter: inspect.Parameter) -> tuple[type, ...]:
     annotation = parameter.annotation
     text = annotation.__name__ if isinstance(annotation, type) else str(annotation)
     names = [part.strip() for part in text.split("|")]
-    if parameter.annotation is not inspect.Parameter.empty and all(n in SCALARS for n in names):
+    if all(n in SCALARS for n in names):  # an unannotated one reads "_empty": not a scalar
         return tuple(SCALARS[n] for n in names)
     default = parameter.default
     return (type(default),) if isinstance(default, (bool, int, float, str)) else ()
