@@ -401,6 +401,7 @@ def test_staged_output_error_leaves_previous_output(tmp_path):
 
 # --- --help --------------------------------------------------------------------------------------
 COMMANDS = {"python -m eval": "eval.cli", "python -m eval.oracle": "eval.oracle",
+            "python -m eval.oracle_cost": "eval.oracle_cost",
             "python -m eval.benchmark": "eval.benchmark",
             "python -m eval.model_error": "eval.model_error", "python -m eval.paper": "eval.paper",
             "python -m eval.suites": "eval.suites", "python -m train": "train.cli",
