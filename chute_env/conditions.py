@@ -299,6 +299,18 @@ PRESETS: dict[str, Randomization] = {
         dryden_probability=0.7, dryden_intensity_m_s=(1.0, 4.0), dryden_length_m=(30.0, 300.0),
         sine_probability=0.3, sine_amplitude_m_s=(1.0, 4.0), sine_omega_rad_s=(0.5, 10.0),
         dispersion=DispersionSpread(density=0.15, drag=0.15, mass=0.03, thrust=0.05, isp=0.03)),
+    # Opt-in training distribution whose support holds every drawn frozen suite of the ideal
+    # env (train, stress, ood, paper, nominal: eval.suites), so an agent trained on it flies
+    # them in distribution: the union of their ranges, each kind of disturbance both present
+    # and absent, the stress dispersions.
+    "wide": Randomization(
+        offset_m=(0.0, 1500.0), wind_m_s=(0.0, 26.0),
+        shear_probability=0.45, shear_m_s_per_km=(0.0, 6.0),
+        gust_probability=0.5, gust_speed_m_s=(0.0, 25.0),
+        gust_bottom_m=(1500.0, 5000.0), gust_width_m=(50.0, 400.0), gust_ramp_m=(5.0, 25.0),
+        dryden_probability=0.6, dryden_intensity_m_s=(0.0, 4.0), dryden_length_m=(30.0, 300.0),
+        sine_probability=0.3, sine_amplitude_m_s=(0.0, 4.0), sine_omega_rad_s=(0.5, 10.0),
+        dispersion=DispersionSpread(density=0.15, drag=0.15, mass=0.03, thrust=0.05, isp=0.03)),
 }
 # The flight setting's conditions: the train distribution and the pulsed thrusters' dispersions
 # (per-thruster magnitude 5 % and misalignment 0.25 deg at 3 sigma, chute_env.hardware), a 2 %

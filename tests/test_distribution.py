@@ -223,6 +223,19 @@ def test_shipped_suites_against_the_train_preset():
     assert all(TRAIN.outside(c) == () for c in load_suite("nominal").episodes)
 
 
+def test_the_wide_preset_holds_every_drawn_ideal_suite_and_only_them():
+    wide = PRESETS["wide"]
+    for name in ("paper", "nominal", "train-heldout", "stress", "ood"):
+        suite = _suite(load_suite(name).episodes)
+        d = training_distribution(_spec("wide"), suite)
+        assert d["in_distribution"] is True and d["trained_on"] == "wide", name
+    # a little past its ranges is outside; the flight suite's thruster conditions are too
+    assert wide.outside(_with(BASE, offset_m=1501.0)) == ("offset_m",)
+    assert wide.outside(_with(BASE, wind_m_s=-26.5)) == ("wind_m_s",)
+    assert wide.outside(_gust(speed_m_s=25.5)) == ("gust.speed_m_s",)
+    assert "thrusters.propellant_kg" in wide.outside(load_suite("flight-heldout").episodes[0])
+
+
 # --- env settings -------------------------------------------------------------------------
 def test_env_settings_the_agent_was_not_trained_with_are_named():
     trained = {"control_rate_hz": 5.0, "observe_wind": False, "reward_weights": None,

@@ -76,9 +76,9 @@ class MarsParachuteEnv(gym.Env):
     unstretched (Table 6), displaced laterally by the episode's initial offset.  The episode's
     conditions (offset, wind, shear, gust, turbulence, dispersions of density, canopy aerodynamics,
     masses, thrust and Isp) are drawn at reset from `randomization` (a preset name: `nominal`,
-    `paper`, `train` (default), `stress`; or a `Randomization`), or set by `reset(options=...)`
-    with the keys of `info["conditions"]` (see `chute_env.conditions`); `{"nominal": True}` makes
-    every condition not given explicitly nominal.
+    `paper`, `train` (default), `stress`, `wide`, `flight`; or a `Randomization`), or set by
+    `reset(options=...)` with the keys of `info["conditions"]` (see `chute_env.conditions`);
+    `{"nominal": True}` makes every condition not given explicitly nominal.
 
     ## Episode End
     Termination: the payload reaches the hand-over altitude (1000 m).  Truncation: the time limit
@@ -130,6 +130,7 @@ class MarsParachuteEnv(gym.Env):
 
     ## Version History
     - v0 (unreleased): `vehicle` also takes a dict of overrides (the JSON form above); the
+      `wide` randomization preset (the union of the drawn frozen suites' ranges); the
       defaults' dynamics, rewards and observations unchanged.
     - v0 (0.2.0): dynamics, rewards and observations of the defaults unchanged (bit-identical
       on every frozen suite).  Opt-in flight hardware (`thrusters`, `navigation`,
