@@ -591,33 +591,41 @@ def _key(suite) -> dict:
             "chute_env_version": chute_env.__version__, "format": FORMAT}
 
 
+def read_results(path: Path) -> dict:
+    """A results file of ours; ValueError saying what else it is."""
+    if not path.is_file():  # a pipe would hang the read, a device never end it
+        raise ValueError("not a regular file")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as error:  # UnicodeDecodeError is a ValueError
+        raise ValueError(str(error)) from None
+    if not (isinstance(data, dict) and str(data.get("command", "")).startswith(PROG)
+            and isinstance(data.get("key"), dict) and isinstance(data.get("episodes"), dict)):
+        raise ValueError(f"not a results file of {PROG}")
+    return data
+
+
 def _read(path: Path) -> dict | None:
     """A results file of ours (None: no file); :class:`UsageError` for anything else."""
     if not path.exists():
         return None
     try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError) as error:
+        return read_results(path)
+    except ValueError as error:
         raise UsageError(f"{path} is not a results file of {PROG} ({error}); it is left as "
                          "it is: move it or choose another --out") from None
-    if not (isinstance(data, dict) and str(data.get("command", "")).startswith(PROG)
-            and isinstance(data.get("key"), dict) and isinstance(data.get("episodes"), dict)):
-        raise UsageError(f"{path} is not a results file of {PROG}; it is left as it is: move "
-                         "it or choose another --out")
-    return data
 
 
 def oracle_metrics(suite, folder: Path = RESULTS_DIR) -> dict[int, dict] | None:
     """The shipped oracle metrics of a suite (a :class:`eval.suites.Suite`): episode index ->
     the production record (``oracle_miss_m``, ``oracle_fuel_kg_100m``, ``oracle_fuel_kg_floor``,
-    statuses ...), for the episodes computed; None when there is no file or its key (suite
-    sha256, ``chute_env.__version__``, file format) does not match."""
-    path = results_path(suite.name, folder)
+    statuses ...), for the episodes computed; None when there is no results file of ours or its
+    key (suite sha256, ``chute_env.__version__``, file format) does not match."""
     try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
+        data = read_results(results_path(suite.name, folder))
+    except ValueError:
         return None
-    if not isinstance(data, dict) or data.get("key") != _key(suite):
+    if data["key"] != _key(suite):
         return None
     return {int(i): record["production"] for i, record in data["episodes"].items()
             if _whole(record)}

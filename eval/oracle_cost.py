@@ -18,7 +18,7 @@ given against ``nominal``'s, measured in the same run.
 from __future__ import annotations
 
 import argparse
-import json
+import math
 import os
 import sys
 from dataclasses import dataclass
@@ -31,12 +31,14 @@ from eval.oracle import (
     _task,
     _whole,
     full_sample,
+    read_results,
     results_path,
 )
 
 PROG = "python -m eval.oracle_cost"
 PARTS = ("production", "full_dimensional")
 BASELINE = "nominal"
+MAX_FLIGHTS = 10**9  # descents of one solve: about 3,000 (1-s blocks), 15,000 (full-dimensional)
 
 
 @dataclass
@@ -53,13 +55,23 @@ class SuiteCost:
 
 
 def stored_costs(data: dict) -> tuple[dict[str, int], float]:
-    """Descents flown and wall time summed over a results file's solves."""
+    """Descents flown and wall time summed over a results file's solves (a record that holds no
+    whole solve is skipped, as the oracle solves it again); ValueError naming a solve whose
+    count or time is not one."""
     flights, wall_s = dict.fromkeys(PARTS, 0), 0.0
-    for record in data["episodes"].values():
+    for episode, record in data["episodes"].items():
         for part in PARTS:
-            if _whole(record, part):
-                flights[part] += int(record[part]["flights"])
-                wall_s += float(record[part]["wall_s"])
+            if not _whole(record, part):
+                continue
+            n, s = record[part].get("flights"), record[part].get("wall_s")
+            if type(n) is not int or not 0 <= n <= MAX_FLIGHTS:
+                raise ValueError(f"episode {episode}: {part}.flights is {n!r}, expected a whole "
+                                 f"number in [0, {MAX_FLIGHTS}]")
+            if type(s) not in (int, float) or not (math.isfinite(s) and s >= 0):
+                raise ValueError(f"episode {episode}: {part}.wall_s is {s!r}, expected a "
+                                 "finite number of seconds >= 0")
+            flights[part] += n
+            wall_s += s
     return flights, wall_s
 
 
@@ -76,27 +88,36 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def validate(args: argparse.Namespace):
-    """The shipped suites whose results file matches them, with their stored costs."""
-    from eval.suites import load_suite
+    """The named suites whose shipped results file matches them, with their stored costs, and
+    the names of those left out (each said on stderr)."""
+    from eval.suites import SUITE_NAMES, load_suite
 
     check_range("--episodes", args.episodes, 1, 20)
-    check_range("--full", args.full, 0, args.episodes)
+    check_range("--full (at most --episodes)", args.full, 0, args.episodes)
     check_range("--workers", args.workers, 1, LOCAL_WORKERS_PER_CPU * (os.cpu_count() or 1))
-    shipped = []
-    for path in sorted(RESULTS_DIR.glob("*.json")):
-        suite = load_suite(path.stem)
-        data = json.loads(path.read_text())
-        if data.get("key") != _key(suite):
-            print(f"{PROG}: {results_path(suite.name)} is for another suite or env version: "
-                  "not counted", file=sys.stderr)
+    shipped, left_out = [], []
+    for name in sorted(SUITE_NAMES):
+        path = results_path(name, RESULTS_DIR)
+        if not (path.exists() or path.is_symlink()):
             continue
-        shipped.append((suite, stored_costs(data)))
+        suite = load_suite(name)
+        try:
+            data = read_results(path)
+            if data["key"] != _key(suite):
+                raise ValueError("computed for another suite version, env version or file "
+                                 f"format; python -m eval.oracle --suite {name} solves it again")
+            shipped.append((suite, stored_costs(data)))
+        except ValueError as error:
+            print(f"{PROG}: {path}: {error}: not counted", file=sys.stderr)
+            left_out.append(name)
     if not any(suite.name == BASELINE for suite, _ in shipped):
-        raise UsageError(f"no shipped results for {BASELINE!r}, the baseline of the rates")
-    return (shipped,)
+        raise UsageError(f"no usable results file {results_path(BASELINE, RESULTS_DIR)}: "
+                         f"{BASELINE!r} is the baseline of the rates")
+    return shipped, left_out
 
 
-def run(shipped: list, args: argparse.Namespace, command: str) -> list[SuiteCost]:
+def run(shipped: list, left_out: list[str], args: argparse.Namespace,
+        command: str) -> list[SuiteCost]:
     from eval.runner import run_tasks
 
     jobs: list[tuple] = []
@@ -118,11 +139,11 @@ def run(shipped: list, args: argparse.Namespace, command: str) -> list[SuiteCost
     costs = [SuiteCost(suite.name, flights, wall_s,
                        {p: s / n for p, (s, n) in spent[suite.name].items() if n})
              for suite, (flights, wall_s) in shipped]
-    report(costs, args.workers)
+    report(costs, left_out, args.workers)
     return costs
 
 
-def report(costs: list[SuiteCost], workers: int) -> None:
+def report(costs: list[SuiteCost], left_out: list[str], workers: int) -> None:
     base = next(c for c in costs if c.name == BASELINE).measured_s_per_flight["production"]
     print(f"{'suite':15s} {'stored descents (blocks, full)':>32s} {'ms per descent now':>20s} "
           f"{'vs ' + BASELINE:>11s} {'projected h':>12s} {'recorded h':>11s}")
@@ -135,7 +156,8 @@ def report(costs: list[SuiteCost], workers: int) -> None:
               f"{c.projected_s(workers) / 3600:>12.2f} {c.stored_wall_s / workers / 3600:>11.2f}")
     total = sum(c.projected_s(workers) for c in costs) / 3600
     recorded = sum(c.stored_wall_s for c in costs) / workers / 3600
-    print(f"all shipped results on {workers} worker(s): {total:.2f} h projected at the rates "
+    counted = "all shipped results" + (f" but {', '.join(left_out)}'s" if left_out else "")
+    print(f"{counted} on {workers} worker(s): {total:.2f} h projected at the rates "
           f"measured now ({recorded:.2f} h recorded, under whatever ran beside the solves)")
 
 

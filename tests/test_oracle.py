@@ -4,6 +4,7 @@ results files (key, resume, refusals) and the shipped results."""
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -334,3 +335,14 @@ def test_an_incomplete_record_is_solved_again_and_never_read(tmp_path):
     assert [oracle._whole(r) for r in data["episodes"].values()] == [True, False, False, True]
     assert not oracle._whole(data["episodes"]["3"], "full_dimensional")
 
+
+
+@pytest.mark.parametrize("write", [
+    lambda p: os.mkfifo(p),  # reading it would hang python -m eval
+    lambda p: p.symlink_to("/dev/zero"),  # reading it would never end
+    lambda p: p.write_text('{"key": {}, "episodes": {}}'),  # not the oracle's
+    lambda p: p.write_bytes(b"\xff\xfe"),
+])
+def test_metrics_are_none_for_anything_but_a_results_file(tmp_path, paper, write):
+    write(tmp_path / "paper.json")
+    assert oracle.oracle_metrics(paper, tmp_path) is None

@@ -1,6 +1,9 @@
 """``python -m eval.oracle_cost``: the stored descents priced at measured rates, and its refusals.
 The solves themselves are the oracle's (tests/test_oracle.py); here a stand-in reports them."""
 
+import json
+import os
+
 import pytest
 
 from eval import oracle_cost
@@ -69,8 +72,8 @@ def test_end_to_end_on_the_shipped_files(monkeypatch, capsys):
 @pytest.mark.parametrize("argv, text", [
     (["--episodes", "0"], "--episodes must be in [1, 20], got 0"),
     (["--episodes", "21"], "--episodes must be in [1, 20], got 21"),
-    (["--episodes", "2", "--full", "3"], "--full must be in [0, 2], got 3"),
-    (["--full", "-1"], "--full must be in [0, 2], got -1"),
+    (["--episodes", "2", "--full", "3"], "--full (at most --episodes) must be in [0, 2], got 3"),
+    (["--full", "-1"], "--full (at most --episodes) must be in [0, 2], got -1"),
     (["--workers", "0"], "--workers must be in [1, "),
     (["--workers", "1000"], "--workers must be in [1, "),
 ])
@@ -80,3 +83,91 @@ def test_bad_arguments_are_refused_before_any_solve(monkeypatch, capsys, argv, t
         oracle_cost.main(argv)
     assert exit_.value.code == 2
     assert text in capsys.readouterr().err
+
+
+# --- the results files: each kind of bad one is left out by name, before any solve -----------
+def _shipped(name: str) -> dict:
+    from eval.oracle import RESULTS_DIR
+    return json.loads((RESULTS_DIR / f"{name}.json").read_text())
+
+
+@pytest.fixture
+def results(tmp_path, monkeypatch):
+    """A copy of the shipped nominal and ood results in a folder of the test's own."""
+    for name in ("nominal", "ood"):
+        (tmp_path / f"{name}.json").write_text(json.dumps(_shipped(name)))
+    monkeypatch.setattr(oracle_cost, "RESULTS_DIR", tmp_path)
+    monkeypatch.setattr(oracle_cost, "_task", lambda job: pytest.fail("a solve started"))
+    return tmp_path
+
+
+def _edited(field: str, value) -> str:
+    data = _shipped("ood")
+    data["episodes"]["0"]["production"][field] = value
+    return json.dumps(data)
+
+
+def _key_changed() -> str:
+    data = _shipped("ood")
+    data["key"]["chute_env_version"] = "0.0.0"
+    return json.dumps(data)
+
+
+@pytest.mark.parametrize("write, reason", [
+    (lambda p: p.write_text('{"command": "python -m eval.oracle'), "Unterminated string"),
+    (lambda p: p.write_text(""), "Expecting value"),
+    (lambda p: p.write_bytes(b"\xff\xfe{}"), "can't decode"),
+    (lambda p: p.write_text("[1, 2, 3]"), "not a results file of python -m eval.oracle"),
+    (lambda p: p.write_text('{"command": "python -m eval.oracle", "key": {}, "episodes": []}'),
+     "not a results file of python -m eval.oracle"),
+    (lambda p: os.mkfifo(p), "not a regular file"),  # reading it would hang
+    (lambda p: p.mkdir(), "not a regular file"),
+    (lambda p: p.symlink_to("/dev/zero"), "not a regular file"),  # reading it would never end
+    (lambda p: p.symlink_to(p.parent / "missing.json"), "not a regular file"),
+    (lambda p: p.write_text(_key_changed()), "computed for another suite version"),
+    (lambda p: p.write_text(_edited("flights", -1)), "episode 0: production.flights is -1"),
+    (lambda p: p.write_text(_edited("flights", 1.5)), "production.flights is 1.5"),
+    (lambda p: p.write_text(_edited("flights", True)), "production.flights is True"),
+    (lambda p: p.write_text(_edited("flights", "12")), "production.flights is '12'"),
+    (lambda p: p.write_text(_edited("flights", 10**400)), "expected a whole number in [0, "),
+    (lambda p: p.write_text(_edited("wall_s", float("nan"))), "production.wall_s is nan"),
+    (lambda p: p.write_text(_edited("wall_s", float("inf"))), "production.wall_s is inf"),
+    (lambda p: p.write_text(_edited("wall_s", -1.0)), "production.wall_s is -1.0"),
+    (lambda p: p.write_text(_edited("wall_s", None)), "production.wall_s is None"),
+])
+def test_a_bad_results_file_is_left_out_by_name(results, capsys, write, reason):
+    path = results / "ood.json"
+    path.unlink()
+    write(path)
+    shipped, left_out = oracle_cost.validate(oracle_cost.build_parser().parse_args([]))
+    assert [suite.name for suite, _ in shipped] == ["nominal"] and left_out == ["ood"]
+    err = capsys.readouterr().err
+    assert f"{path}: " in err and reason in err and err.rstrip().endswith("not counted")
+
+
+def test_the_total_names_the_suites_left_out(capsys):
+    cost = SuiteCost("nominal", {"production": 10**6, "full_dimensional": 0}, 7200.0,
+                     {"production": 0.0036})
+    oracle_cost.report([cost], ["ood", "stress"], 1)
+    assert ("all shipped results but ood, stress's on 1 worker(s): 1.00 h projected at the "
+            "rates measured now (2.00 h recorded" in capsys.readouterr().out)
+
+
+def test_other_files_in_the_folder_are_not_read(results):
+    (results / "foo.json").write_text("not json")
+    (results / ".nominal.json").write_text("not json")
+    os.mkfifo(results / "Nominal.json")
+    shipped, left_out = oracle_cost.validate(oracle_cost.build_parser().parse_args([]))
+    assert [suite.name for suite, _ in shipped] == ["nominal", "ood"] and left_out == []
+
+
+@pytest.mark.parametrize("remove", ["file", "folder"])
+def test_without_the_baseline_nothing_runs(results, capsys, remove):
+    if remove == "file":
+        (results / "nominal.json").write_text(_key_changed())
+    else:
+        oracle_cost.RESULTS_DIR = results / "missing"  # restored by monkeypatch
+    with pytest.raises(SystemExit) as exit_:
+        oracle_cost.main([])
+    assert exit_.value.code == 2
+    assert "no usable results file" in capsys.readouterr().err
