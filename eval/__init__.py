@@ -1,0 +1,8 @@
+"""The evaluation: ``python -m eval`` and its sibling commands (``eval.cli`` and the rest)."""
+
+import sys
+
+if sys.argv[:1] == ["-m"]:  # Python is locating one of our modules to run it as a command
+    from eval.commandline import quiet_ctrl_c_while_loading
+
+    quiet_ctrl_c_while_loading("eval")

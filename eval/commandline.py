@@ -5,7 +5,10 @@ Refused input
 Each ``main()`` checks its arguments, its config and its output folder before any long work and
 raises :class:`UsageError` for what it refuses (the field, the value, what is allowed);
 :func:`run_main` prints it as ``PROG: error: MESSAGE`` and exits with status 2, without a
-traceback, and turns Ctrl-C into a one-line message and status 130.
+traceback, and turns Ctrl-C into a one-line message and status 130.  Before that, while a
+command's modules load (seconds: torch, numba, scipy), Ctrl-C also ends in one line and status
+130 (:func:`quiet_ctrl_c_while_loading`, set by the ``eval`` and ``train`` packages when Python
+runs one of their modules), not in a traceback from whichever module was loading.
 
 Output folders
 --------------
@@ -29,6 +32,7 @@ import math
 import os
 import shlex
 import shutil
+import signal
 import sys
 import tempfile
 from collections.abc import Callable, Iterator
@@ -48,8 +52,30 @@ class UsageError(Exception):
     """Refused input (an argument, a config value, an output folder): exit status 2."""
 
 
+class _InterruptedWhileLoading:
+    """The SIGINT handler of :func:`quiet_ctrl_c_while_loading`."""
+
+    def __init__(self, package: str):
+        self.package = package
+
+    def __call__(self, signum, frame) -> None:
+        print(f"python -m {self.package}: interrupted while loading; nothing was written",
+              file=sys.stderr)
+        raise SystemExit(130)
+
+
+def quiet_ctrl_c_while_loading(package: str) -> None:
+    """Ctrl-C from now on exits 130 with one line, until :func:`run_main` takes over.  Only for
+    a process that runs a command: a package calls it while ``python -m`` locates the module
+    (``sys.argv[0] == "-m"`` then, as Python documents), never on a plain import, and never in
+    a spawned worker (those ignore SIGINT, :func:`eval.runner.spawn_pool`)."""
+    signal.signal(signal.SIGINT, _InterruptedWhileLoading(package))
+
+
 def run_main(prog: str, body: Callable[[], T], interrupted: str = "nothing was written") -> T:
     """``body()``; a :class:`UsageError` exits 2 with ``PROG: error: ...``, Ctrl-C exits 130."""
+    if isinstance(signal.getsignal(signal.SIGINT), _InterruptedWhileLoading):
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         return body()
     except UsageError as error:

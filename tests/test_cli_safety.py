@@ -181,6 +181,50 @@ def test_ctrl_c_stops_a_pool_of_workers_at_once(tmp_path):
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
+def test_ctrl_c_while_a_command_loads_is_one_line(monkeypatch, capsys):
+    """While ``python -m`` locates our module (argv[0] is "-m") the package makes Ctrl-C exit
+    130 in one line; run_main then takes over; a plain import changes no handler."""
+    import importlib
+
+    import eval as package
+    from eval import commandline
+
+    monkeypatch.setattr(sys, "argv", ["prog"])
+    importlib.reload(package)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    monkeypatch.setattr(sys, "argv", ["-m"])
+    try:
+        importlib.reload(package)
+        handler = signal.getsignal(signal.SIGINT)
+        with pytest.raises(SystemExit) as stop:
+            handler(signal.SIGINT, None)
+        assert stop.value.code == 130
+        assert capsys.readouterr().err == (
+            "python -m eval: interrupted while loading; nothing was written\n")
+        assert commandline.run_main("prog", lambda: 1) == 1
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def test_ctrl_c_early_in_a_command_is_never_a_traceback(tmp_path):
+    """Ctrl-C half a second in (the modules still loading) and two seconds in."""
+    for delay in (0.5, 2.0):
+        process = subprocess.Popen(
+            [sys.executable, "-m", "eval", "--policies", "pd", "--suite", "paper",
+             "--no-progress", "--out", str(tmp_path / "report")],
+            cwd=PROJECT_ROOT, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        time.sleep(delay)
+        os.killpg(process.pid, signal.SIGINT)
+        try:
+            _, err = process.communicate(timeout=60)
+        finally:
+            process.kill()
+        assert process.returncode == 130, err
+        assert "interrupted" in err and "Traceback" not in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
 # --- python -m eval.paper -----------------------------------------------------------------------
 @pytest.mark.parametrize("extra, field", [
     (["--control-rate-hz", "nan"], "--control-rate-hz"),
