@@ -67,8 +67,9 @@ class _InterruptedWhileLoading:
 def quiet_ctrl_c_while_loading(package: str) -> None:
     """Ctrl-C from now on exits 130 with one line, until :func:`run_main` takes over.  Only for
     a process that runs a command: a package calls it while ``python -m`` locates the module
-    (``sys.argv[0] == "-m"`` then, as Python documents), never on a plain import, and never in
-    a spawned worker (those ignore SIGINT, :func:`eval.runner.spawn_pool`)."""
+    (``sys.argv[0] == "-m"`` then, as Python documents) and only where Ctrl-C is not ignored:
+    never on a plain import, in a job started in the background, or in a spawned worker (those
+    ignore SIGINT, :func:`eval.runner.spawn_pool`)."""
     signal.signal(signal.SIGINT, _InterruptedWhileLoading(package))
 
 

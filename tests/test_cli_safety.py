@@ -160,6 +160,12 @@ def test_eval_interrupted_keeps_previous_output(monkeypatch, tmp_path, capsys):
     assert _snapshot(tmp_path) == before
 
 
+def _in_a_terminal() -> None:
+    """A child's SIGINT as a command typed in a terminal has it (not ignored, as a background
+    job's is, which the test runner may be)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_stops_a_pool_of_workers_at_once(tmp_path):
     """SIGINT to the process group (what Ctrl-C does) during eval --workers 2."""
     out = tmp_path / "report"
@@ -167,7 +173,8 @@ def test_ctrl_c_stops_a_pool_of_workers_at_once(tmp_path):
         [sys.executable, "-m", "eval", "--policies", "pd", "--suite", "preset:train",
          "--episodes", "20000", "--seed", "5000000", "--workers", "2", "--no-report",
          "--no-progress", "--out", str(out)],
-        cwd=PROJECT_ROOT, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        cwd=PROJECT_ROOT, stderr=subprocess.PIPE, text=True, start_new_session=True,
+            preexec_fn=_in_a_terminal)
     time.sleep(8.0)  # the suite drawn, the workers started
     start = time.perf_counter()
     os.killpg(process.pid, signal.SIGINT)
@@ -183,17 +190,23 @@ def test_ctrl_c_stops_a_pool_of_workers_at_once(tmp_path):
 
 def test_ctrl_c_while_a_command_loads_is_one_line(monkeypatch, capsys):
     """While ``python -m`` locates our module (argv[0] is "-m") the package makes Ctrl-C exit
-    130 in one line; run_main then takes over; a plain import changes no handler."""
+    130 in one line; run_main then takes over; a plain import or an ignored SIGINT (a
+    background job's) changes no handler."""
     import importlib
 
     import eval as package
     from eval import commandline
 
-    monkeypatch.setattr(sys, "argv", ["prog"])
-    importlib.reload(package)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-    monkeypatch.setattr(sys, "argv", ["-m"])
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
+        monkeypatch.setattr(sys, "argv", ["prog"])
+        importlib.reload(package)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a background job's: left as it is
+        monkeypatch.setattr(sys, "argv", ["-m"])
+        importlib.reload(package)
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         importlib.reload(package)
         handler = signal.getsignal(signal.SIGINT)
         with pytest.raises(SystemExit) as stop:
@@ -204,7 +217,7 @@ def test_ctrl_c_while_a_command_loads_is_one_line(monkeypatch, capsys):
         assert commandline.run_main("prog", lambda: 1) == 1
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGINT, inherited)
 
 
 def test_ctrl_c_early_in_a_command_is_never_a_traceback(tmp_path):
@@ -213,7 +226,8 @@ def test_ctrl_c_early_in_a_command_is_never_a_traceback(tmp_path):
         process = subprocess.Popen(
             [sys.executable, "-m", "eval", "--policies", "pd", "--suite", "paper",
              "--no-progress", "--out", str(tmp_path / "report")],
-            cwd=PROJECT_ROOT, stderr=subprocess.PIPE, text=True, start_new_session=True)
+            cwd=PROJECT_ROOT, stderr=subprocess.PIPE, text=True, start_new_session=True,
+            preexec_fn=_in_a_terminal)
         time.sleep(delay)
         os.killpg(process.pid, signal.SIGINT)
         try:
