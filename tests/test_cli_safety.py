@@ -166,24 +166,31 @@ def _in_a_terminal() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def test_ctrl_c_stops_a_pool_of_workers_at_once(tmp_path):
-    """SIGINT to the process group (what Ctrl-C does) during eval --workers 2."""
-    out = tmp_path / "report"
+def _ctrl_c(eval_args: list[str], delay_s: float, timeout_s: float) -> tuple[int, str, float]:
+    """``python -m eval ARGS`` in its own process group, SIGINT to the group (what Ctrl-C
+    does) after ``delay_s``: its exit status, its stderr and the seconds it took to exit."""
     process = subprocess.Popen(
-        [sys.executable, "-m", "eval", "--policies", "pd", "--suite", "preset:train",
-         "--episodes", "20000", "--seed", "5000000", "--workers", "2", "--no-report",
-         "--no-progress", "--out", str(out)],
-        cwd=PROJECT_ROOT, stderr=subprocess.PIPE, text=True, start_new_session=True,
-            preexec_fn=_in_a_terminal)
-    time.sleep(8.0)  # the suite drawn, the workers started
+        [sys.executable, "-m", "eval", *eval_args], cwd=PROJECT_ROOT, stderr=subprocess.PIPE,
+        text=True, start_new_session=True, preexec_fn=_in_a_terminal)
+    time.sleep(delay_s)
     start = time.perf_counter()
     os.killpg(process.pid, signal.SIGINT)
     try:
-        _, err = process.communicate(timeout=30)
+        _, err = process.communicate(timeout=timeout_s)
     finally:
         process.kill()
-    assert process.returncode == 130, err
-    assert time.perf_counter() - start < 5.0
+    return process.returncode, err, time.perf_counter() - start
+
+
+def test_ctrl_c_stops_a_pool_of_workers_at_once(tmp_path):
+    """SIGINT to the process group (what Ctrl-C does) during eval --workers 2."""
+    out = tmp_path / "report"
+    returncode, err, seconds = _ctrl_c(
+        ["--policies", "pd", "--suite", "preset:train", "--episodes", "20000", "--seed",
+         "5000000", "--workers", "2", "--no-report", "--no-progress", "--out", str(out)],
+        8.0, 30)  # 8 s: the suite drawn, the workers started
+    assert returncode == 130, err
+    assert seconds < 5.0
     assert "interrupted" in err and "Traceback" not in err, err
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
@@ -223,18 +230,9 @@ def test_ctrl_c_while_a_command_loads_is_one_line(monkeypatch, capsys):
 def test_ctrl_c_early_in_a_command_is_never_a_traceback(tmp_path):
     """Ctrl-C half a second in (the modules still loading) and two seconds in."""
     for delay in (0.5, 2.0):
-        process = subprocess.Popen(
-            [sys.executable, "-m", "eval", "--policies", "pd", "--suite", "paper",
-             "--no-progress", "--out", str(tmp_path / "report")],
-            cwd=PROJECT_ROOT, stderr=subprocess.PIPE, text=True, start_new_session=True,
-            preexec_fn=_in_a_terminal)
-        time.sleep(delay)
-        os.killpg(process.pid, signal.SIGINT)
-        try:
-            _, err = process.communicate(timeout=60)
-        finally:
-            process.kill()
-        assert process.returncode == 130, err
+        returncode, err, _ = _ctrl_c(["--policies", "pd", "--suite", "paper", "--no-progress",
+                                      "--out", str(tmp_path / "report")], delay, 60)
+        assert returncode == 130, err
         assert "interrupted" in err and "Traceback" not in err, err
     assert list(tmp_path.iterdir()) == []
 
