@@ -658,7 +658,8 @@ from chute_env.physics import episode
 for kwargs in ({}, {"observe_wind": True, "control_rate_hz": 5.0},
                {"navigation_noise": {"position_m": 1.0}, "randomization": "stress"}):
     for env in (gym.make("MarsParachute-v0", **kwargs),
-                gym.make_vec("MarsParachute-v0", num_envs=3, **kwargs)):
+                gym.make_vec("MarsParachute-v0", num_envs=3, **kwargs),
+                gym.make_vec("MarsParachute-v0", num_envs=3, threads=2, **kwargs)):
         env.reset(seed=1)
         for _ in range(3):
             env.step(env.action_space.sample())
@@ -668,6 +669,7 @@ print(len(kernel.integrate.signatures), len(kernel.rhs.signatures),
 
 
 @pytest.mark.skipif(JIT_DISABLED, reason="signatures exist only when compiled")
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="the parallel loop needs 2 threads")
 def test_kernel_compiles_once():
     """Several vehicles, dispersions, winds, steps and both models: one signature each (run in a
     fresh interpreter so that nothing else in the test session counts)."""
@@ -677,7 +679,7 @@ def test_kernel_compiles_once():
     integrate_signatures, rhs_signatures, serial, parallel = map(int, out.stdout.split())
     assert integrate_signatures == 1
     assert rhs_signatures == 1
-    assert serial == parallel == 1  # the env's episode step, single and vector
+    assert serial == parallel == 1  # the episode step: serial, and the vector env's on 2 threads
 
 
 # --- 8. the same physics without the JIT --------------------------------------------------------

@@ -4,8 +4,11 @@ the single env, and the Stable-Baselines3 adapters (DummyVecEnv fallback, Native
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import gymnasium as gym
+import numba
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
@@ -201,6 +204,49 @@ def test_navigation_noise_does_not_change_the_batched_physics():
     singles = [gym.make(ENV_ID, randomization=STRESS, navigation_noise=NOISE) for _ in range(n)]
     ends = _fly_against_singles(venv, singles, seed, random_actions(1, 800, n), check_obs=False)
     assert ends >= n
+
+
+TWO_THREADS = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
+                                 reason="numba has one thread here")
+
+
+@TWO_THREADS
+def test_two_threads_fly_bit_for_bit_like_one():
+    """threads=2 runs numba's parallel loop, threads=1 the serial one: the same episodes."""
+    actions = random_actions(2, 700, 4)
+    runs = []
+    for threads in (1, 2):
+        venv = make_vec(4, randomization=STRESS, threads=threads)
+        obs, _ = venv.reset(seed=3)
+        record = [obs]
+        for a in actions:
+            obs, reward, *_ = venv.step(a)
+            record += [obs, reward]
+        runs.append(np.concatenate([np.ravel(r) for r in record]))
+    assert same(runs[0], runs[1])
+
+
+# Whether a process started numba's thread pool: numba.threading_layer() raises until then.
+POOL_CHECK = """
+import numpy as np, numba, gymnasium as gym, chute_env
+venv = gym.make_vec("MarsParachute-v0", num_envs=2, threads={threads})
+venv.reset(seed=0)
+for _ in range(5):
+    venv.step(np.zeros((2, 1), np.float32))
+try:
+    print(numba.threading_layer())
+except ValueError:
+    print("no pool")
+"""
+
+
+@pytest.mark.parametrize("threads, started", [(1, False), pytest.param(2, True, marks=TWO_THREADS)])
+def test_one_thread_starts_no_thread_pool(threads, started):
+    """A pool's idle thread spins between steps and took the second core from a second
+    training on 2 cores (5 x slower each); one thread steps on the calling thread."""
+    out = subprocess.run([sys.executable, "-c", POOL_CHECK.format(threads=threads)],
+                         capture_output=True, text=True, timeout=300, check=True).stdout
+    assert (out.strip() != "no pool") == started, out
 
 
 def test_seed_list_matches_single_envs():

@@ -183,10 +183,9 @@ def step_batch(model, states, params, aero, wind_params, tables, compression, st
 def step_batch_parallel(model, states, params, aero, wind_params, tables, compression, status,
                         actions, book, outcome, terms, settings, obs_index, obs_offset,
                         inv_scale, noise, obs):
-    """:func:`step_batch` as a parallel loop over numba's threads (the vector env's path; the
-    rows are independent, so the result does not depend on the thread count).  Even on one
-    thread it runs 1.4 x faster than the serial loop: numba compiles a parallel loop's body with
-    its arrays marked non-aliasing, which the serial loop cannot declare."""
+    """:func:`step_batch` as a parallel loop over numba's threads (the vector env's path with
+    ``threads`` >= 2; the rows are independent, so the result does not depend on the thread
+    count)."""
     for i in numba.prange(states.shape[0]):
         _step_slot(i, model, states, params, aero, wind_params, tables, compression, status,
                    actions, book, outcome, terms, settings, obs_index, obs_offset, inv_scale,
