@@ -9,18 +9,22 @@ env:
   navigation_noise: {}
   num_envs: 16
 training:
-  total_timesteps: 3000000
+  total_timesteps: 1600000    # the shipped PPO's budget
   eval_freq: 100000
   eval_episodes: 100
-  eval_seed: 1000000
+  eval_seed: 10000000         # validation episodes choose the best model
   checkpoint_freq: 200000
   normalize_observations: true
   normalize_reward: true
   torch_threads: 1
 algorithm:
   learning_rate: 3.0e-4
-  n_steps: 512                # x 16 envs = 8192 transitions per update
-  batch_size: 512
+  # 16 envs x 128 = 2048 transitions per update in one minibatch of 16 sequences: the LSTM's
+  # backward pass steps through each sequence in a Python loop, so its cost grows with the
+  # sequence length times the minibatches per epoch.  n_steps 512 in minibatches of 512 trained
+  # at 136 env steps/s on one core (3.3 h for 1.6M steps); this at about 970.
+  n_steps: 128
+  batch_size: 2048
   n_epochs: 10
   gamma: 0.995
   gae_lambda: 0.95

@@ -16,8 +16,8 @@
 # env; a --env-kwargs given on the command line replaces env_kwargs here).
 #
 # No RL Zoo equivalent:
-# - training.eval_seed 1000000: ours draws the evaluation episodes from held-out seeds; the RL Zoo
-#   seeds its evaluation env with the training seed (--seed)
+# - training.eval_seed 10000000: ours draws the evaluation episodes from held-out seeds; the RL
+#   Zoo seeds its evaluation env with the training seed (--seed)
 # - the best model: ours has the highest evaluation success rate (then mean reward), the RL Zoo's
 #   the highest mean reward
 # - checkpoints: ours hold the model, its VecNormalize statistics (python -m train --resume); the
@@ -32,7 +32,7 @@
 MarsParachute-v0:
   policy: MlpLstmPolicy
   n_envs: 16
-  n_timesteps: 3000000
+  n_timesteps: 1600000
   normalize: true
   env_kwargs:
     randomization: train
@@ -45,8 +45,8 @@ MarsParachute-v0:
     observe_propellant: false
   monitor_kwargs: dict(info_keywords=('miss_distance_m', 'fuel_kg', 'payload_excursion_deg', 'is_success'))
   learning_rate: 0.0003
-  n_steps: 512
-  batch_size: 512
+  n_steps: 128
+  batch_size: 2048
   n_epochs: 10
   gamma: 0.995
   gae_lambda: 0.95
