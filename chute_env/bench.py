@@ -49,16 +49,17 @@ def kernel_figures(seconds: float, threads: int = 1) -> dict[str, float]:
     figures = {"single": _rate(single, steps, seconds)}
     for n in (1, 64, 256):
         figures[f"batch{n}"] = _batch_rate(sim, start, n, max(10, steps // n), seconds)
-    figures["env_single"] = _episode_step_rate(1, False, seconds)
-    figures["env_vector"] = _episode_step_rate(64, True, seconds)
+    figures["env_single"] = _episode_step_rate(1, 1, seconds)
+    figures["env_vector"] = _episode_step_rate(64, threads, seconds)
     return figures
 
 
-def _episode_step_rate(n: int, parallel: bool, seconds: float) -> float:
-    """RK4 substeps/s per vehicle of the env's compiled step (integration + bookkeeping), the
-    single env's serial path (N = 1) or the vector env's parallel loop."""
+def _episode_step_rate(n: int, threads: int, seconds: float) -> float:
+    """RK4 substeps/s per vehicle of the env's compiled step (integration + bookkeeping) for n
+    vehicles on ``threads`` threads (one: the calling thread, as the single env and the default
+    vector env step)."""
     settings = env_settings("train")
-    core = Descents(settings, n, parallel=parallel)
+    core = Descents(settings, n, threads)
     rng = np.random.default_rng(0)
     for i in range(n):
         core.load(i, draw_conditions(rng, settings.randomization))
@@ -178,7 +179,7 @@ def main(argv: list[str] | None = None) -> None:
               f"({per / k['single']:.2f} x single)")
     print(f"env step, single env (serial, N = 1)  : {k['env_single']:12,.0f} substeps/s  "
           f"({k['env_single'] / k['env_vector']:.2f} x the vector env's per vehicle)")
-    print(f"env step, vector env (parallel, N = 64): {k['env_vector']:12,.0f} substeps/s "
+    print(f"env step, vector env (1 thread, N = 64): {k['env_vector']:12,.0f} substeps/s "
           f"per vehicle")
     if not args.skip_env:
         env_figures(args.seconds)

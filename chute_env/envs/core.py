@@ -178,17 +178,17 @@ class Descents:
     """N descents' state, parameters, wind and episode record, stepped in one compiled call.
 
     ``load(i, conditions)`` starts an episode in slot i; ``step(actions)`` advances every slot
-    one control step, serially or (``parallel``) as numba's parallel loop over ``threads``.
+    one control step: on the calling thread for ``threads`` = 1 (no thread pool: a pool's idle
+    thread spins between steps and takes a core from whatever runs beside), else as numba's
+    parallel loop over ``threads``.
     After a step, ``obs``, ``rewards``, ``terms`` and ``outcome`` hold its results;
     ``final_metrics(i)`` the metrics of slot i's episode so far.
     """
 
-    def __init__(self, settings: EnvSettings, num_slots: int, threads: int = 1,
-                 parallel: bool = False) -> None:
+    def __init__(self, settings: EnvSettings, num_slots: int, threads: int = 1) -> None:
         self.settings = settings
         self.num_slots = n = num_slots
         self.threads = threads
-        self.parallel = parallel  # the compiled parallel loop (faster, starts a thread pool)
         self._settings = settings_vector(settings)
         self._aero = None
         self._obs_offset = observation_offset(settings.handover_altitude_m)
@@ -293,7 +293,7 @@ class Descents:
             for i in range(self.num_slots):
                 self._draw_noise(i)
         step = E.step_batch
-        if self.parallel:
+        if self.threads > 1:
             step = E.step_batch_parallel
             if numba.get_num_threads() != self.threads:
                 numba.set_num_threads(self.threads)

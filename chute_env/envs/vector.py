@@ -31,10 +31,9 @@ class MarsParachuteVectorEnv(VectorEnv):
     plus ``max_episode_steps`` and ``threads``; rendering is available on the single env only).
 
     ``max_episode_steps``: a time limit in control steps instead of ``time_limit_s``.
-    ``threads``: numba threads the vehicles are spread over.  The default 1 steps every vehicle on
-    the calling thread and starts no thread pool: a pool's idle thread spins between steps, and
-    two trainings side by side on 2 cores ran 5 x slower each with one.  2 or more run numba's
-    parallel loop (the same episodes bit for bit), faster on otherwise idle cores.
+    ``threads``: numba threads the vehicles are spread over (``Descents``).  The default 1 starts
+    no thread pool (two trainings side by side on 2 cores ran 5 x slower each with one); 2 or
+    more run numba's parallel loop (the same episodes bit for bit), faster on idle cores.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.SAME_STEP}
@@ -69,7 +68,7 @@ class MarsParachuteVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.render_mode = None
         self.spec = None
-        self.core = Descents(settings, num_envs, threads, parallel=threads > 1)
+        self.core = Descents(settings, num_envs, threads)
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._actions = np.zeros(num_envs)
         self._started = False
