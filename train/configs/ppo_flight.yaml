@@ -1,5 +1,6 @@
 # PPO on the flight setting of MarsParachute-v0: "flight" randomisation, pulsed thrusters and
-# the flight navigation solution.  Numbers as YAML floats (3.0e-4, not 3e-4).
+# the flight navigation solution; the shipped ppo_flight's configuration.  Numbers as YAML
+# floats (3.0e-4, not 3e-4).
 algo: ppo
 env:
   randomization: flight
@@ -8,14 +9,16 @@ env:
   observe_propellant: false
   control_rate_hz: 5.0        # 300 decisions per descent: shorter credit assignment than 10 Hz
   observe_wind: false
-  reward_weights: {}          # RewardWeights defaults
+  reward_weights:
+    success: 10.0             # a landing outweighs the ~14 kg (2.8 units) a far one needs
+    propellant: 0.2           # per kg (default 0.5)
   navigation_noise: {}
   num_envs: 16
 training:
-  total_timesteps: 3000000
+  total_timesteps: 2000000
   eval_freq: 100000
   eval_episodes: 100
-  eval_seed: 1000000
+  eval_seed: 10000000         # validation episodes choose the best model
   checkpoint_freq: 200000
   normalize_observations: true
   normalize_reward: true

@@ -1,7 +1,7 @@
 # PPO on the flight setting as a residual on the PID (agents.residual): the env flies the PID's
 # action plus the agent's, so training starts from the PID's landings and learns corrections
-# to them.  Otherwise ppo_flight.yaml with the shipped agent's reward weights (success bonus
-# 4, 0.2 per kg).  Numbers as YAML floats (3.0e-4, not 3e-4).
+# to them.  Otherwise ppo_flight.yaml with the reward weights of the ppo_flight shipped when
+# this was tried (success bonus 4, 0.2 per kg).  Numbers as YAML floats (3.0e-4, not 3e-4).
 algo: ppo
 env:
   randomization: flight

@@ -5,7 +5,8 @@
 # Train with RL Zoo (pip install -e '.[zoo]'), from the repository root:
 #   python -m rl_zoo3.train --algo ppo --env MarsParachute-v0 --gym-packages chute_env \
 #       -conf train/zoo/ppo_flight.yml --eval-freq 100000 --eval-episodes 100 \
-#       --eval-env-kwargs "randomization:'flight'" control_rate_hz:5.0 "thrusters:'pulsed'" \
+#       --eval-env-kwargs "randomization:'flight'" control_rate_hz:5.0 \
+#       "reward_weights:{'success': 10.0, 'propellant': 0.2}" "thrusters:'pulsed'" \
 #       "navigation:'flight'" --save-freq 200000 --num-threads 1 --device cpu --seed 0 \
 #       --log-folder runs/zoo
 #
@@ -17,8 +18,8 @@
 # env; a --env-kwargs given on the command line replaces env_kwargs here).
 #
 # No RL Zoo equivalent:
-# - training.eval_seed 1000000: ours draws the evaluation episodes from held-out seeds; the RL Zoo
-#   seeds its evaluation env with the training seed (--seed)
+# - training.eval_seed 10000000: ours draws the evaluation episodes from held-out seeds; the RL
+#   Zoo seeds its evaluation env with the training seed (--seed)
 # - the best model: ours has the highest evaluation success rate (then mean reward), the RL Zoo's
 #   the highest mean reward
 # - checkpoints: ours hold the model, its VecNormalize statistics (python -m train --resume); the
@@ -33,13 +34,15 @@
 MarsParachute-v0:
   policy: MlpPolicy
   n_envs: 16
-  n_timesteps: 3000000
+  n_timesteps: 2000000
   normalize: true
   env_kwargs:
     randomization: flight
     control_rate_hz: 5.0
     observe_wind: false
-    reward_weights: null
+    reward_weights:
+      success: 10.0
+      propellant: 0.2
     navigation_noise: null
     thrusters: pulsed
     navigation: flight

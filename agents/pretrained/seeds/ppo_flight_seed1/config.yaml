@@ -4,7 +4,7 @@ env:
   control_rate_hz: 5.0
   observe_wind: false
   reward_weights:
-    success: 4.0
+    success: 10.0
     propellant: 0.2
   navigation_noise: {}
   thrusters: pulsed
@@ -21,6 +21,7 @@ training:
   normalize_reward: true
   action_bound: 1.0
   frame_stack: 1
+  residual: none
   torch_threads: 1
 algorithm:
   learning_rate: 0.0003

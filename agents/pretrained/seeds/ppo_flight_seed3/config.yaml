@@ -4,7 +4,7 @@ env:
   control_rate_hz: 5.0
   observe_wind: false
   reward_weights:
-    success: 4.0
+    success: 10.0
     propellant: 0.2
   navigation_noise: {}
   thrusters: pulsed
