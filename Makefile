@@ -27,8 +27,8 @@ test: $(STAMP) chromium
 # (pulsed thrusters, navigation solution: the headline) and on the ideal env's held-out
 # training distribution (the oracle row from eval/oracle_results/ where it matches the suite).
 report: $(STAMP)
-	$(PY) -m eval --policies pd,pid,est,zem,mpc,ppo,sac,ppo_precise,ppo_flight --suite flight-heldout --episodes 1000 --workers 2 --out reports/flight
-	$(PY) -m eval --policies pd,pid,est,zem,mpc,ppo,sac,ppo_precise --suite train-heldout --episodes 1000 --workers 2 --out reports/eval
+	$(PY) -m eval --policies pd,pid,est,zem,mpc,ppo,sac,ppo_precise,ppo_land,ppo_flight --suite flight-heldout --episodes 1000 --workers 2 --out reports/flight
+	$(PY) -m eval --policies pd,pid,est,zem,mpc,ppo,sac,ppo_precise,ppo_land --suite train-heldout --episodes 1000 --workers 2 --out reports/eval
 
 paper: $(STAMP)
 	$(PY) -m eval.paper --out reports/paper

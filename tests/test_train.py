@@ -365,7 +365,7 @@ def test_command_line_errors_are_clear(capsys):
     assert "does not match" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("name", ["ppo", "sac", "ppo_flight", "ppo_precise"])
+@pytest.mark.parametrize("name", ["ppo", "sac", "ppo_flight", "ppo_precise", "ppo_land"])
 def test_shipped_agents_load_and_fly_one_episode(name):
     if not (PRETRAINED_DIR / name).exists():
         pytest.fail(f"shipped agent agents/pretrained/{name} is missing")
