@@ -33,8 +33,8 @@ def _rate(run, units_per_call: int, seconds: float) -> float:
     return calls * units_per_call / (time.perf_counter() - start)
 
 
-def kernel_figures(seconds: float, threads: int = 1) -> dict[str, float]:
-    numba.set_num_threads(threads)
+def kernel_figures(seconds: float) -> dict[str, float]:
+    numba.set_num_threads(1)  # per-vehicle figures on one thread, as the default envs step
     vehicle = Vehicle()
     sim = Simulator(vehicle)
     wind = WindField(constant_m_s=5.0, gust=Gust(), turbulence=Dryden())
@@ -50,7 +50,7 @@ def kernel_figures(seconds: float, threads: int = 1) -> dict[str, float]:
     for n in (1, 64, 256):
         figures[f"batch{n}"] = _batch_rate(sim, start, n, max(10, steps // n), seconds)
     figures["env_single"] = _episode_step_rate(1, 1, seconds)
-    figures["env_vector"] = _episode_step_rate(64, threads, seconds)
+    figures["env_vector"] = _episode_step_rate(64, 1, seconds)
     return figures
 
 

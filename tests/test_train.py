@@ -17,7 +17,7 @@ from agents.learned import PRETRAINED_DIR, LearnedAgent, RunFolderError, pretrai
 from chute_env.envs.mars_parachute import BODY_NAMES
 from chute_env.envs.sb3 import NativeVecEnv, WideActionVecEnv
 from chute_env.envs.vector import MarsParachuteVectorEnv
-from eval.runner import fly
+from eval.runner import LEARNED_NAMES, fly
 from train import run as train_run
 from train.checkpoints import find_checkpoints, save_checkpoint
 from train.cli import main
@@ -365,7 +365,7 @@ def test_command_line_errors_are_clear(capsys):
     assert "does not match" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("name", ["ppo", "sac", "ppo_flight", "ppo_precise", "ppo_land"])
+@pytest.mark.parametrize("name", LEARNED_NAMES)
 def test_shipped_agents_load_and_fly_one_episode(name):
     if not (PRETRAINED_DIR / name).exists():
         pytest.fail(f"shipped agent agents/pretrained/{name} is missing")
