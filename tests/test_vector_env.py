@@ -135,13 +135,13 @@ def test_reset_options_apply_to_every_sub_env():
 
 
 # --- equivalence with the single env ----------------------------------------------------------
-def _fly_against_singles(venv, singles, seed, actions, check_obs=True):
+def _fly_against_singles(venv, singles, seed, actions):
     """Step the vector env and the single envs with the same actions; compare everything.
     Returns the number of finished episodes."""
     obs, infos = venv.reset(seed=seed)
     for i, env in enumerate(singles):
         o, info = env.reset(seed=seed + i)
-        assert not check_obs or same(obs[i], o)
+        assert same(obs[i], o)
         assert same(infos["conditions"][i], info["conditions"])
     ends = 0
     for t, action in enumerate(actions):
@@ -172,14 +172,14 @@ def _fly_against_singles(venv, singles, seed, actions, check_obs=True):
                     assert same(infos["reward_terms"][name][i], value), (t, i, name)
             if te or tr:
                 ends += 1
-                assert not check_obs or same(infos["final_obs"][i], o)
+                assert same(infos["final_obs"][i], o)
                 final = infos["final_info"]
                 for key in FINAL_KEYS:
                     assert final["_" + key][i], key
                     assert same(final[key][i], info[key]), (t, i, key, final[key][i], info[key])
                 o, info = env.reset()  # the fresh episode the vector env autoreset to
                 assert same(venv.unwrapped.conditions[i].to_dict(), info["conditions"])
-            assert not check_obs or same(obs[i], o), (t, i)
+            assert same(obs[i], o), (t, i)
     return ends
 
 
@@ -192,18 +192,18 @@ def test_sub_env_i_flies_like_a_single_env_seeded_s_plus_i():
     assert ends >= 2 * n
 
 
-def test_navigation_noise_does_not_change_the_batched_physics():
-    """With navigation noise the physics, rewards and metrics still match the single envs.
-
-    KNOWN BUG (reported): the noisy *observations* do not: the vector env draws the noise of a
-    freshly reset sub-env twice (once in MarsParachuteEnv.reset, once in its own
-    _observations), and at every autoreset it draws a second sample for all sub-envs, so the
-    observations are compared only without noise (previous test)."""
+def test_navigation_noise_is_drawn_like_the_single_envs():
+    """With navigation noise, the noisy observations, physics, rewards and metrics all match
+    the single envs: each slot draws its noise from its own episode's stream (the conditions'
+    noise seed), once per step, autoresets included."""
     n, seed = 2, 7
     venv = make_vec(n, randomization=STRESS, navigation_noise=NOISE)
     singles = [gym.make(ENV_ID, randomization=STRESS, navigation_noise=NOISE) for _ in range(n)]
-    ends = _fly_against_singles(venv, singles, seed, random_actions(1, 800, n), check_obs=False)
+    ends = _fly_against_singles(venv, singles, seed, random_actions(1, 800, n))
     assert ends >= n
+    noisy, _ = venv.reset(seed=seed)
+    exact, _ = make_vec(n, randomization=STRESS).reset(seed=seed)
+    assert np.all(noisy != exact)  # the noise is on: every observed component is perturbed
 
 
 TWO_THREADS = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2,
