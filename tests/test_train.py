@@ -356,6 +356,59 @@ def test_shipped_configs_are_valid():
         assert load_config(f"{algo}.yaml").algo == algo
 
 
+def test_a_config_starts_from_its_base_and_replaces_key_by_key(tmp_path):
+    """base: a chain of files; each file's algo and section keys replace the base's, a nested
+    mapping (reward weights) whole; overrides come last."""
+    (tmp_path / "a.yaml").write_text(
+        "base: ppo.yaml\nenv:\n  reward_weights: {miss: 10.0}\ntraining:\n"
+        "  total_timesteps: 5000\n")  # ppo.yaml: not beside it, so from train/configs
+    (tmp_path / "b.yaml").write_text(
+        "base: a.yaml\nalgo: recurrent_ppo\nenv:\n  reward_weights: {success: 2.0}\n")
+    ppo = load_config("ppo.yaml")
+    b = load_config(tmp_path / "b.yaml", ["training.eval_seed=10000000"])
+    assert b.algo == "recurrent_ppo"
+    assert b.env.reward_weights == {"success": 2.0}  # replaced, not merged with miss
+    assert (b.training.total_timesteps, b.training.eval_seed) == (5000, 10_000_000)
+    assert b.env.num_envs == ppo.env.num_envs and b.algorithm == ppo.algorithm
+    assert "base" not in b.to_dict()
+
+
+@pytest.mark.parametrize("files, message", [
+    ({"c.yaml": "base: 3\n"}, r"'base' must name a config file \(e.g. ppo.yaml\), got 3$"),
+    ({"c.yaml": "base: ''\n"}, "'base' must name a config file"),
+    ({"c.yaml": "base: nowhere.yaml\n"}, r"nowhere.yaml: cannot be read \(No such file"),
+    ({"c.yaml": "base: d.yaml\n", "d.yaml": "base: c.yaml\n"},
+     "its base chain comes back to a file: c.yaml -> d.yaml -> c.yaml$"),
+    ({"c.yaml": "base: c.yaml\n"}, "comes back to a file: c.yaml -> c.yaml$"),
+    ({"c.yaml": "base: d.yaml\n", "d.yaml": "[1, 2]\n"}, "its base .*d.yaml is not a config "
+                                                           "mapping$"),
+    ({"c.yaml": "base: d.yaml\n", "d.yaml": "algo: ppo\nenv: [\n"},
+     "d.yaml is not valid YAML: "),
+    ({"c.yaml": "base: ppo.yaml\nenv:\n  wings: 2\n"}, "wings")])
+def test_a_bad_base_is_refused_naming_it(tmp_path, files, message):
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        load_config(tmp_path / "c.yaml")
+
+
+def test_a_long_base_chain_is_refused(tmp_path):
+    for k in range(12):
+        (tmp_path / f"c{k}.yaml").write_text(f"base: c{k + 1}.yaml\n")
+    (tmp_path / "c12.yaml").write_text("algo: ppo\n")
+    with pytest.raises(ConfigError, match="more than 8 bases in a chain"):
+        load_config(tmp_path / "c0.yaml")
+    assert load_config(tmp_path / "c5.yaml").algo == "ppo"  # 7 bases
+
+
+@pytest.mark.parametrize("name", ["ppo_precise", "ppo_land", "ppo_flight"])
+def test_the_plain_config_trains_the_shipped_agent(name):
+    """The shipped folder's config.yaml (the resolved config it was trained with) is what its
+    config file gives, bases included: the plain command trains that agent."""
+    shipped = yaml.safe_load((PRETRAINED_DIR / name / "config.yaml").read_text())
+    assert load_config(f"{name}.yaml").to_dict() == shipped
+
+
 def test_command_line_errors_are_clear(capsys):
     with pytest.raises(SystemExit):
         main(["--algo", "ppo", "--out", "x", "--set", "algorithm.gamma"])

@@ -12,6 +12,11 @@ Unknown keys, wrong types, values out of their range (:data:`RANGES`) and a file
 valid YAML fail with a :class:`ConfigError` that names the key, the value and what is allowed.
 Single values can be overridden from the command line with ``--set section.key=value`` (YAML
 syntax for the value).
+
+A config file may start from another: ``base: ppo.yaml`` (looked up beside the file, then in
+``train/configs``) takes that file's config, then this file's ``algo`` and each key of its
+sections in place of the base's (a key's value replaces the base's whole, as ``--set`` does).
+A run folder's ``config.yaml`` is always the resolved config, with no ``base``.
 """
 
 from __future__ import annotations
@@ -314,17 +319,52 @@ def apply_overrides(raw: dict, overrides: list[str]) -> dict:
 def load_config(path: str | Path, overrides: list[str] | None = None) -> Config:
     if not str(path).strip():
         raise ConfigError("--config is empty: give a config file (e.g. ppo.yaml)")
-    path = Path(path)
-    if not path.exists() and (CONFIG_DIR / path).exists():
-        path = CONFIG_DIR / path
+    return parse_config(apply_overrides(_resolved(_located(Path(path))), overrides or []))
+
+
+MAX_BASES = 8  # base: chains longer than this are refused (a loop in all likelihood)
+
+
+def _located(path: Path, beside: Path | None = None) -> Path:
+    """A config file as given (relative to the folder ``beside``, if given), else the one of that
+    name in CONFIG_DIR."""
+    given = path if beside is None else beside / path
+    return given if given.exists() or not (CONFIG_DIR / path).exists() else CONFIG_DIR / path
+
+
+def _resolved(path: Path, chain: tuple[Path, ...] = ()) -> Any:
+    """The raw mapping of the config file at ``path`` with its ``base`` chain merged in."""
     try:
         text = path.read_text()
     except OSError as error:
         raise ConfigError(f"config {path}: cannot be read ({error.strerror})") from None
     except UnicodeDecodeError:
         raise ConfigError(f"config {path}: cannot be read (not UTF-8 text)") from None
-    raw = load_yaml(text, f"config {path}")
-    return parse_config(apply_overrides(raw or {}, overrides or []))
+    raw = load_yaml(text, f"config {path}") or {}
+    if not isinstance(raw, dict) or "base" not in raw:
+        return raw
+    chain = (*chain, path.resolve())
+    raw = dict(raw)
+    base = raw.pop("base")
+    if not isinstance(base, str) or not base.strip():
+        raise ConfigError(f"config {path}: 'base' must name a config file (e.g. ppo.yaml), "
+                          f"got {base!r}")
+    base_path = _located(Path(base), path.parent)
+    if base_path.resolve() in chain:
+        loop = " -> ".join(p.name for p in (*chain, base_path))
+        raise ConfigError(f"config {path}: its base chain comes back to a file: {loop}")
+    if len(chain) > MAX_BASES:
+        raise ConfigError(f"config {path}: more than {MAX_BASES} bases in a chain")
+    merged = _resolved(base_path, chain)
+    if not isinstance(merged, dict):
+        raise ConfigError(f"config {path}: its base {base_path} is not a config mapping")
+    merged = copy.deepcopy(merged)
+    for section, value in raw.items():
+        if isinstance(value, dict) and isinstance(merged.get(section), dict):
+            merged[section].update(value)
+        else:
+            merged[section] = value
+    return merged
 
 
 def load_yaml(text: str, what: str) -> Any:

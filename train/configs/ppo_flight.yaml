@@ -1,38 +1,15 @@
 # PPO on the flight setting of MarsParachute-v0: "flight" randomisation, pulsed thrusters and
-# the flight navigation solution; the shipped ppo_flight's configuration.  Numbers as YAML
-# floats (3.0e-4, not 3e-4).
-algo: ppo
+# the flight navigation solution; the shipped ppo_flight's configuration, otherwise ppo.yaml.
+# Numbers as YAML floats (3.0e-4, not 3e-4).
+base: ppo.yaml
 env:
   randomization: flight
   thrusters: pulsed
   navigation: flight
   observe_propellant: false
-  control_rate_hz: 5.0        # 300 decisions per descent: shorter credit assignment than 10 Hz
-  observe_wind: false
   reward_weights:
     success: 10.0             # a landing outweighs the ~14 kg (2.8 units) a far one needs
     propellant: 0.2           # per kg (default 0.5)
-  navigation_noise: {}
-  num_envs: 16
 training:
   total_timesteps: 2000000
-  eval_freq: 100000
-  eval_episodes: 100
   eval_seed: 10000000         # validation episodes choose the best model
-  checkpoint_freq: 200000
-  normalize_observations: true
-  normalize_reward: true
-  torch_threads: 1
-algorithm:
-  learning_rate: 3.0e-4
-  n_steps: 512                # x 16 envs = 8192 transitions per update
-  batch_size: 512
-  n_epochs: 10
-  gamma: 0.995
-  gae_lambda: 0.95
-  clip_range: 0.2
-  ent_coef: 0.0
-  max_grad_norm: 0.5
-  policy_kwargs:
-    net_arch: [128, 128]
-    log_std_init: -1.0

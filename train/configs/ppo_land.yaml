@@ -1,36 +1,9 @@
 # PPO on MarsParachute-v0 for landings, "train" randomisation: ppo_precise's configuration with
 # ppo_flight's weighting toward landing (a success bonus of 10, 0.2 per kg; issue 14: land as
 # often as the best classical law, ZEM).  Numbers as YAML floats.
-algo: ppo
+base: ppo_precise.yaml
 env:
-  randomization: train
-  control_rate_hz: 5.0        # 300 decisions per descent: shorter credit assignment than 10 Hz
-  observe_wind: false
   reward_weights:
     miss: 10.0                # per 100 m of miss at the hand-over (default 1.0), as ppo_precise
     success: 10.0             # a far landing outweighs the propellant it needs (as ppo_flight)
     propellant: 0.2           # per kg (default 0.5)
-  navigation_noise: {}
-  num_envs: 16
-training:
-  total_timesteps: 1600000    # the shipped PPO's budget
-  eval_freq: 100000
-  eval_episodes: 100
-  eval_seed: 10000000         # validation episodes choose the best model
-  checkpoint_freq: 200000
-  normalize_observations: true
-  normalize_reward: true
-  torch_threads: 1
-algorithm:
-  learning_rate: 3.0e-4
-  n_steps: 512                # x 16 envs = 8192 transitions per update
-  batch_size: 512
-  n_epochs: 10
-  gamma: 0.995
-  gae_lambda: 0.95
-  clip_range: 0.2
-  ent_coef: 0.0
-  max_grad_norm: 0.5
-  policy_kwargs:
-    net_arch: [128, 128]
-    log_std_init: -1.0

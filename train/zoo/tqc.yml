@@ -57,6 +57,6 @@ MarsParachute-v0:
   tau: 0.005
   train_freq: 1
   gradient_steps: 4
-  top_quantiles_to_drop_per_net: 2
   ent_coef: auto_0.1
   policy_kwargs: dict(net_arch=[128, 128])
+  top_quantiles_to_drop_per_net: 2
