@@ -376,20 +376,69 @@ def test_a_config_starts_from_its_base_and_replaces_key_by_key(tmp_path):
 @pytest.mark.parametrize("files, message", [
     ({"c.yaml": "base: 3\n"}, r"'base' must name a config file \(e.g. ppo.yaml\), got 3$"),
     ({"c.yaml": "base: ''\n"}, "'base' must name a config file"),
-    ({"c.yaml": "base: nowhere.yaml\n"}, r"nowhere.yaml: cannot be read \(No such file"),
+    ({"c.yaml": "base: [a.yaml]\n"}, "'base' must name a config file"),
+    ({"c.yaml": "base: nowhere.yaml\n"},
+     r"c.yaml: its base 'nowhere.yaml' \(looked for as .*nowhere.yaml and in .*configs\): "
+     r"cannot be read \(No such file or directory\)$"),
     ({"c.yaml": "base: d.yaml\n", "d.yaml": "base: c.yaml\n"},
      "its base chain comes back to a file: c.yaml -> d.yaml -> c.yaml$"),
     ({"c.yaml": "base: c.yaml\n"}, "comes back to a file: c.yaml -> c.yaml$"),
-    ({"c.yaml": "base: d.yaml\n", "d.yaml": "[1, 2]\n"}, "its base .*d.yaml is not a config "
-                                                           "mapping$"),
+    ({"c.yaml": "base: d.yaml\n", "d.yaml": "[1, 2]\n"},
+     r"its base 'd.yaml' .*: is not a config mapping \(got \[1, 2\]\)$"),
+    ({"c.yaml": "base: d.yaml\n", "d.yaml": ""}, r"is not a config mapping \(got \{\}\)$"),
+    ({"c.yaml": "base: d.yaml\n", "d.yaml": "0\n"}, r"is not a config mapping \(got 0\)$"),
+    ({"c.yaml": "base: d.yaml\n", "d.yaml": "false\n"}, "is not a config mapping"),
     ({"c.yaml": "base: d.yaml\n", "d.yaml": "algo: ppo\nenv: [\n"},
-     "d.yaml is not valid YAML: "),
-    ({"c.yaml": "base: ppo.yaml\nenv:\n  wings: 2\n"}, "wings")])
+     r"its base 'd.yaml' .* is not valid YAML: "),
+    ({"c.yaml": "base: d.yaml\n", "d.yaml": b"\xff\xfe"}, r"cannot be read \(not UTF-8 text\)$"),
+    ({"c.yaml": "base: d.yaml\n", "d.yaml": "#" * 1_000_001},
+     "is 1000001 bytes; a config is at most 1000000 bytes$"),
+    ({"c.yaml": "base: 'd\\0.yaml'\n"}, "cannot be read"),
+    ({"c.yaml": f"base: {'d' * 300}.yaml\n"}, r"cannot be read \(File name too long\)$"),
+    # a key the merged config refuses: the message names the chain it came through
+    ({"c.yaml": "base: d.yaml\n", "d.yaml": "base: ppo.yaml\ntraining:\n  evalfreq: 3\n"},
+     r"unknown key 'training.evalfreq'.* \(config .*c.yaml, with its bases .*d.yaml -> "
+     r".*ppo.yaml\)$"),
+    ({"c.yaml": "base: sac.yaml\nalgo: ppo\n"},
+     r"'algorithm.buffer_size'.*\(config .*c.yaml, with its bases .*sac.yaml\)$")])
 def test_a_bad_base_is_refused_naming_it(tmp_path, files, message):
     for name, text in files.items():
-        (tmp_path / name).write_text(text)
+        path = tmp_path / name
+        path.write_bytes(text) if isinstance(text, bytes) else path.write_text(text)
     with pytest.raises(ConfigError, match=message):
         load_config(tmp_path / "c.yaml")
+
+
+@pytest.mark.parametrize("kind", ["folder", "fifo", "device", "symlink loop"])
+def test_a_config_that_is_no_regular_file_is_refused_at_once(tmp_path, kind):
+    """Neither read forever (/dev/zero), nor blocked on (a FIFO), nor a traceback."""
+    import os
+
+    target = tmp_path / "d.yaml"
+    if kind == "folder":
+        target.mkdir()
+    elif kind == "fifo":
+        os.mkfifo(target)
+    elif kind == "device":
+        target.symlink_to("/dev/zero")
+    else:
+        target.symlink_to(tmp_path / "e.yaml")
+        (tmp_path / "e.yaml").symlink_to(target)
+    (tmp_path / "c.yaml").write_text("base: d.yaml\n")
+    reason = "a loop of symbolic links" if kind == "symlink loop" else "not a regular file"
+    for config in (tmp_path / "c.yaml", target):  # as a base, and as --config itself
+        with pytest.raises(ConfigError, match=r"d.yaml.*: cannot be read \(" + reason + r"\)$"):
+            load_config(config)
+
+
+def test_an_empty_section_changes_nothing_of_the_base(tmp_path):
+    """``env:`` with its keys commented out is null in YAML: the base's env stays, and --set
+    still reaches it."""
+    (tmp_path / "c.yaml").write_text("base: ppo.yaml\nenv:\n  # miss: 3.0\nalgorithm:\n")
+    ppo = load_config("ppo.yaml")
+    c = load_config(tmp_path / "c.yaml", ["env.num_envs=4"])
+    assert c.algorithm == ppo.algorithm and c.env.control_rate_hz == ppo.env.control_rate_hz
+    assert c.env.num_envs == 4
 
 
 def test_a_long_base_chain_is_refused(tmp_path):

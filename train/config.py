@@ -22,6 +22,7 @@ A run folder's ``config.yaml`` is always the resolved config, with no ``base``.
 from __future__ import annotations
 
 import copy
+import errno
 import inspect
 import math
 from dataclasses import asdict, dataclass, field, fields
@@ -308,7 +309,8 @@ def apply_overrides(raw: dict, overrides: list[str]) -> dict:
             raise ConfigError(f"override must look like section.key=value, got {item!r}")
         path, value = item.split("=", 1)
         section, key = path.split(".", 1)
-        raw.setdefault(section, {})
+        if raw.get(section) is None:  # absent, or "env:" with nothing under it
+            raw[section] = {}
         if not isinstance(raw[section], dict):
             raise ConfigError(f"cannot override '{path}': '{section}' is not a section")
         shown = item if len(item) <= 80 else f"{item[:77]}..."
@@ -319,52 +321,100 @@ def apply_overrides(raw: dict, overrides: list[str]) -> dict:
 def load_config(path: str | Path, overrides: list[str] | None = None) -> Config:
     if not str(path).strip():
         raise ConfigError("--config is empty: give a config file (e.g. ppo.yaml)")
-    return parse_config(apply_overrides(_resolved(_located(Path(path))), overrides or []))
+    path = _located(Path(path))
+    raw, bases = _resolved(path, f"config {path}")
+    try:
+        return parse_config(apply_overrides(raw, overrides or []))
+    except ConfigError as error:
+        if not bases:
+            raise
+        chain = " -> ".join(str(base) for base in bases)
+        raise ConfigError(f"{error} (config {path}, with its bases {chain})") from None
 
 
 MAX_BASES = 8  # base: chains longer than this are refused (a loop in all likelihood)
+MAX_CONFIG_BYTES = 1_000_000  # a config is a page of YAML; refuse before reading more
 
 
 def _located(path: Path, beside: Path | None = None) -> Path:
     """A config file as given (relative to the folder ``beside``, if given), else the one of that
     name in CONFIG_DIR."""
     given = path if beside is None else beside / path
-    return given if given.exists() or not (CONFIG_DIR / path).exists() else CONFIG_DIR / path
+    return given if _exists(given) or not _exists(CONFIG_DIR / path) else CONFIG_DIR / path
 
 
-def _resolved(path: Path, chain: tuple[Path, ...] = ()) -> Any:
-    """The raw mapping of the config file at ``path`` with its ``base`` chain merged in."""
+def _exists(path: Path) -> bool:
     try:
-        text = path.read_text()
+        return path.exists()
+    except (OSError, ValueError):  # a name too long, a NUL byte, a folder we may not search
+        return False
+
+
+def _config_text(path: Path, what: str) -> str:
+    """The text of a config file; a folder, a device, a FIFO (it would block), a file over
+    MAX_CONFIG_BYTES or an unreadable one is a one-line :class:`ConfigError` starting ``WHAT``."""
+    import stat
+
+    try:
+        info = path.stat()
+        if not stat.S_ISREG(info.st_mode):
+            raise ConfigError(f"{what}: cannot be read (not a regular file)")
+        if info.st_size > MAX_CONFIG_BYTES:
+            raise ConfigError(f"{what}: is {info.st_size} bytes; a config is at most "
+                              f"{MAX_CONFIG_BYTES} bytes")
+        return path.read_text()
     except OSError as error:
-        raise ConfigError(f"config {path}: cannot be read ({error.strerror})") from None
+        reason = ("a loop of symbolic links" if error.errno == errno.ELOOP
+                  else error.strerror or error)
+        raise ConfigError(f"{what}: cannot be read ({reason})") from None
     except UnicodeDecodeError:
-        raise ConfigError(f"config {path}: cannot be read (not UTF-8 text)") from None
-    raw = load_yaml(text, f"config {path}") or {}
+        raise ConfigError(f"{what}: cannot be read (not UTF-8 text)") from None
+    except ValueError:  # a NUL byte in the name
+        raise ConfigError(f"{what}: cannot be read (the name holds a NUL character)") from None
+
+
+def _resolved(path: Path, what: str, chain: tuple[Path, ...] = ()) -> tuple[Any, list[Path]]:
+    """The raw mapping of the config file at ``path`` with its ``base`` chain merged in, and the
+    bases that went into it (nearest first).  An empty file is an empty mapping."""
+    raw = load_yaml(_config_text(path, what), what)
+    raw = {} if raw is None else raw
     if not isinstance(raw, dict) or "base" not in raw:
-        return raw
-    chain = (*chain, path.resolve())
+        return raw, []
+    try:
+        chain = (*chain, path.resolve())
+    except (OSError, RuntimeError):  # a symlink loop
+        raise ConfigError(f"{what}: cannot be read (a loop of symbolic links)") from None
+    top = chain[0].name
     raw = dict(raw)
     base = raw.pop("base")
     if not isinstance(base, str) or not base.strip():
         raise ConfigError(f"config {path}: 'base' must name a config file (e.g. ppo.yaml), "
                           f"got {base!r}")
     base_path = _located(Path(base), path.parent)
-    if base_path.resolve() in chain:
+    base_what = (f"config {path}: its base {base!r} (looked for as {base_path}"
+                 + ("" if base_path.parent == CONFIG_DIR else f" and in {CONFIG_DIR}") + ")")
+    try:
+        looped = base_path.resolve() in chain
+    except (OSError, RuntimeError):
+        raise ConfigError(f"{base_what}: cannot be read (a loop of symbolic links)") from None
+    if looped:
         loop = " -> ".join(p.name for p in (*chain, base_path))
         raise ConfigError(f"config {path}: its base chain comes back to a file: {loop}")
     if len(chain) > MAX_BASES:
-        raise ConfigError(f"config {path}: more than {MAX_BASES} bases in a chain")
-    merged = _resolved(base_path, chain)
-    if not isinstance(merged, dict):
-        raise ConfigError(f"config {path}: its base {base_path} is not a config mapping")
+        raise ConfigError(f"config {chain[0]}: more than {MAX_BASES} bases in a chain "
+                          f"({top} -> ... -> {path.name} -> {base_path.name})")
+    merged, bases = _resolved(base_path, base_what, chain)
+    if not isinstance(merged, dict) or not merged:
+        raise ConfigError(f"{base_what}: is not a config mapping (got {merged!r})")
     merged = copy.deepcopy(merged)
     for section, value in raw.items():
+        if value is None and isinstance(merged.get(section), dict):
+            continue  # an empty section ("env:" with its keys commented out) changes nothing
         if isinstance(value, dict) and isinstance(merged.get(section), dict):
             merged[section].update(value)
         else:
             merged[section] = value
-    return merged
+    return merged, [base_path, *bases]
 
 
 def load_yaml(text: str, what: str) -> Any:
