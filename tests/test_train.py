@@ -450,7 +450,7 @@ def test_a_long_base_chain_is_refused(tmp_path):
     assert load_config(tmp_path / "c5.yaml").algo == "ppo"  # 7 bases
 
 
-@pytest.mark.parametrize("name", ["ppo_precise", "ppo_land", "ppo_flight"])
+@pytest.mark.parametrize("name", ["ppo_precise", "ppo_land", "ppo_flight", "recurrent_ppo"])
 def test_the_plain_config_trains_the_shipped_agent(name):
     """The shipped folder's config.yaml (the resolved config it was trained with) is what its
     config file gives, bases included: the plain command trains that agent."""
@@ -475,8 +475,10 @@ def test_shipped_agents_load_and_fly_one_episode(name):
     env = gym.make("MarsParachute-v0", **agent.env_kwargs)
     obs, _ = env.reset(seed=0, options={"nominal": True, "offset_m": 300.0, "wind_m_s": 5.0})
     terminated = truncated = False
+    state, episode_start = None, np.ones(1, dtype=bool)  # SB3's convention: a recurrent state
     while not (terminated or truncated):
-        action, _ = agent.predict(obs)
+        action, state = agent.predict(obs, state, episode_start)
+        episode_start[:] = False
         obs, _, terminated, truncated, info = env.step(action)
     assert terminated and info["is_success"]
     assert (PRETRAINED_DIR / name / "learning_curve.png").exists()
