@@ -20,6 +20,7 @@ unnormalised agent) or not matching the model.
 from __future__ import annotations
 
 import pickle
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -62,11 +63,15 @@ class ModelPolicy:
     ``predict`` (a recurrent model's LSTM state carried in ``state`` with the history), plus
     ``residual_on``'s action (a classical law, ``training.residual``; it sees the raw
     observation and keeps its own state), actions clipped to [-1, 1].  ``state``: None at the
-    first call, then what the last call returned."""
+    first call, then what the last call returned.  A policy with a state (an LSTM, a history of
+    frames, a stateful law under a residual) called again with neither ``state`` nor
+    ``episode_start`` starts afresh at every call, which flies it wrong without an error: it
+    warns, once."""
 
     def __init__(self, model, frame_stack: int = 1, normalizer=None, residual_on=None) -> None:
         self.model, self.frame_stack, self._normalizer = model, frame_stack, normalizer
         self.residual_on = residual_on
+        self._stateless_calls = 0  # calls without state or episode_start that returned one
 
     @property
     def normalizer(self):
@@ -90,8 +95,19 @@ class ModelPolicy:
         # a policy trained with training.action_bound > 1 acts beyond ±1; the env would clip
         # it, and clipping here keeps every agent's predict() within the env's action space
         carried = (history, recurrent, law_state)
-        return np.clip(actions, -1.0, 1.0), (
-            None if all(part is None for part in carried) else carried)
+        state_out = None if all(part is None for part in carried) else carried
+        self._warn_if_state_dropped(state is None and episode_start is None, state_out)
+        return np.clip(actions, -1.0, 1.0), state_out
+
+    def _warn_if_state_dropped(self, stateless: bool, state_out: Any) -> None:
+        if not stateless or state_out is None:
+            return
+        self._stateless_calls += 1
+        if self._stateless_calls == 2:  # the first may be an episode's start
+            warnings.warn("this agent carries a state between calls (an LSTM, a history of "
+                          "frames or a stateful law); pass back what predict returns, "
+                          "action, state = agent.predict(obs, state, episode_start): called "
+                          "with state=None it starts afresh at every call", stacklevel=3)
 
 
 class LearnedAgent(ModelPolicy):

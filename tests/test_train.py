@@ -467,6 +467,24 @@ def test_command_line_errors_are_clear(capsys):
     assert "does not match" in capsys.readouterr().err
 
 
+def test_an_agent_with_a_state_warns_once_when_it_is_dropped():
+    """recurrent_ppo called again and again with no state starts afresh at each call: a
+    warning, once; passing the state back, or a memoryless agent, is silent."""
+    import warnings
+
+    obs, _ = gym.make("MarsParachute-v0").reset(seed=0)
+    for name, calls, passes_state, warns in (("recurrent_ppo", 5, False, 1),
+                                             ("recurrent_ppo", 5, True, 0), ("ppo", 5, False, 0)):
+        agent, state = pretrained(name), None
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            for _ in range(calls):
+                _, returned = agent.predict(obs, state)
+                state = returned if passes_state else None
+        dropped = [w for w in caught if "carries a state between calls" in str(w.message)]
+        assert len(dropped) == warns, (name, passes_state, [str(w.message) for w in caught])
+
+
 @pytest.mark.parametrize("name", LEARNED_NAMES)
 def test_shipped_agents_load_and_fly_one_episode(name):
     if not (PRETRAINED_DIR / name).exists():
