@@ -468,42 +468,21 @@ def spawn_pool(workers: int):
     and SIGINT ignored, which a spawned interpreter inherits from its first instruction (Ctrl-C
     is the parent's: it terminates the pool, with no traceback from a worker still importing);
     the parent's environment and handler are restored at once (numba refuses a changed
-    NUMBA_NUM_THREADS once its own threads run, at its next compilation).  SIGINT is also
-    blocked while the workers start, so a Ctrl-C in that window stays pending (Linux keeps a
-    blocked signal even while it is ignored) and reaches the parent's own handler when it is
-    unblocked: the pool is then terminated and the interrupt goes on."""
+    NUMBA_NUM_THREADS once its own threads run, at its next compilation)."""
     import multiprocessing
 
     saved = {var: os.environ.get(var) for var in THREAD_VARIABLES}
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    pool = None
-    try:
-        handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
-        _threads_env()
-        try:
-            pool = multiprocessing.get_context("spawn").Pool(workers, initializer=_worker_start)
-        finally:
-            signal.signal(signal.SIGINT, handler)
-            for var, value in saved.items():
-                if value is None:
-                    os.environ.pop(var, None)
-                else:
-                    os.environ[var] = value
-    finally:
-        try:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # runs a pending Ctrl-C
-        except BaseException:
-            if pool is not None:
-                pool.terminate()
-            raise
-    return pool
-
-
-def _worker_start() -> None:
-    """A worker's initializer: one thread per library; SIGINT unblocked again (the block was
-    inherited from :func:`spawn_pool`), still ignored."""
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
     _threads_env()
+    try:
+        return multiprocessing.get_context("spawn").Pool(workers, initializer=_threads_env)
+    finally:
+        signal.signal(signal.SIGINT, handler)
+        for var, value in saved.items():
+            if value is None:
+                os.environ.pop(var, None)
+            else:
+                os.environ[var] = value
 
 
 # --- many chunks ---------------------------------------------------------------------------------

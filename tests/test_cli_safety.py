@@ -195,46 +195,6 @@ def test_ctrl_c_stops_a_pool_of_workers_at_once(tmp_path):
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
-def _worker_sigint() -> tuple[bool, bool]:
-    """In a pool worker: whether SIGINT is ignored, and whether it is blocked."""
-    return (signal.getsignal(signal.SIGINT) is signal.SIG_IGN,
-            signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, []))
-
-
-def test_spawned_workers_ignore_ctrl_c_without_blocking_it():
-    with runner.spawn_pool(1) as pool:
-        assert pool.apply(_worker_sigint) == (True, False)
-    assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])
-
-
-def test_ctrl_c_while_the_workers_start_interrupts_after_and_stops_them(monkeypatch):
-    """A Ctrl-C in the window where the parent ignores SIGINT is kept, not lost: it reaches
-    the parent's handler once the workers are started, and the pool is terminated."""
-    import multiprocessing
-
-    context = multiprocessing.get_context("spawn")
-    started = []
-
-    def pool_then_ctrl_c(*args, **kwargs):
-        pool = context.__class__.Pool(context, *args, **kwargs)
-        started.append(pool)
-        os.kill(os.getpid(), signal.SIGINT)  # while SIGINT is ignored (and blocked)
-        return pool
-
-    monkeypatch.setattr(context, "Pool", pool_then_ctrl_c)
-    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            runner.spawn_pool(1)
-        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-        assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, [])
-    finally:
-        signal.signal(signal.SIGINT, inherited)
-    (pool,) = started
-    with pytest.raises(ValueError, match="Pool not running"):
-        pool.apply(os.getpid)
-
-
 def test_ctrl_c_while_a_command_loads_is_one_line(monkeypatch, capsys):
     """While ``python -m`` locates our module (argv[0] is "-m") the package makes Ctrl-C exit
     130 in one line; run_main then takes over; a plain import or an ignored SIGINT (a
