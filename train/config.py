@@ -25,6 +25,7 @@ import copy
 import errno
 import inspect
 import math
+import stat
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from types import NoneType
@@ -353,8 +354,6 @@ def _exists(path: Path) -> bool:
 def _config_text(path: Path, what: str) -> str:
     """The text of a config file; a folder, a device, a FIFO (it would block), a file over
     MAX_CONFIG_BYTES or an unreadable one is a one-line :class:`ConfigError` starting ``WHAT``."""
-    import stat
-
     try:
         info = path.stat()
         if not stat.S_ISREG(info.st_mode):
@@ -375,34 +374,27 @@ def _config_text(path: Path, what: str) -> str:
 
 def _resolved(path: Path, what: str, chain: tuple[Path, ...] = ()) -> tuple[Any, list[Path]]:
     """The raw mapping of the config file at ``path`` with its ``base`` chain merged in, and the
-    bases that went into it (nearest first).  An empty file is an empty mapping."""
-    raw = load_yaml(_config_text(path, what), what)
+    bases that went into it (nearest first).  An empty file is an empty mapping.  ``chain``:
+    the files that led here (resolved), to refuse a loop and an overlong chain."""
+    raw = load_yaml(_config_text(path, what), what)  # read first: a symlink loop fails here
     raw = {} if raw is None else raw
+    if path.resolve() in chain:
+        loop = " -> ".join(p.name for p in (*chain, path))
+        raise ConfigError(f"{what}: its base chain comes back to a file: {loop}")
     if not isinstance(raw, dict) or "base" not in raw:
         return raw, []
-    try:
-        chain = (*chain, path.resolve())
-    except (OSError, RuntimeError):  # a symlink loop
-        raise ConfigError(f"{what}: cannot be read (a loop of symbolic links)") from None
-    top = chain[0].name
+    chain = (*chain, path.resolve())
     raw = dict(raw)
     base = raw.pop("base")
     if not isinstance(base, str) or not base.strip():
         raise ConfigError(f"config {path}: 'base' must name a config file (e.g. ppo.yaml), "
                           f"got {base!r}")
     base_path = _located(Path(base), path.parent)
-    base_what = (f"config {path}: its base {base!r} (looked for as {base_path}"
-                 + ("" if base_path.parent == CONFIG_DIR else f" and in {CONFIG_DIR}") + ")")
-    try:
-        looped = base_path.resolve() in chain
-    except (OSError, RuntimeError):
-        raise ConfigError(f"{base_what}: cannot be read (a loop of symbolic links)") from None
-    if looped:
-        loop = " -> ".join(p.name for p in (*chain, base_path))
-        raise ConfigError(f"config {path}: its base chain comes back to a file: {loop}")
     if len(chain) > MAX_BASES:
         raise ConfigError(f"config {chain[0]}: more than {MAX_BASES} bases in a chain "
-                          f"({top} -> ... -> {path.name} -> {base_path.name})")
+                          f"({chain[0].name} -> ... -> {path.name} -> {base_path.name})")
+    base_what = (f"config {path}: its base {base!r} (looked for as {base_path}"
+                 + ("" if base_path.parent == CONFIG_DIR else f" and in {CONFIG_DIR}") + ")")
     merged, bases = _resolved(base_path, base_what, chain)
     if not isinstance(merged, dict) or not merged:
         raise ConfigError(f"{base_what}: is not a config mapping (got {merged!r})")
