@@ -25,6 +25,7 @@ was.
 
 from __future__ import annotations
 
+import _thread
 import argparse
 import hashlib
 import json
@@ -64,6 +65,20 @@ class _InterruptedWhileLoading:
         raise SystemExit(130)
 
 
+def _interrupt_again(unraisable) -> None:
+    """``sys.unraisablehook`` for our commands: a Ctrl-C whose exception Python had to drop (it
+    was raised inside a weakref callback or a ``__del__``, where exceptions cannot propagate:
+    the command would print "Exception ignored ... KeyboardInterrupt" and run on) is delivered
+    again to the main thread, where it interrupts the command; anything else as Python's own."""
+    ours = (KeyboardInterrupt, SystemExit) if isinstance(
+        signal.getsignal(signal.SIGINT), _InterruptedWhileLoading) else KeyboardInterrupt
+    if issubclass(unraisable.exc_type, ours):
+        # from another thread: raised here, inside the hook, it would be dropped once more
+        _thread.start_new_thread(_thread.interrupt_main, ())
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def quiet_ctrl_c_while_loading(package: str) -> None:
     """Ctrl-C from now on exits 130 with one line, until :func:`run_main` takes over.  Only for
     a process that runs a command: a package calls it while ``python -m`` locates the module
@@ -71,12 +86,14 @@ def quiet_ctrl_c_while_loading(package: str) -> None:
     never on a plain import, in a job started in the background, or in a spawned worker (those
     ignore SIGINT, :func:`eval.runner.spawn_pool`)."""
     signal.signal(signal.SIGINT, _InterruptedWhileLoading(package))
+    sys.unraisablehook = _interrupt_again
 
 
 def run_main(prog: str, body: Callable[[], T], interrupted: str = "nothing was written") -> T:
     """``body()``; a :class:`UsageError` exits 2 with ``PROG: error: ...``, Ctrl-C exits 130."""
     if isinstance(signal.getsignal(signal.SIGINT), _InterruptedWhileLoading):
         signal.signal(signal.SIGINT, signal.default_int_handler)
+    hook, sys.unraisablehook = sys.unraisablehook, _interrupt_again
     try:
         return body()
     except UsageError as error:
@@ -85,6 +102,8 @@ def run_main(prog: str, body: Callable[[], T], interrupted: str = "nothing was w
     except KeyboardInterrupt:
         print(f"{prog}: interrupted; {interrupted}", file=sys.stderr)
         raise SystemExit(130) from None
+    finally:
+        sys.unraisablehook = hook
 
 
 def description(doc: str | None) -> str:

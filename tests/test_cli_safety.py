@@ -195,6 +195,35 @@ def test_ctrl_c_stops_a_pool_of_workers_at_once(tmp_path):
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
+def test_a_ctrl_c_python_had_to_drop_still_interrupts(capsys):
+    """A KeyboardInterrupt raised inside a weakref callback cannot propagate (Python prints
+    "Exception ignored" and runs on); run_main delivers it again, so the command stops."""
+    import weakref
+
+    from eval.commandline import run_main
+
+    class Thing:
+        pass
+
+    def body():
+        thing = Thing()
+        keep = weakref.ref(thing, lambda ref: (_ for _ in ()).throw(KeyboardInterrupt))
+        del thing  # the callback raises: dropped by Python
+        for _ in range(1000):  # the interrupt arrives at the next bytecode
+            time.sleep(0.001)
+        return keep
+
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(SystemExit) as stopped:
+            run_main("prog", body)
+    finally:
+        signal.signal(signal.SIGINT, inherited)
+    assert stopped.value.code == 130
+    err = capsys.readouterr().err
+    assert err == "prog: interrupted; nothing was written\n", err
+
+
 def test_ctrl_c_while_a_command_loads_is_one_line(monkeypatch, capsys):
     """While ``python -m`` locates our module (argv[0] is "-m") the package makes Ctrl-C exit
     130 in one line; run_main then takes over; a plain import or an ignored SIGINT (a
