@@ -450,7 +450,8 @@ def test_a_long_base_chain_is_refused(tmp_path):
     assert load_config(tmp_path / "c5.yaml").algo == "ppo"  # 7 bases
 
 
-@pytest.mark.parametrize("name", ["ppo_precise", "ppo_land", "ppo_flight", "recurrent_ppo"])
+@pytest.mark.parametrize("name", ["ppo_precise", "ppo_land", "ppo_flight", "recurrent_ppo",
+                                  "ppo_land_wide"])
 def test_the_plain_config_trains_the_shipped_agent(name):
     """The shipped folder's config.yaml (the resolved config it was trained with) is what its
     config file gives, bases included: the plain command trains that agent."""

@@ -33,7 +33,7 @@
 MarsParachute-v0:
   policy: MlpPolicy
   n_envs: 16
-  n_timesteps: 1600000
+  n_timesteps: 3200000
   normalize: true
   env_kwargs:
     randomization: wide
