@@ -30,7 +30,7 @@ from chute_env.envs.core import EnvSettings
 from chute_env.envs.core import env_settings as resolve_env_settings
 from eval import metrics, mission
 from eval.runner import PolicySpec, privileged, resolve_policies, run_policies
-from eval.suites import Suite, load_suite
+from eval.suites import Suite, is_ad_hoc, load_suite
 
 DEFAULT_SUITE = "train-heldout"
 DEFAULT_REFERENCE = "pd"
@@ -172,9 +172,9 @@ def oracle_results(suite: Suite) -> tuple[dict[int, dict] | None, dict]:
 
     token = _token(suite)
     command = f"python -m eval.oracle --suite {token}"
-    preset = suite.source.startswith("preset:")
+    ad_hoc = is_ad_hoc(suite)
     records = None
-    if not preset:  # a preset suite has no frozen identity
+    if not ad_hoc:  # an ad-hoc suite has no frozen identity
         records = oracle_metrics(suite)
         if records is None and (suite.source == "named" or Path(suite.source).is_file()):
             whole = load_suite(token)
@@ -183,9 +183,9 @@ def oracle_results(suite: Suite) -> tuple[dict[int, dict] | None, dict]:
     if records is not None:
         records = {i: r for i, r in records.items() if i < len(suite.episodes)}
     if not records:
-        what = ("a preset:NAME suite has no frozen identity; fly its suite.json and give that "
-                "file to python -m eval.oracle --suite FILE"
-                if preset else f"compute them with `{command}`")
+        what = (f"a {suite.source.split(':')[0]}:NAME suite has no frozen identity; fly its "
+                "suite.json and give that file to python -m eval.oracle --suite FILE"
+                if ad_hoc else f"compute them with `{command}`")
         return None, {"available": False, "command": command,
                       "note": f"No oracle results exist for this suite ({suite.name}, sha256 "
                               f"{suite.sha256[:12]}..., chute_env {chute_env.__version__}): "

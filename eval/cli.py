@@ -58,7 +58,7 @@ from eval.commandline import (
 )
 from eval.report import fmt, write_report
 from eval.runner import BACKENDS, resolve_policies
-from eval.suites import SUITE_NAMES, SuiteError, load_suite, write_suite
+from eval.suites import AD_HOC_PREFIXES, SUITE_NAMES, SuiteError, load_suite, write_suite
 
 PROG = "python -m eval"
 DEFAULT_POLICIES = "pd,ppo,sac"
@@ -100,18 +100,21 @@ def build_parser() -> argparse.ArgumentParser:
         "--suite", default=DEFAULT_SUITE,
         help=f"a named frozen suite ({', '.join(SUITE_NAMES)}), a JSON file of per-episode "
              "conditions (a list of condition dicts with the keys of env.reset(options=...); "
-             "missing keys are nominal), or preset:NAME (--episodes drawn from a randomization "
-             f"preset with base seed --seed). Default: {DEFAULT_SUITE}")
+             "missing keys are nominal), preset:NAME (--episodes drawn from a randomization "
+             "preset with base seed --seed) or draw:NAME (--episodes of a drawn named suite's "
+             "definition from base seed --seed, e.g. draw:ood --seed 10000000 for validation "
+             "episodes like ood's; refused where it would redraw a frozen suite's episodes). "
+             f"Default: {DEFAULT_SUITE}")
     parser.add_argument(
         "--episodes", type=int, default=None,
-        help="fly the first N episodes of the suite (at most its size; a preset:NAME suite: "
-             f"at most {MAX_PRESET_EPISODES:,}; default: all of them)")
+        help="fly the first N episodes of the suite (at most its size; a preset:NAME or "
+             f"draw:NAME suite: at most {MAX_PRESET_EPISODES:,}; default: all of them)")
     parser.add_argument(
         "--seed", type=int, default=0,
-        help="seed of the bootstrap resampling, and the base seed of a preset:NAME suite "
-             "(episode i drawn as env.reset(seed=SEED + i) would; seeds below 2,000,000 may "
-             "coincide with training (0, 1, ...) or training-evaluation (1,000,000 + i) "
-             "streams). Default: 0")
+        help="seed of the bootstrap resampling, and the base seed of a preset:NAME or "
+             "draw:NAME suite (episode i drawn as env.reset(seed=SEED + i) would; seeds below "
+             "2,000,000 may coincide with training (0, 1, ...) or training-evaluation "
+             "(1,000,000 + i) streams; validation episodes from 10,000,000). Default: 0")
     parser.add_argument(
         "--workers", type=int, default=os.cpu_count() or 1,
         help="worker processes (or Ray CPUs); results are identical for any number; local: "
@@ -154,8 +157,8 @@ def validate(args: argparse.Namespace) -> tuple:
     :class:`UsageError` for anything refused (everything is checked before anything runs or is
     written)."""
     if args.episodes is not None:
-        preset = args.suite.startswith("preset:")
-        check_range("--episodes", args.episodes, 1, MAX_PRESET_EPISODES if preset else math.inf)
+        ad_hoc = args.suite.startswith(AD_HOC_PREFIXES)
+        check_range("--episodes", args.episodes, 1, MAX_PRESET_EPISODES if ad_hoc else math.inf)
     check_backend(args, LOCAL_WORKERS_PER_CPU)
     check_range("--trajectories", args.trajectories, 0, MAX_TRAJECTORIES)
     check_range("--seed", args.seed, 0)

@@ -97,15 +97,16 @@ def build_parser() -> argparse.ArgumentParser:
                         help="comma-separated policies, as python -m eval takes them. "
                              f"Default: {DEFAULT_POLICIES}")
     parser.add_argument("--suite", default=api.DEFAULT_SUITE,
-                        help="a named frozen suite, a suite file or preset:NAME, as python -m "
-                             f"eval takes it. Default: {api.DEFAULT_SUITE}")
+                        help="a named frozen suite, a suite file, preset:NAME or draw:NAME, as "
+                             f"python -m eval takes it. Default: {api.DEFAULT_SUITE}")
     parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
                         help=f"the suite's first N episodes. Default: {DEFAULT_EPISODES}")
     parser.add_argument("--variants", default="all",
                         help=(f"comma-separated variants ({', '.join(VARIANTS)}) or all. "
                               "Default: all").replace("%", "%%"))  # argparse %-formats help
     parser.add_argument("--seed", type=int, default=0,
-                        help="seed of the bootstrap (and a preset suite's base seed). Default: 0")
+                        help="seed of the bootstrap (and a preset:NAME or draw:NAME suite's base "
+                             "seed). Default: 0")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                         help="worker processes (or Ray CPUs). Default: the number of CPUs")
     parser.add_argument("--backend", choices=BACKENDS, default="local",

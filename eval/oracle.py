@@ -693,11 +693,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def validate(args: argparse.Namespace):
     """The suite, its results path and the existing results; :class:`UsageError` otherwise."""
-    from eval.suites import SuiteError, load_suite
+    from eval.suites import AD_HOC_PREFIXES, SuiteError, load_suite
 
-    if args.suite.startswith("preset:"):
-        raise UsageError("--suite must be a named suite or a suite JSON file (a preset:NAME "
-                         f"suite has no frozen identity), got {args.suite!r}")
+    if args.suite.startswith(AD_HOC_PREFIXES):
+        raise UsageError("--suite must be a named suite or a suite JSON file (a preset:NAME or "
+                         f"draw:NAME suite has no frozen identity), got {args.suite!r}")
     check_range("--episodes", args.episodes, 1)
     check_range("--full-sample", args.full_sample, 0, DEFAULT_EPISODES)  # of the first 300
     check_backend(args, LOCAL_WORKERS_PER_CPU)

@@ -36,6 +36,12 @@ randomization)``: exactly what ``MarsParachute-v0`` with that randomization draw
 ``reset(seed=b + i)``.  Base seeds are >= 2,000,000: training seeds its sub-envs 0, 1, ... and
 the training-time evaluation 1,000,000 + i, so no suite episode is a training episode.
 
+Ad-hoc suites are drawn on demand: ``preset:NAME`` (a randomization preset) and ``draw:NAME``
+(a drawn suite's definition, e.g. ``ood``'s two alternating randomizations), ``--episodes``
+episodes from base seed ``--seed``.  Validation episodes, for tuning and selection, come from
+base seeds of 10,000,000 and above.  An ad-hoc suite that would redraw a frozen suite's episodes
+(its randomizations on overlapping seeds) is refused.
+
 User suites are JSON files: a list of condition dicts, or an object with ``episodes`` (and
 optionally ``name``, ``labels``).  A missing key takes its nominal value (as with
 ``{"nominal": true}``); ``"nominal": false`` is rejected, since the missing keys would then be drawn
@@ -70,6 +76,8 @@ SUITES_DIR = Path(__file__).parent / "suites"
 # The env settings of the flight setting (its randomization is the suite's own)
 FLIGHT_ENV = {k: v for k, v in FLIGHT_SETTINGS.items() if k != "randomization"}
 PRESET_ENV = {"flight": FLIGHT_ENV}  # a preset:NAME suite is flown with these settings
+AD_HOC_PREFIXES = ("preset:", "draw:")  # --suite tokens of suites drawn on demand
+VALIDATION_SEED = 10_000_000  # validation episodes: base seeds at or above it (tuning, selection)
 SCHEMA_PATH = SUITES_DIR / "conditions.schema.json"
 PAPER_GUST = Gust()  # Sec. II-D: 20 m/s between 3900 and 4000 m, 10 m ramps
 
@@ -93,7 +101,7 @@ class Suite:
     version: int = 1
     description: str = ""
     generator: dict = field(default_factory=dict)
-    source: str = ""  # "named", a file path, or "preset:NAME"
+    source: str = ""  # "named", a file path, "preset:NAME" or "draw:NAME"
     env: dict = field(default_factory=dict)  # env settings the suite is flown with (FLIGHT_ENV)
 
     @property
@@ -227,7 +235,41 @@ def preset_suite(preset: str, count: int, base_seed: int) -> Suite:
     spec = DrawnSuite(f"{count} episodes of the {preset} preset from base seed {base_seed}",
                       ((preset, PRESETS[preset]),), base_seed, count,
                       env=PRESET_ENV.get(preset, {}))
-    return replace(draw_suite(f"preset:{preset}", spec), source=f"preset:{preset}")
+    return _ad_hoc_suite(f"preset:{preset}", spec)
+
+
+def redrawn_suite(name: str, count: int, base_seed: int) -> Suite:
+    """An ad-hoc suite of ``count`` episodes of a drawn suite's definition (its randomizations,
+    their alternation, its env settings) from another base seed (``draw:NAME``): validation
+    episodes like ``ood``'s, say, which no single preset draws."""
+    if name not in DRAWN_SUITES:
+        raise SuiteError(f"unknown drawn suite {name!r} in 'draw:{name}'; drawn suites: "
+                         f"{list(DRAWN_SUITES)}")
+    spec = replace(DRAWN_SUITES[name], base_seed=base_seed, count=count,
+                   description=f"{count} episodes of {name}'s definition from base seed "
+                               f"{base_seed}")
+    return _ad_hoc_suite(f"draw:{name}", spec)
+
+
+def _ad_hoc_suite(token: str, spec: DrawnSuite) -> Suite:
+    """The suite ``spec`` draws, named by its ``--suite`` token, unless it redraws a frozen
+    suite's episodes: the same randomizations on overlapping seeds would be that suite under
+    another name, tuned on unawares."""
+    first, last = spec.base_seed, spec.base_seed + spec.count - 1
+    for name, frozen in DRAWN_SUITES.items():
+        frozen_last = frozen.base_seed + frozen.count - 1
+        same = [r for _, r in frozen.randomizations] == [r for _, r in spec.randomizations]
+        if same and first <= frozen_last and frozen.base_seed <= last:
+            raise SuiteError(
+                f"'{token}' on seeds {first:,}-{last:,} redraws episodes of the frozen suite "
+                f"{name} (seeds {frozen.base_seed:,}-{frozen_last:,}): fly --suite {name}, or "
+                f"validation episodes from --seed {VALIDATION_SEED:,} or above")
+    return replace(draw_suite(token, spec), source=token)
+
+
+def is_ad_hoc(suite: Suite) -> bool:
+    """Drawn on demand (``preset:NAME``, ``draw:NAME``): no frozen identity, no oracle results."""
+    return suite.source.startswith(AD_HOC_PREFIXES)
 
 
 def write_suite(suite: Suite, path: Path) -> None:
@@ -322,12 +364,13 @@ def _reject_constant(name: str):
 
 
 def load_suite(name_or_file: str, episodes: int | None = None, seed: int = 0) -> Suite:
-    """A named suite (from its shipped file), ``preset:NAME`` (``episodes`` drawn from base seed
-    ``seed``) or a JSON file; the first ``episodes`` episodes when given."""
-    if name_or_file.startswith("preset:"):
+    """A named suite (from its shipped file), ``preset:NAME`` or ``draw:NAME`` (``episodes``
+    drawn from base seed ``seed``) or a JSON file; the first ``episodes`` episodes when given."""
+    if name_or_file.startswith(AD_HOC_PREFIXES):
+        prefix, name = name_or_file.split(":", 1)
         if episodes is None:
-            raise SuiteError("a 'preset:NAME' suite needs --episodes")
-        return preset_suite(name_or_file.split(":", 1)[1], episodes, seed)
+            raise SuiteError(f"a '{prefix}:NAME' suite needs --episodes")
+        return (preset_suite if prefix == "preset" else redrawn_suite)(name, episodes, seed)
     if name_or_file in SUITE_NAMES:
         path = SUITES_DIR / f"{name_or_file}.json"
         suite = replace(load_suite_file(path), source="named")
@@ -335,7 +378,8 @@ def load_suite(name_or_file: str, episodes: int | None = None, seed: int = 0) ->
         suite = load_suite_file(name_or_file)
     else:
         raise SuiteError(f"--suite {name_or_file!r} is neither a named suite "
-                         f"{list(SUITE_NAMES)}, 'preset:NAME', nor an existing JSON file")
+                         f"{list(SUITE_NAMES)}, 'preset:NAME', 'draw:NAME', nor an existing "
+                         "JSON file")
     return suite.head(episodes)
 
 

@@ -86,6 +86,12 @@ EVAL_BASE = ["--policies", "pd", "--suite", "paper", "--no-progress", "--out", "
     (["--trajectories", "-1"], "--trajectories"),
     (["--trajectories", "1000000000"], "--trajectories"),
     (["--suite", "preset:train", "--episodes", "1000000000"], "--episodes"),
+    (["--suite", "draw:ood", "--episodes", "1000000000"], "--episodes"),
+    (["--suite", "draw:ood"], "--suite"),  # needs --episodes
+    (["--suite", "draw:paper", "--episodes", "3"], "--suite"),  # not a drawn suite
+    # an ad-hoc suite that would redraw a frozen suite's episodes
+    (["--suite", "draw:stress", "--episodes", "10", "--seed", "4000000"], "--suite"),
+    (["--suite", "preset:train", "--episodes", "10", "--seed", "2000990"], "--suite"),
     (["--seed", "-1"], "--seed"),
     (["--reference", "nonsense"], "--reference"),
     (["--policies", "pd,bogus"], "--policies"),

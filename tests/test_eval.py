@@ -18,7 +18,7 @@ from agents.baselines import PD, PID
 from chute_env.conditions import PRESETS, Conditions
 from chute_env.envs.mars_parachute import BODY_NAMES, MarsParachuteEnv
 from chute_env.physics.episode import attitude_from_vertical
-from eval import metrics, runner
+from eval import api, metrics, runner
 from eval.cli import EPISODE_COLUMNS, OUTPUT, main
 from eval.commandline import check_output
 from eval.suites import (
@@ -594,7 +594,7 @@ def test_help_explains_every_option(capsys):
     text = capsys.readouterr().out
     for option in ("--policies", "--suite", "--episodes", "--seed", "--workers", "--backend",
                    "--ray-address", "--reference", "--trajectories", "--out", "--no-report",
-                   "--no-progress", "train-heldout", "preset:NAME"):
+                   "--no-progress", "train-heldout", "preset:NAME", "draw:NAME"):
         assert option in text, option
 
 
@@ -607,6 +607,47 @@ def test_preset_suite_and_episode_subset(tmp_path):
     assert head.episodes == load_suite("train-heldout").episodes[:5]
     with pytest.raises(SuiteError, match="needs --episodes"):
         load_suite("preset:stress")
+
+
+def test_draw_suite_is_a_named_suites_definition_from_another_seed():
+    """draw:NAME: episode i is what the suite's randomization i % n draws at base seed + i, with
+    the suite's env settings; ood alternates its two randomizations as the frozen suite does."""
+    stress = load_suite("draw:stress", episodes=3, seed=10_000_000)
+    assert stress.episodes == load_suite("preset:stress", episodes=3, seed=10_000_000).episodes
+    env = MarsParachuteEnv(randomization="stress")
+    _, info = env.reset(seed=10_000_002)
+    assert stress.episodes[2] == Conditions.from_dict(info["conditions"])
+    ood = load_suite("draw:ood", episodes=6, seed=10_000_000)
+    assert ood.source == "draw:ood" and len(ood.episodes) == 6
+    assert all(abs(c.wind_m_s) >= 15.0 for c in ood.episodes[0::2])
+    assert all(abs(c.offset_m) >= 900.0 for c in ood.episodes[1::2])
+    assert [label.split(":")[0] for label in ood.labels] == ["ood-wind", "ood-offset"] * 3
+    assert load_suite("draw:flight-heldout", episodes=2, seed=10_000_000).env == \
+        DRAWN_SUITES["flight-heldout"].env != {}
+    records, entry = api.oracle_results(ood)  # drawn on demand: no frozen identity
+    assert records is None and "draw:NAME suite has no frozen identity" in entry["note"]
+
+
+@pytest.mark.parametrize("token, seed, episodes", [
+    ("draw:stress", 4_000_000, 500),  # the frozen suite itself
+    ("draw:stress", 3_999_990, 11),  # its first episode
+    ("preset:stress", 4_000_499, 1),  # its last one
+    ("preset:train", 1_999_000, 5_000),  # around the whole of train-heldout
+    ("draw:ood", 5_000_499, 1),
+    ("preset:flight", 6_000_500, 10)])
+def test_an_ad_hoc_suite_never_redraws_a_frozen_one(token, seed, episodes):
+    name = {"preset:train": "train-heldout", "preset:flight": "flight-heldout"}.get(
+        token, token.split(":")[1])
+    with pytest.raises(SuiteError, match=f"redraws episodes of the frozen suite {name} .*"
+                                         f"fly --suite {name}, or validation episodes"):
+        load_suite(token, episodes, seed)
+
+
+def test_an_ad_hoc_suite_beside_a_frozen_one_is_flown():
+    """Right after a frozen suite's seeds, or on its seeds with another randomization."""
+    assert len(load_suite("draw:stress", 5, 4_000_500).episodes) == 5
+    assert len(load_suite("preset:stress", 5, 3_999_995).episodes) == 5
+    assert len(load_suite("preset:train", 5, 3_000_000).episodes) == 5  # nominal caps train
 
 
 def test_suite_rejects_what_the_env_cannot_fly(tmp_path):

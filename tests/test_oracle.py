@@ -238,6 +238,7 @@ def test_full_sample_is_added_on_resume(tmp_path, fake):
 @pytest.mark.parametrize("args, named", [
     (["--suite", "nosuch"], "--suite"),
     (["--suite", "preset:train"], "--suite"),
+    (["--suite", "draw:ood"], "--suite"),
     (["--suite", "paper", "--episodes", "0"], "--episodes"),
     (["--suite", "paper", "--workers", "0"], "--workers"),
     (["--suite", "paper", "--workers", "10000"], "--workers"),
