@@ -66,12 +66,13 @@ def evaluate(policies: Sequence[str | PolicySpec], suite: str | Suite = DEFAULT_
              ray_address: str | None = None, progress: Callable[[int], None] | None = None,
              command: str | None = None) -> EvaluationResult:
     """Fly ``policies`` (names as ``python -m eval --policies`` takes them, or specs of
-    ``eval.runner.resolve_policy``) on ``suite`` (a name, a suite file, ``preset:NAME``, or a
-    :class:`~eval.suites.Suite`; its first ``episodes`` when given) against ``reference`` (added
-    first when missing) and summarise them.  ``seed``: the bootstrap resampling's (and a preset
-    suite's base seed); ``workers``, ``backend``, ``ray_address``: as ``eval.runner
-    .run_policies``; ``progress(n)``: called as n more episodes finish; ``command``: how the
-    result is reproduced (the summary's ``command``).  Refusals are ValueErrors."""
+    ``eval.runner.resolve_policy``) on ``suite`` (a name, a suite file, ``preset:NAME``,
+    ``draw:NAME``, or a :class:`~eval.suites.Suite`; its first ``episodes`` when given) against
+    ``reference`` (added first when missing) and summarise them.  ``seed``: the bootstrap
+    resampling's (and a preset:NAME or draw:NAME suite's base seed); ``workers``, ``backend``,
+    ``ray_address``: as ``eval.runner.run_policies``; ``progress(n)``: called as n more episodes
+    finish; ``command``: how the result is reproduced (the summary's ``command``).  Refusals are
+    ValueErrors."""
     suite = load_suite(suite, episodes, seed) if isinstance(suite, str) else suite.head(episodes)
     specs, reference_name = policy_specs(policies, reference, suite)
     start = time.perf_counter()
@@ -160,7 +161,7 @@ def summarize(suite: Suite, specs: list[PolicySpec], by_name: dict[str, list[dic
 
 
 def _token(suite: Suite) -> str:
-    """How ``--suite`` names the suite (its name, its file, ``preset:NAME``)."""
+    """How ``--suite`` names the suite (its name, its file, ``preset:NAME``, ``draw:NAME``)."""
     return suite.name if suite.source == "named" else suite.source or suite.name
 
 
@@ -171,8 +172,9 @@ def oracle_results(suite: Suite) -> tuple[dict[int, dict] | None, dict]:
     from eval.oracle import oracle_metrics
 
     token = _token(suite)
-    command = f"python -m eval.oracle --suite {token}"
     ad_hoc = is_ad_hoc(suite)
+    # an ad-hoc suite reaches the oracle as the suite.json an evaluation writes of it
+    command = f"python -m eval.oracle --suite {'suite.json' if ad_hoc else token}"
     records = None
     if not ad_hoc:  # an ad-hoc suite has no frozen identity
         records = oracle_metrics(suite)

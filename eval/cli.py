@@ -58,7 +58,17 @@ from eval.commandline import (
 )
 from eval.report import fmt, write_report
 from eval.runner import BACKENDS, resolve_policies
-from eval.suites import AD_HOC_PREFIXES, SUITE_NAMES, SuiteError, load_suite, write_suite
+from eval.suites import (
+    AD_HOC_PREFIXES,
+    FIRST_SUITE_SEED,
+    MAX_AD_HOC_EPISODES,
+    SUITE_NAMES,
+    VALIDATION_SEED,
+    SuiteError,
+    is_ad_hoc,
+    load_suite,
+    write_suite,
+)
 
 PROG = "python -m eval"
 DEFAULT_POLICIES = "pd,ppo,sac"
@@ -67,7 +77,6 @@ OUTPUT = OutputKind(PROG, "summary.json", ("summary.json", "episodes.csv", "suit
                                            "report.md", "report.html", "figures",
                                            "figures/*.png"))
 LOCAL_WORKERS_PER_CPU = 4  # more local worker processes than this only thrash
-MAX_PRESET_EPISODES = 1_000_000  # a preset:NAME suite is drawn in memory before flying
 MAX_TRAJECTORIES = 50  # each is a figure of the report
 
 
@@ -108,7 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--episodes", type=int, default=None,
         help="fly the first N episodes of the suite (at most its size; a preset:NAME or "
-             f"draw:NAME suite: at most {MAX_PRESET_EPISODES:,}; default: all of them)")
+             f"draw:NAME suite: at most {MAX_AD_HOC_EPISODES:,}; default: all of them)")
     parser.add_argument(
         "--seed", type=int, default=0,
         help="seed of the bootstrap resampling, and the base seed of a preset:NAME or "
@@ -158,7 +167,7 @@ def validate(args: argparse.Namespace) -> tuple:
     written)."""
     if args.episodes is not None:
         ad_hoc = args.suite.startswith(AD_HOC_PREFIXES)
-        check_range("--episodes", args.episodes, 1, MAX_PRESET_EPISODES if ad_hoc else math.inf)
+        check_range("--episodes", args.episodes, 1, MAX_AD_HOC_EPISODES if ad_hoc else math.inf)
     check_backend(args, LOCAL_WORKERS_PER_CPU)
     check_range("--trajectories", args.trajectories, 0, MAX_TRAJECTORIES)
     check_range("--seed", args.seed, 0)
@@ -167,6 +176,11 @@ def validate(args: argparse.Namespace) -> tuple:
         suite = load_suite(args.suite, args.episodes, args.seed)
     except SuiteError as error:
         raise UsageError(f"--suite {args.suite}: {error}") from None
+    if is_ad_hoc(suite) and args.seed < FIRST_SUITE_SEED:
+        print(f"python -m eval: note: {args.suite} is drawn from base seed {args.seed:,}; seeds "
+              f"below {FIRST_SUITE_SEED:,} may coincide with training (0, 1, ...) or "
+              f"training-evaluation (1,000,000 + i) episodes; validation episodes start at "
+              f"--seed {VALIDATION_SEED}", file=sys.stderr)
     if args.episodes is not None and len(suite.episodes) < args.episodes:
         raise UsageError(f"--episodes must be <= {len(suite.episodes)} (the size of suite "
                          f"{suite.name}), got {args.episodes}")

@@ -40,7 +40,7 @@ Ad-hoc suites are drawn on demand: ``preset:NAME`` (a randomization preset) and 
 (a drawn suite's definition, e.g. ``ood``'s two alternating randomizations), ``--episodes``
 episodes from base seed ``--seed``.  Validation episodes, for tuning and selection, come from
 base seeds of 10,000,000 and above.  An ad-hoc suite that would redraw a frozen suite's episodes
-(its randomizations on overlapping seeds) is refused.
+(its randomizations, thruster hardware aside, on overlapping seeds) is refused.
 
 User suites are JSON files: a list of condition dicts, or an object with ``episodes`` (and
 optionally ``name``, ``labels``).  A missing key takes its nominal value (as with
@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import numbers
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -77,6 +78,8 @@ SUITES_DIR = Path(__file__).parent / "suites"
 FLIGHT_ENV = {k: v for k, v in FLIGHT_SETTINGS.items() if k != "randomization"}
 PRESET_ENV = {"flight": FLIGHT_ENV}  # a preset:NAME suite is flown with these settings
 AD_HOC_PREFIXES = ("preset:", "draw:")  # --suite tokens of suites drawn on demand
+MAX_AD_HOC_EPISODES = 1_000_000  # an ad-hoc suite is drawn in memory before it flies
+FIRST_SUITE_SEED = 2_000_000  # below: training (0, 1, ...) and training-evaluation streams
 VALIDATION_SEED = 10_000_000  # validation episodes: base seeds at or above it (tuning, selection)
 SCHEMA_PATH = SUITES_DIR / "conditions.schema.json"
 PAPER_GUST = Gust()  # Sec. II-D: 20 m/s between 3900 and 4000 m, 10 m ramps
@@ -258,13 +261,28 @@ def _ad_hoc_suite(token: str, spec: DrawnSuite) -> Suite:
     first, last = spec.base_seed, spec.base_seed + spec.count - 1
     for name, frozen in DRAWN_SUITES.items():
         frozen_last = frozen.base_seed + frozen.count - 1
-        same = [r for _, r in frozen.randomizations] == [r for _, r in spec.randomizations]
-        if same and first <= frozen_last and frozen.base_seed <= last:
+        if (_weather(frozen) == _weather(spec) and first <= frozen_last
+                and frozen.base_seed <= last):
             raise SuiteError(
                 f"'{token}' on seeds {first:,}-{last:,} redraws episodes of the frozen suite "
                 f"{name} (seeds {frozen.base_seed:,}-{frozen_last:,}): fly --suite {name}, or "
-                f"validation episodes from --seed {VALIDATION_SEED:,} or above")
+                f"validation episodes from --seed {VALIDATION_SEED} or above")
     return replace(draw_suite(token, spec), source=token)
+
+
+def _weather(spec: DrawnSuite) -> list[Randomization]:
+    """A suite's randomizations less their thruster hardware: the thrusters are drawn after
+    everything else, so ``flight`` on a seed draws ``train``'s episode plus its thrusters."""
+    return [replace(r, hardware=None) for _, r in spec.randomizations]
+
+
+def _whole_number(what: str, value, low: int, high: int | None) -> int:
+    """``value`` as an int in [low, high] (no upper bound when None), else :class:`SuiteError`."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low or (
+            high is not None and value > high):
+        allowed = f"[{low:,}, {high:,}]" if high is not None else f">= {low:,}"
+        raise SuiteError(f"{what} must be a whole number {allowed}, got {value!r}")
+    return int(value)
 
 
 def is_ad_hoc(suite: Suite) -> bool:
@@ -370,6 +388,9 @@ def load_suite(name_or_file: str, episodes: int | None = None, seed: int = 0) ->
         prefix, name = name_or_file.split(":", 1)
         if episodes is None:
             raise SuiteError(f"a '{prefix}:NAME' suite needs --episodes")
+        episodes = _whole_number(f"a '{prefix}:NAME' suite's episodes", episodes, 1,
+                                 MAX_AD_HOC_EPISODES)
+        seed = _whole_number(f"a '{prefix}:NAME' suite's base seed", seed, 0, None)
         return (preset_suite if prefix == "preset" else redrawn_suite)(name, episodes, seed)
     if name_or_file in SUITE_NAMES:
         path = SUITES_DIR / f"{name_or_file}.json"

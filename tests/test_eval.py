@@ -634,13 +634,33 @@ def test_draw_suite_is_a_named_suites_definition_from_another_seed():
     ("preset:stress", 4_000_499, 1),  # its last one
     ("preset:train", 1_999_000, 5_000),  # around the whole of train-heldout
     ("draw:ood", 5_000_499, 1),
-    ("preset:flight", 6_000_500, 10)])
+    ("preset:flight", 6_000_500, 10),
+    ("preset:train", 6_000_000, 5),  # flight-heldout's weather, without its thrusters
+    ("draw:flight-heldout", 2_000_000, 5)])
 def test_an_ad_hoc_suite_never_redraws_a_frozen_one(token, seed, episodes):
-    name = {"preset:train": "train-heldout", "preset:flight": "flight-heldout"}.get(
-        token, token.split(":")[1])
+    name = next(n for n, s in DRAWN_SUITES.items() if s.base_seed <= seed + episodes - 1
+                and seed <= s.base_seed + s.count - 1)
     with pytest.raises(SuiteError, match=f"redraws episodes of the frozen suite {name} .*"
                                          f"fly --suite {name}, or validation episodes"):
         load_suite(token, episodes, seed)
+
+
+@pytest.mark.parametrize("episodes, seed, field", [
+    (0, 10_000_000, "episodes"), (2.5, 10_000_000, "episodes"), (10**9, 10_000_000, "episodes"),
+    (True, 10_000_000, "episodes"), (3, -1, "base seed"), (3, 1.5e7, "base seed"),
+    (3, "10000000", "base seed"), (3, None, "base seed")])
+def test_an_ad_hoc_suite_refuses_counts_and_seeds_that_are_not_whole(episodes, seed, field):
+    with pytest.raises(SuiteError, match=f"suite's {field} must be a whole number"):
+        load_suite("draw:ood", episodes, seed)
+
+
+def test_an_ad_hoc_suite_from_a_training_seed_is_flown_with_a_note(tmp_path, capsys):
+    summary = main(["--policies", "pd", "--suite", "draw:ood", "--episodes", "2", "--workers",
+                    "1", "--no-report", "--no-progress", "--out", str(tmp_path / "o")])
+    assert "note: draw:ood is drawn from base seed 0; seeds below 2,000,000 may coincide with " \
+        "training" in capsys.readouterr().err
+    assert summary["oracle"]["command"] == "python -m eval.oracle --suite suite.json"
+    assert len(load_suite("draw:ood", np.int64(2), np.int64(10_000_000)).episodes) == 2
 
 
 def test_an_ad_hoc_suite_beside_a_frozen_one_is_flown():

@@ -105,6 +105,8 @@ def test_end_to_end(tmp_path):
     (["--policies", "nope"], "--policies"),
     (["--suite", "nope"], "--suite"),
     (["--workers", "0"], "--workers"),
+    (["--suite", "draw:ood", "--seed", "10000000", "--episodes", "1000000000"], "--episodes"),
+    (["--suite", "draw:stress", "--seed", "4000000"], "--suite"),  # the frozen stress suite
 ])
 def test_bad_arguments_exit_2_naming_the_field(tmp_path, capsys, args, named):
     argv = ["--suite", "paper", "--episodes", "2", "--out", str(tmp_path / "o"),
