@@ -256,8 +256,8 @@ def redrawn_suite(name: str, count: int, base_seed: int) -> Suite:
 
 def _ad_hoc_suite(token: str, spec: DrawnSuite) -> Suite:
     """The suite ``spec`` draws, named by its ``--suite`` token, unless it redraws a frozen
-    suite's episodes: the same randomizations on overlapping seeds would be that suite under
-    another name, tuned on unawares."""
+    suite's episodes: the same randomizations (thruster hardware aside) on overlapping seeds
+    would be that suite under another name, tuned on unawares."""
     first, last = spec.base_seed, spec.base_seed + spec.count - 1
     for name, frozen in DRAWN_SUITES.items():
         frozen_last = frozen.base_seed + frozen.count - 1
