@@ -278,11 +278,12 @@ def _weather(spec: DrawnSuite) -> list[Randomization]:
 
 def _whole_number(what: str, value, low: int, high: int | None) -> int:
     """``value`` as an int in [low, high] (no upper bound when None), else :class:`SuiteError`."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low or (
-            high is not None and value > high):
+    number = int(value) if isinstance(value, numbers.Integral) and not isinstance(
+        value, bool) else None
+    if number is None or number < low or (high is not None and number > high):
         allowed = f"[{low:,}, {high:,}]" if high is not None else f">= {low:,}"
         raise SuiteError(f"{what} must be a whole number {allowed}, got {value!r}")
-    return int(value)
+    return number
 
 
 def is_ad_hoc(suite: Suite) -> bool:
