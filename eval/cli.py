@@ -41,7 +41,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
 import os
 import sys
 from pathlib import Path
@@ -59,7 +58,6 @@ from eval.commandline import (
 from eval.report import fmt, write_report
 from eval.runner import BACKENDS, resolve_policies
 from eval.suites import (
-    AD_HOC_PREFIXES,
     FIRST_SUITE_SEED,
     MAX_AD_HOC_EPISODES,
     SUITE_NAMES,
@@ -165,9 +163,8 @@ def validate(args: argparse.Namespace) -> tuple:
     """The suite, the specs flown (``eval.api.policy_specs``) and the reference's;
     :class:`UsageError` for anything refused (everything is checked before anything runs or is
     written)."""
-    if args.episodes is not None:
-        ad_hoc = args.suite.startswith(AD_HOC_PREFIXES)
-        check_range("--episodes", args.episodes, 1, MAX_AD_HOC_EPISODES if ad_hoc else math.inf)
+    if args.episodes is not None:  # an ad-hoc suite's maximum: eval.suites.load_suite
+        check_range("--episodes", args.episodes, 1)
     check_backend(args, LOCAL_WORKERS_PER_CPU)
     check_range("--trajectories", args.trajectories, 0, MAX_TRAJECTORIES)
     check_range("--seed", args.seed, 0)

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 from dataclasses import replace
@@ -50,7 +49,7 @@ from eval.commandline import (
 )
 from eval.report import fmt
 from eval.runner import BACKENDS, resolve_policies
-from eval.suites import AD_HOC_PREFIXES, MAX_AD_HOC_EPISODES, SuiteError, load_suite
+from eval.suites import SuiteError, load_suite
 
 PROG = "python -m eval.model_error"
 OUTPUT = OutputKind(PROG, "model_error.json", ("model_error.json", "model_error.md"))
@@ -124,8 +123,7 @@ def validate(args: argparse.Namespace) -> tuple:
     """The suite, the policy specs and the variants; :class:`UsageError` for anything refused
     (each variant's env settings are built here, so a vehicle the env refuses stops the run
     before any episode flies)."""
-    ad_hoc = args.suite.startswith(AD_HOC_PREFIXES)
-    check_range("--episodes", args.episodes, 1, MAX_AD_HOC_EPISODES if ad_hoc else math.inf)
+    check_range("--episodes", args.episodes, 1)  # an ad-hoc suite's maximum: load_suite
     check_range("--seed", args.seed, 0)
     check_backend(args, LOCAL_WORKERS_PER_CPU)
     check_output(args.out, OUTPUT)

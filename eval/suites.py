@@ -276,13 +276,14 @@ def _weather(spec: DrawnSuite) -> list[Randomization]:
     return [replace(r, hardware=None) for _, r in spec.randomizations]
 
 
-def _whole_number(what: str, value, low: int, high: int | None) -> int:
-    """``value`` as an int in [low, high] (no upper bound when None), else :class:`SuiteError`."""
+def _whole_number(what: str, flag: str, value, low: int, high: int | None) -> int:
+    """``value`` as an int in [low, high] (no upper bound when None), else :class:`SuiteError`
+    naming it and its command-line ``flag``."""
     number = int(value) if isinstance(value, numbers.Integral) and not isinstance(
         value, bool) else None
     if number is None or number < low or (high is not None and number > high):
         allowed = f"[{low:,}, {high:,}]" if high is not None else f">= {low:,}"
-        raise SuiteError(f"{what} must be a whole number {allowed}, got {value!r}")
+        raise SuiteError(f"{what} must be a whole number {allowed} ({flag}), got {value!r}")
     return number
 
 
@@ -389,9 +390,9 @@ def load_suite(name_or_file: str, episodes: int | None = None, seed: int = 0) ->
         prefix, name = name_or_file.split(":", 1)
         if episodes is None:
             raise SuiteError(f"a '{prefix}:NAME' suite needs --episodes")
-        episodes = _whole_number(f"a '{prefix}:NAME' suite's episodes", episodes, 1,
-                                 MAX_AD_HOC_EPISODES)
-        seed = _whole_number(f"a '{prefix}:NAME' suite's base seed", seed, 0, None)
+        episodes = _whole_number(f"a '{prefix}:NAME' suite's episodes", "--episodes", episodes,
+                                 1, MAX_AD_HOC_EPISODES)
+        seed = _whole_number(f"a '{prefix}:NAME' suite's base seed", "--seed", seed, 0, None)
         return (preset_suite if prefix == "preset" else redrawn_suite)(name, episodes, seed)
     if name_or_file in SUITE_NAMES:
         path = SUITES_DIR / f"{name_or_file}.json"
