@@ -62,15 +62,17 @@ class ModelPolicy:
     the observation normalisation of :attr:`normalizer` (when it has one), the model's
     ``predict`` (a recurrent model's LSTM state carried in ``state`` with the history), plus
     ``residual_on``'s action (a classical law, ``training.residual``; it sees the raw
-    observation and keeps its own state), actions clipped to [-1, 1].  ``state``: None at the
+    observation and keeps its own state) with the model's correction within
+    ``±residual_bound``, actions clipped to [-1, 1].  ``state``: None at the
     first call, then what the last call returned.  A policy with a state (an LSTM, a history of
     frames, a stateful law under a residual) called again with neither ``state`` nor
     ``episode_start`` starts afresh at every call, which flies it wrong without an error: it
     warns, once."""
 
-    def __init__(self, model, frame_stack: int = 1, normalizer=None, residual_on=None) -> None:
+    def __init__(self, model, frame_stack: int = 1, normalizer=None, residual_on=None,
+                 residual_bound: float = 1.0) -> None:
         self.model, self.frame_stack, self._normalizer = model, frame_stack, normalizer
-        self.residual_on = residual_on
+        self.residual_on, self.residual_bound = residual_on, residual_bound
         self._stateless_calls = 0  # calls without state or episode_start that returned one
 
     @property
@@ -91,7 +93,7 @@ class ModelPolicy:
         if self.residual_on is not None:  # as agents.residual.ResidualVecEnv trained it
             law_actions, law_state = self.residual_on.predict(raw, law_state, episode_start,
                                                               deterministic=True)
-            actions = add_residual(law_actions, actions)
+            actions = add_residual(law_actions, actions, self.residual_bound)
         # a policy trained with training.action_bound > 1 acts beyond ±1; the env would clip
         # it, and clipping here keeps every agent's predict() within the env's action space
         carried = (history, recurrent, law_state)
@@ -148,13 +150,14 @@ class LearnedAgent(ModelPolicy):
             raise RunFolderError(f"{model_path} observes {self.model.observation_space.shape}, "
                                  f"but its config's env gives observations of shape {single}"
                                  f" x training.frame_stack {frames} = {obs_shape}")
-        bound = config.training.action_bound
+        training = config.training
+        bound = training.policy_action_bound
         if not np.allclose(self.model.action_space.high, bound):
             raise RunFolderError(f"{model_path} acts on ±{self.model.action_space.high}, but its "
-                                 f"config says training.action_bound {bound}")
+                                 f"config says training.{training.policy_action_field} {bound}")
         super().__init__(self.model, frames, self._load_stats(
-            run_dir / STATS_FILES[model], obs_shape, config.training.normalize_observations),
-            residual_law(config.training.residual, self.env_kwargs))
+            run_dir / STATS_FILES[model], obs_shape, training.normalize_observations),
+            residual_law(training.residual, self.env_kwargs), training.residual_bound)
         self.run_dir = run_dir
         self.name = run_dir.name
 

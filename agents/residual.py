@@ -3,7 +3,10 @@
 With ``training.residual: LAW`` (``python -m train``) the agent does not command the thrust
 itself: the env flies ``clip(law(obs) + a, -1, 1)``, where ``law`` is one of
 :data:`RESIDUAL_LAWS` built for the run's control rate and fed the observations the env emits,
-and ``a`` is the agent's action.  A freshly initialised policy acts near zero, so training starts
+and ``a`` is the agent's action, within ``±training.residual_bound`` (1 by default: full authority;
+below 1 the agent corrects the law by at most that fraction of T_max, so that where its
+corrections are wrong, outside the conditions it was trained on, the law keeps most of its
+authority).  A freshly initialised policy acts near zero, so training starts
 from the law's own performance and learns the corrections (residual policy learning: Silver et
 al. 2018, arXiv:1812.06298; Johannink et al., ICRA 2019).  The law reads only the observation,
 like the agent, so a residual agent is no more privileged than its law
@@ -16,6 +19,7 @@ sum when the trained agent flies.
 from __future__ import annotations
 
 import numpy as np
+from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from agents.baselines import baseline_for
@@ -23,6 +27,7 @@ from agents.baselines import baseline_for
 NO_RESIDUAL = "none"
 # the laws an agent may learn a residual on: those flown without privileged information
 RESIDUAL_LAWS = (NO_RESIDUAL, "pd", "pid", "est", "zem")
+RESIDUAL_BOUND_RANGE = (0.05, 1.0)  # allowed training.residual_bound, fractions of T_max
 
 
 def check_residual(name: str) -> None:
@@ -37,20 +42,34 @@ def residual_law(name: str, env_kwargs: dict):
     return None if name == NO_RESIDUAL else baseline_for(name, env_kwargs)
 
 
-def add_residual(law_actions: np.ndarray, actions: np.ndarray) -> np.ndarray:
-    """The commanded fraction of T_max: the law's action plus the agent's, within [-1, 1]."""
-    return np.clip(np.asarray(law_actions, dtype=np.float32) + actions, -1.0, 1.0
-                   ).astype(np.float32)
+def check_residual_bound(bound: float) -> None:
+    low, high = RESIDUAL_BOUND_RANGE
+    if not low <= bound <= high:
+        raise ValueError(f"training.residual_bound must be in [{low:g}, {high:g}] (a fraction "
+                         f"of T_max), got {bound!r}")
+
+
+def add_residual(law_actions: np.ndarray, actions: np.ndarray, bound: float = 1.0
+                 ) -> np.ndarray:
+    """The commanded fraction of T_max: the law's action plus the agent's (within ``±bound``),
+    within [-1, 1]."""
+    return np.clip(np.asarray(law_actions, dtype=np.float32) + np.clip(actions, -bound, bound),
+                   -1.0, 1.0).astype(np.float32)
 
 
 class ResidualVecEnv(VecEnvWrapper):
     """A vector env whose actions are added to ``law``'s (``training.residual``; the law named
-    by ``law`` and built for ``control_rate_hz``): each step the law predicts from the last
+    by ``law`` and built for ``control_rate_hz``), its action space ``[-bound, bound]``
+    (``training.residual_bound``): each step the law predicts from the last
     observations, its state reset where an episode just began (every env after ``reset``, the
     envs that were done after a step: their observation is the next episode's first)."""
 
-    def __init__(self, venv: VecEnv, law: str, control_rate_hz: float) -> None:
-        super().__init__(venv)
+    def __init__(self, venv: VecEnv, law: str, control_rate_hz: float, bound: float = 1.0
+                 ) -> None:
+        check_residual_bound(bound)
+        super().__init__(venv, action_space=spaces.Box(-bound, bound, venv.action_space.shape,
+                                                       dtype=np.float32))
+        self.bound = bound
         self.law = residual_law(law, {"control_rate_hz": control_rate_hz})
         if self.law is None:
             raise ValueError(f"ResidualVecEnv needs a law of {list(RESIDUAL_LAWS[1:])}, got "
@@ -70,7 +89,7 @@ class ResidualVecEnv(VecEnvWrapper):
             raise RuntimeError("ResidualVecEnv: reset() before step()")
         law_actions, self._state = self.law.predict(self._obs, self._state, self._starts,
                                                     deterministic=True)
-        self.venv.step_async(add_residual(law_actions, actions))
+        self.venv.step_async(add_residual(law_actions, actions, self.bound))
 
     def step_wait(self):
         obs, rewards, dones, infos = self.venv.step_wait()

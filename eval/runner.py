@@ -132,7 +132,9 @@ def _learned_spec(name: str, run_dir: Path, description: str) -> PolicySpec:
     env_kwargs = dict(agent.env_kwargs)
     trained_on = env_kwargs.pop("randomization")
     law = agent.config["training"]["residual"]
-    residual = "" if agent.residual_on is None else f" (a residual on {law})"
+    bound = agent.residual_bound
+    residual = "" if agent.residual_on is None else (
+        f" (a residual on {law}" + ("" if bound == 1.0 else f", within ±{bound:g} T_max") + ")")
     return PolicySpec(name, "learned", str(run_dir.resolve()), env_kwargs,
                       f"{agent.algo.upper()} agent{residual}, run folder {description}",
                       str(trained_on), dict(env_kwargs))

@@ -595,8 +595,7 @@ def test_a_zero_residual_flies_exactly_its_law():
 
 def test_residual_vec_env_adds_the_law_and_resets_it_at_each_episode():
     """ResidualVecEnv with zero actions steps the env exactly as the PID driven by hand (the
-    law's state reset where an episode ended, through the autoresets); a residual of +2 holds
-    full thrust (the sum is clipped to [-1, 1])."""
+    law's state reset where an episode ended, through the autoresets)."""
     from agents.baselines import PID
     from agents.residual import ResidualVecEnv
 
@@ -613,12 +612,47 @@ def test_residual_vec_env_adds_the_law_and_resets_it_at_each_episode():
         np.testing.assert_array_equal(rewards, ref_rewards)
         ends += int(dones.sum())
     assert ends >= 3
-    full = ResidualVecEnv(NativeVecEnv(2, seed=3, **kwargs), "pd", 2.0)
-    ones = NativeVecEnv(2, seed=3, **kwargs)
-    full.reset(), ones.reset()
-    for _ in range(20):
-        np.testing.assert_array_equal(full.step(np.full((2, 1), 2.0, np.float32))[0],
-                                      ones.step(np.ones((2, 1), np.float32))[0])
+
+
+def test_a_bounded_residual_corrects_its_law_by_at_most_its_bound():
+    """training.residual_bound: the agent's part of the sum is clipped to ±bound before the sum
+    is clipped to [-1, 1], in add_residual and in ResidualVecEnv, whose action space it is (at
+    the default bound 1, the action space of an agent that commands the thrust itself)."""
+    from agents.baselines import baseline_for
+    from agents.residual import ResidualVecEnv, add_residual
+
+    law = np.array([[0.9], [0.0], [-1.0], [0.1]], dtype=np.float32)
+    agent = np.array([[0.5], [0.5], [-0.5], [-0.2]], dtype=np.float32)
+    np.testing.assert_allclose(add_residual(law, agent, 0.25), [[1.0], [0.25], [-1.0], [-0.1]],
+                               atol=1e-7)
+    np.testing.assert_allclose(add_residual(law, 4 * agent), [[1.0], [1.0], [-1.0], [-0.7]],
+                               atol=1e-7)
+    kwargs = {"randomization": "train", "control_rate_hz": 2.0}
+    bounded = ResidualVecEnv(NativeVecEnv(2, seed=3, **kwargs), "pd", 2.0, bound=0.25)
+    assert bounded.action_space.high[0] == np.float32(0.25)
+    assert bounded.action_space.low[0] == np.float32(-0.25)
+    by_hand, pd = NativeVecEnv(2, seed=3, **kwargs), baseline_for("pd", kwargs)
+    obs, ref = bounded.reset(), by_hand.reset()
+    starts, state = np.ones(2, dtype=bool), None
+    for _ in range(30):
+        action, state = pd.predict(ref, state, starts)
+        ref, _, starts, _ = by_hand.step(np.clip(action + 0.25, -1.0, 1.0))
+        obs, _, _, _ = bounded.step(np.full((2, 1), 2.0, np.float32))
+        np.testing.assert_array_equal(obs, ref)
+
+
+@pytest.mark.parametrize("training, message", [
+    ({"residual": "zem", "residual_bound": 0.0}, r"residual_bound must be in \[0.05, 1\]"),
+    ({"residual": "zem", "residual_bound": 0.01}, r"residual_bound must be in \[0.05, 1\]"),
+    ({"residual": "zem", "residual_bound": 1.5}, r"residual_bound must be in \[0.05, 1\]"),
+    ({"residual": "zem", "residual_bound": -0.25}, r"residual_bound must be in \[0.05, 1\]"),
+    ({"residual": "zem", "residual_bound": "a quarter"}, "training.residual_bound"),
+    ({"residual_bound": 0.25}, "needs a training.residual law"),
+    ({"residual": "zem", "residual_bound": 0.25, "action_bound": 1.25}, "action_bound 1"),
+])
+def test_a_bad_residual_bound_is_refused_naming_it(training, message):
+    with pytest.raises(ConfigError, match=message):
+        parse_config({"algo": "ppo", "training": training})
 
 
 @pytest.mark.parametrize("law", ["mpc_wind", "ff_pid", "PID", "", 3])
@@ -652,3 +686,34 @@ def test_a_residual_agent_trains_loads_and_flies_on_its_law(tmp_path):
     assert zoo.vec_env_wrappers(config)[0] == {
         zoo.RESIDUAL: {"law": "pid", "control_rate_hz": 5.0}}
     assert zoo.hyperparams(config)["vec_env_wrapper"] == zoo.vec_env_wrappers(config)
+
+
+def test_a_bounded_residual_agent_acts_within_its_bound(tmp_path):
+    """training.residual_bound 0.25: the model's action space, the agent's actions (within 0.25
+    of its law's), its description and RL Zoo wrapper say so; a config that disagrees with the
+    model is refused naming the setting."""
+    from agents.baselines import baseline_for
+    from eval.runner import resolve_policy
+    from train import zoo
+
+    out = tiny_run(tmp_path, "ppo", timesteps=256,
+                   extra=["--set", "training.residual=zem", "--set", "env.control_rate_hz=5.0",
+                          "--set", "training.residual_bound=0.25",
+                          "--set", "algorithm.policy_kwargs={log_std_init: 1.0}"])
+    agent = LearnedAgent(out)
+    assert agent.residual_bound == 0.25 and agent.model.action_space.high[0] == np.float32(0.25)
+    env = gym.make("MarsParachute-v0", **agent.env_kwargs)
+    obs = np.stack([env.reset(seed=s)[0] for s in range(8)])
+    starts = np.ones(8, dtype=bool)
+    action, _ = agent.predict(obs, episode_start=starts, deterministic=False)
+    law_action, _ = baseline_for("zem", agent.env_kwargs).predict(obs, None, starts)
+    assert np.all(np.abs(action - np.clip(law_action, -1, 1)) <= 0.25 + 1e-6)
+    assert "a residual on zem, within ±0.25 T_max" in resolve_policy(str(out)).description
+    config = load_config(out / "config.yaml")
+    assert zoo.vec_env_wrappers(config)[0] == {
+        zoo.RESIDUAL: {"law": "zem", "control_rate_hz": 5.0, "bound": 0.25}}
+    raw = yaml.safe_load((out / "config.yaml").read_text())
+    raw["training"]["residual_bound"] = 0.5
+    (out / "config.yaml").write_text(yaml.safe_dump(raw))
+    with pytest.raises(RunFolderError, match="training.residual_bound 0.5"):
+        LearnedAgent(out)

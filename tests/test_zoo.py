@@ -121,7 +121,7 @@ def test_the_zoo_reads_every_setting_as_our_config(name, tmp_path, capsys):
     else:
         base = NativeVecEnv(1, seed=0, **config.env_kwargs())
         wrapped = vec_env_wrapper(base)
-        bound = np.float32(training.action_bound)
+        bound = np.float32(training.policy_action_bound)
         assert np.all(wrapped.action_space.high == bound)
         assert np.all(wrapped.action_space.low == -bound)
         assert wrapped.observation_space.shape == (

@@ -105,7 +105,20 @@ class TrainingSection:
     frame_stack: int = 1
     # "none", or the classical law whose action the agent's is added to (agents.residual)
     residual: str = "none"
+    # the largest correction a residual agent adds to its law's action, a fraction of T_max
+    # (agents.residual); 1 = full authority
+    residual_bound: float = 1.0
     torch_threads: int = 1
+
+    @property
+    def policy_action_field(self) -> str:
+        """The setting that bounds the action space the policy acts on: ``residual_bound`` for
+        a bounded residual agent, else ``action_bound``."""
+        return "residual_bound" if self.residual_bound != 1.0 else "action_bound"
+
+    @property
+    def policy_action_bound(self) -> float:
+        return getattr(self, self.policy_action_field)
 
 
 @dataclass
@@ -272,12 +285,19 @@ def _check_env(config: Config) -> None:
         MarsParachuteEnv(**config.env_kwargs())
     except ValueError as error:
         raise ConfigError(f"config section 'env': {error}") from None
-    from agents.residual import check_residual
+    from agents.residual import NO_RESIDUAL, check_residual, check_residual_bound
 
     try:
         check_residual(config.training.residual)
+        check_residual_bound(config.training.residual_bound)
     except ValueError as error:
         raise ConfigError(str(error)) from None
+    if config.training.residual_bound != 1.0 and (config.training.residual == NO_RESIDUAL
+                                                   or config.training.action_bound != 1.0):
+        raise ConfigError(f"'training.residual_bound' {config.training.residual_bound:g} "
+                          "bounds a residual agent's corrections: it needs a training.residual "
+                          f"law (got {config.training.residual!r}) and training.action_bound 1 "
+                          f"(got {config.training.action_bound:g})")
     low, high = ACTION_BOUND_RANGE
     if not low <= config.training.action_bound <= high:
         raise ConfigError(f"'training.action_bound' must be in [{low:g}, {high:g}], got "

@@ -71,7 +71,8 @@ class TrainingPolicy(ModelPolicy):
 
     def __init__(self, model, config: Config) -> None:
         super().__init__(model, config.training.frame_stack, residual_on=residual_law(
-            config.training.residual, config.env_kwargs()))
+            config.training.residual, config.env_kwargs()),
+            residual_bound=config.training.residual_bound)
 
     @property
     def normalizer(self):
@@ -194,7 +195,8 @@ def check_buildable(config: Config) -> None:
 def residual(env, config: Config):
     """``env`` flying the agent's actions added to the config's residual law, or as it is."""
     law = config.training.residual
-    return env if law == NO_RESIDUAL else ResidualVecEnv(env, law, config.env.control_rate_hz)
+    return env if law == NO_RESIDUAL else ResidualVecEnv(env, law, config.env.control_rate_hz,
+                                                         config.training.residual_bound)
 
 
 def stacked(env, config: Config):

@@ -68,7 +68,7 @@ ZOO_ALGOS = {"ppo": ("ppo", "MlpPolicy"), "sac": ("sac", "MlpPolicy"),
 # until it is mapped, instead of being left out of the zoo files unsaid
 TRAINING_KEYS = {"total_timesteps", "eval_freq", "eval_episodes", "eval_seed", "checkpoint_freq",
                  "normalize_observations", "normalize_reward", "action_bound", "frame_stack",
-                 "residual", "torch_threads"}
+                 "residual", "residual_bound", "torch_threads"}
 
 
 def config_names() -> list[str]:
@@ -108,8 +108,10 @@ def vec_env_wrappers(config: Config) -> list[dict[str, dict]]:
     the residual law, the wide action range, then the history of observations."""
     wrappers = []
     if config.training.residual != NO_RESIDUAL:
+        bound = ({} if config.training.residual_bound == 1.0
+                 else {"bound": config.training.residual_bound})
         wrappers.append({RESIDUAL: {"law": config.training.residual,
-                                    "control_rate_hz": config.env.control_rate_hz}})
+                                    "control_rate_hz": config.env.control_rate_hz, **bound}})
     if config.training.action_bound != 1.0:
         wrappers.append({WIDE_ACTIONS: {"bound": config.training.action_bound}})
     frames = getattr(config.training, "frame_stack", 1)
@@ -249,7 +251,9 @@ def render(name: str) -> str:
     if config.training.residual != NO_RESIDUAL:
         header += comment([
             f"training.residual {config.training.residual}: vec_env_wrapper {RESIDUAL}, the "
-            "wrapper python -m train uses (the env flies the law's action plus the agent's).",
+            "wrapper python -m train uses (the env flies the law's action plus the agent's"
+            + (f", the agent's within ±{config.training.residual_bound:g})."
+               if config.training.residual_bound != 1.0 else ")."),
         ])
     if config.training.action_bound != 1.0:
         header += comment([
