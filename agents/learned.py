@@ -194,7 +194,8 @@ class LearnedAgent(ModelPolicy):
 
 def pretrained(name: str) -> LearnedAgent:
     """A shipped agent by name: ``ppo``, ``sac``, ``ppo_flight``, ``ppo_precise``, ``ppo_land``,
-    ``recurrent_ppo`` or ``ppo_land_wide`` (folders under agents/pretrained/)."""
+    ``recurrent_ppo``, ``ppo_land_wide`` or ``ppo_land_residual`` (folders under
+    agents/pretrained/)."""
     path = PRETRAINED_DIR / name
     if not path.exists():
         available = sorted(p.name for p in PRETRAINED_DIR.glob("*") if p.is_dir())

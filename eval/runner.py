@@ -72,7 +72,7 @@ CHUNK_EPISODES = 32  # episodes per work unit (fixed: it is part of the determin
 BATCH_WIDTH = 16  # vehicles flown side by side in one vector env
 BACKENDS = ("local", "ray")
 LEARNED_NAMES = ("ppo", "sac", "ppo_flight", "ppo_precise", "ppo_land",
-                 "recurrent_ppo", "ppo_land_wide")  # agents/pretrained/NAME
+                 "recurrent_ppo", "ppo_land_wide", "ppo_land_residual")  # agents/pretrained/NAME
 
 
 @dataclass(frozen=True)

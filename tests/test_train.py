@@ -451,12 +451,14 @@ def test_a_long_base_chain_is_refused(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["ppo_precise", "ppo_land", "ppo_flight", "recurrent_ppo",
-                                  "ppo_land_wide"])
+                                  "ppo_land_wide", "ppo_land_residual"])
 def test_the_plain_config_trains_the_shipped_agent(name):
     """The shipped folder's config.yaml (the resolved config it was trained with) is what its
-    config file gives, bases included: the plain command trains that agent."""
+    config file gives, bases included: the plain command trains that agent.  A setting added
+    since it was trained is absent from it and read at its default, as the agent loads it."""
     shipped = yaml.safe_load((PRETRAINED_DIR / name / "config.yaml").read_text())
-    assert load_config(f"{name}.yaml").to_dict() == shipped
+    resolved = load_config(f"{name}.yaml").to_dict()
+    assert resolved == parse_config(shipped).to_dict()
 
 
 def test_command_line_errors_are_clear(capsys):

@@ -1,0 +1,42 @@
+algo: ppo
+env:
+  randomization: train
+  control_rate_hz: 5.0
+  observe_wind: false
+  reward_weights:
+    miss: 10.0
+    success: 10.0
+    propellant: 0.2
+  navigation_noise: {}
+  thrusters: ideal
+  navigation: truth
+  observe_propellant: false
+  num_envs: 16
+training:
+  total_timesteps: 1600000
+  eval_freq: 100000
+  eval_episodes: 100
+  eval_seed: 10000000
+  checkpoint_freq: 200000
+  normalize_observations: true
+  normalize_reward: true
+  action_bound: 1.0
+  frame_stack: 1
+  residual: zem
+  residual_bound: 0.25
+  torch_threads: 1
+algorithm:
+  learning_rate: 0.0003
+  n_steps: 512
+  batch_size: 512
+  n_epochs: 10
+  gamma: 0.995
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch:
+    - 128
+    - 128
+    log_std_init: -1.5
