@@ -111,10 +111,15 @@ class TrainingSection:
     torch_threads: int = 1
 
     @property
+    def bounded_residual(self) -> bool:
+        """Whether the agent's corrections are bounded below full authority."""
+        return self.residual_bound != 1.0
+
+    @property
     def policy_action_field(self) -> str:
         """The setting that bounds the action space the policy acts on: ``residual_bound`` for
         a bounded residual agent, else ``action_bound``."""
-        return "residual_bound" if self.residual_bound != 1.0 else "action_bound"
+        return "residual_bound" if self.bounded_residual else "action_bound"
 
     @property
     def policy_action_bound(self) -> float:
@@ -292,8 +297,8 @@ def _check_env(config: Config) -> None:
         check_residual_bound(config.training.residual_bound)
     except ValueError as error:
         raise ConfigError(str(error)) from None
-    if config.training.residual_bound != 1.0 and (config.training.residual == NO_RESIDUAL
-                                                   or config.training.action_bound != 1.0):
+    if config.training.bounded_residual and (config.training.residual == NO_RESIDUAL
+                                             or config.training.action_bound != 1.0):
         raise ConfigError(f"'training.residual_bound' {config.training.residual_bound:g} "
                           "bounds a residual agent's corrections: it needs a training.residual "
                           f"law (got {config.training.residual!r}) and training.action_bound 1 "

@@ -108,8 +108,8 @@ def vec_env_wrappers(config: Config) -> list[dict[str, dict]]:
     the residual law, the wide action range, then the history of observations."""
     wrappers = []
     if config.training.residual != NO_RESIDUAL:
-        bound = ({} if config.training.residual_bound == 1.0
-                 else {"bound": config.training.residual_bound})
+        bound = ({"bound": config.training.residual_bound}
+                 if config.training.bounded_residual else {})
         wrappers.append({RESIDUAL: {"law": config.training.residual,
                                     "control_rate_hz": config.env.control_rate_hz, **bound}})
     if config.training.action_bound != 1.0:
@@ -253,7 +253,7 @@ def render(name: str) -> str:
             f"training.residual {config.training.residual}: vec_env_wrapper {RESIDUAL}, the "
             "wrapper python -m train uses (the env flies the law's action plus the agent's"
             + (f", the agent's within ±{config.training.residual_bound:g})."
-               if config.training.residual_bound != 1.0 else ")."),
+               if config.training.bounded_residual else ")."),
         ])
     if config.training.action_bound != 1.0:
         header += comment([
