@@ -1,0 +1,61 @@
+# RL Zoo hyperparameters of train/configs/sac_small.yaml, written by `python -m train.zoo`: edit
+# the config and rerun it, never this file (tests/test_zoo.py checks that they agree).  The
+# reasons for the values are the config's comments.
+#
+# Train with RL Zoo (pip install -e '.[zoo]'), from the repository root:
+#   python -m rl_zoo3.train --algo sac --env MarsParachute-v0 --gym-packages chute_env \
+#       -conf train/zoo/sac_small.yml --eval-freq 25000 --eval-episodes 100 \
+#       --eval-env-kwargs control_rate_hz:2.5 --save-freq 25000 --num-threads 1 --device cpu \
+#       --seed 0 --log-folder runs/zoo
+#
+# Given on that command line (the RL Zoo has no key for them in this file): training.eval_freq
+# (--eval-freq), training.eval_episodes (--eval-episodes), training.checkpoint_freq (--save-freq),
+# training.torch_threads (--num-threads), the device (cpu), and the env settings again, those that
+# differ from the env's defaults (--eval-env-kwargs): RL Zoo 2.8 to 2.9.2 build the evaluation env
+# from the command line's env kwargs, never from env_kwargs here (it would evaluate the default
+# env; a --env-kwargs given on the command line replaces env_kwargs here).
+# training.action_bound 1.25: vec_env_wrapper chute_env.envs.sb3.WideActionVecEnv, the wrapper
+# python -m train uses (the policy acts on [-1.25, 1.25], the env clips to [-1, 1]).
+#
+# No RL Zoo equivalent:
+# - training.eval_seed 1000000: ours draws the evaluation episodes from held-out seeds; the RL Zoo
+#   seeds its evaluation env with the training seed (--seed)
+# - the best model: ours has the highest evaluation success rate (then mean reward), the RL Zoo's
+#   the highest mean reward
+# - checkpoints: ours hold the model, its VecNormalize statistics and the replay buffer (python -m
+#   train --resume); the RL Zoo's (--save-freq) the model alone
+#
+# Different:
+# - the vector env: the RL Zoo steps n_envs single MarsParachute-v0 envs in a DummyVecEnv: the
+#   same episodes as python -m train's batched NativeVecEnv at the same seed
+#   (tests/test_vector_env.py), one kernel call per env and step instead of one per step
+# - the run folder: the RL Zoo writes its own (monitor CSVs, evaluations.npz, config.yml), not
+#   run.json, evaluations.csv and learning_curve.png
+MarsParachute-v0:
+  policy: MlpPolicy
+  n_envs: 4
+  n_timesteps: 600000
+  normalize: dict(norm_obs=False, norm_reward=True)
+  env_kwargs:
+    randomization: train
+    control_rate_hz: 2.5
+    observe_wind: false
+    reward_weights: null
+    navigation_noise: null
+    thrusters: ideal
+    navigation: truth
+    observe_propellant: false
+  monitor_kwargs: dict(info_keywords=('miss_distance_m', 'fuel_kg', 'payload_excursion_deg', 'is_success'))
+  vec_env_wrapper:
+  - chute_env.envs.sb3.WideActionVecEnv:
+      bound: 1.25
+  learning_rate: 0.0003
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 5000
+  gamma: 0.995
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 4
+  ent_coef: auto_0.1
+  policy_kwargs: 'dict(net_arch=[64, 64], optimizer_kwargs={''fused'': True})'
