@@ -20,8 +20,9 @@ install: $(STAMP)
 chromium:
 	command -v chromium >/dev/null || (apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium)
 
+# One pytest worker per core (pytest-xdist): on 2 cores the suite takes about half the time.
 test: $(STAMP) chromium
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 
 # The main job: the classical laws and the shipped PPO and SAC agents on the flight setting
 # (pulsed thrusters, navigation solution: the headline) and on the ideal env's held-out
