@@ -180,11 +180,9 @@ class RunRecord:
 def check_buildable(config: Config) -> None:
     """Build the algorithm once on the run's env settings, so that whatever Stable-Baselines3
     itself refuses (an invalid ``policy_kwargs``, ...) fails before the run folder is touched."""
-    env = VecNormalize(stacked(NativeVecEnv(config.env.num_envs, seed=0,
-                                            **config.env_kwargs()), config))
+    env = training_env(NativeVecEnv(config.env.num_envs, seed=0, **config.env_kwargs()), config)
     try:
-        ALGORITHMS[config.algo](POLICY_NAMES[config.algo], env, device="cpu", verbose=0,
-                                **config.algorithm)
+        new_model(config, env, seed=0)
     except Exception as error:  # SB3 and torch refuse settings with many exception types
         raise ConfigError(f"config section 'algorithm': {config.algo.upper()} refuses it "
                           f"({type(error).__name__}: {error})") from None
@@ -203,6 +201,26 @@ def stacked(env, config: Config):
     """``env`` with the config's history of observations (VecFrameStack), or as it is."""
     frames = config.training.frame_stack
     return env if frames == 1 else VecFrameStack(env, frames)
+
+
+def training_env(base, config: Config, monitor_file: str | None = None):
+    """``base`` wrapped as the agent trains on it: its residual law, its action range, the
+    episode monitor (writing ``monitor_file`` when given) and its history of observations."""
+    env = residual(base, config)
+    env = env if config.training.action_bound == 1.0 else WideActionVecEnv(
+        env, config.training.action_bound)
+    return stacked(VecMonitor(env, filename=monitor_file, info_keywords=MONITOR_KEYWORDS),
+                   config)
+
+
+def new_model(config: Config, env, seed: int, tensorboard_log: str | None = None):
+    """A fresh model of the config's algorithm on ``env`` under the config's VecNormalize."""
+    env = VecNormalize(env, norm_obs=config.training.normalize_observations,
+                       norm_reward=config.training.normalize_reward,
+                       gamma=config.algorithm.get("gamma", 0.99))
+    return ALGORITHMS[config.algo](POLICY_NAMES[config.algo], env, seed=seed, device="cpu",
+                                   verbose=0, tensorboard_log=tensorboard_log,
+                                   **config.algorithm)
 
 
 def describe_run(out: Path, config: Config, seed: int, argv: list[str]) -> dict:
@@ -230,24 +248,16 @@ def train(config: Config, seed: int, out: Path, checkpoint: Checkpoint | None = 
     env_kwargs = config.env_kwargs()
     base = TimedVecEnv(config.env.num_envs, seed=seed, **env_kwargs)
     monitor_name = f"monitor_resume{len(description['resumed_from'])}" if checkpoint else "monitor"
-    env = residual(base, config)
-    env = env if config.training.action_bound == 1.0 else WideActionVecEnv(
-        env, config.training.action_bound)
-    env = stacked(VecMonitor(env, filename=str(out / monitor_name),
-                             info_keywords=MONITOR_KEYWORDS), config)
-    algorithm = ALGORITHMS[config.algo]
-    gamma = config.algorithm.get("gamma", 0.99)
+    env = training_env(base, config, str(out / monitor_name))
     if checkpoint is not None:
         env = VecNormalize.load(str(checkpoint.path / "vecnormalize.pkl"), env)
-        model = algorithm.load(checkpoint.path / "model.zip", env=env, device="cpu",
-                               tensorboard_log=str(out / "tensorboard"))
+        model = ALGORITHMS[config.algo].load(checkpoint.path / "model.zip", env=env,
+                                             device="cpu",
+                                             tensorboard_log=str(out / "tensorboard"))
         if config.algo in OFF_POLICY:
             model.load_replay_buffer(checkpoint.path / "replay_buffer.pkl")
     else:
-        env = VecNormalize(env, norm_obs=config.training.normalize_observations,
-                           norm_reward=config.training.normalize_reward, gamma=gamma)
-        model = algorithm(POLICY_NAMES[config.algo], env, seed=seed, device="cpu", verbose=0,
-                          tensorboard_log=str(out / "tensorboard"), **config.algorithm)
+        model = new_model(config, env, seed, str(out / "tensorboard"))
     record = RunRecord(run_path, description, base, previous)
     checkpoints = CheckpointCallback(out, config.algo, config.training.checkpoint_freq,
                                      after=record.write)
@@ -264,5 +274,5 @@ def train(config: Config, seed: int, out: Path, checkpoint: Checkpoint | None = 
     from train.curves import plot_learning_curve
 
     plot_learning_curve(out)
-    env.close()
+    model.get_env().close()
     return out
