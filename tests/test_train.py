@@ -58,6 +58,9 @@ def test_train_then_load_then_predict(tmp_path, algo):
     assert 0 < run["env_time_share"] < 1 and run["env_steps_per_s"] > 0
     rows = list(csv.DictReader(open(out / "evaluations.csv")))
     assert [int(r["timesteps"]) for r in rows] == [256, 512]
+    # config.yaml holds the config's policy_kwargs, not what SB3 adds to them (SAC: use_sde)
+    recorded = yaml.safe_load((out / "config.yaml").read_text())["algorithm"]
+    assert recorded["policy_kwargs"] == load_config(f"{algo}.yaml").algorithm["policy_kwargs"]
 
     agent = LearnedAgent(out)
     env = gym.make("MarsParachute-v0", **agent.env_kwargs)

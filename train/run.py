@@ -21,6 +21,7 @@ and renamed into place, so an interruption leaves the previous complete version.
 
 from __future__ import annotations
 
+import copy
 import csv
 import json
 import os
@@ -214,13 +215,15 @@ def training_env(base, config: Config, monitor_file: str | None = None):
 
 
 def new_model(config: Config, env, seed: int, tensorboard_log: str | None = None):
-    """A fresh model of the config's algorithm on ``env`` under the config's VecNormalize."""
+    """A fresh model of the config's algorithm on ``env`` under the config's VecNormalize.  It
+    gets a copy of the config's settings: SB3 writes into the ``policy_kwargs`` it is given
+    (SAC and TQC add ``use_sde``), which would then differ from the config file."""
     env = VecNormalize(env, norm_obs=config.training.normalize_observations,
                        norm_reward=config.training.normalize_reward,
                        gamma=config.algorithm.get("gamma", 0.99))
     return ALGORITHMS[config.algo](POLICY_NAMES[config.algo], env, seed=seed, device="cpu",
                                    verbose=0, tensorboard_log=tensorboard_log,
-                                   **config.algorithm)
+                                   **copy.deepcopy(config.algorithm))
 
 
 def describe_run(out: Path, config: Config, seed: int, argv: list[str]) -> dict:
