@@ -29,7 +29,7 @@ test: $(STAMP) chromium
 # training distribution (the oracle row from eval/oracle_results/ where it matches the suite).
 report: $(STAMP)
 	$(PY) -m eval --policies pd,pid,est,zem,mpc,ppo,sac,ppo_precise,ppo_land,ppo_flight --suite flight-heldout --episodes 1000 --workers 2 --out reports/flight
-	$(PY) -m eval --policies pd,pid,est,zem,mpc,ppo,sac,ppo_precise,ppo_land,recurrent_ppo,ppo_land_wide,ppo_land_residual --suite train-heldout --episodes 1000 --workers 2 --out reports/eval
+	$(PY) -m eval --policies pd,pid,est,zem,mpc,ppo,sac,ppo_precise,ppo_land,recurrent_ppo,ppo_land_wide,ppo_land_residual,sac_small --suite train-heldout --episodes 1000 --workers 2 --out reports/eval
 
 paper: $(STAMP)
 	$(PY) -m eval.paper --out reports/paper

@@ -194,7 +194,7 @@ class LearnedAgent(ModelPolicy):
 
 def pretrained(name: str) -> LearnedAgent:
     """A shipped agent by name: ``ppo``, ``sac``, ``ppo_flight``, ``ppo_precise``, ``ppo_land``,
-    ``recurrent_ppo``, ``ppo_land_wide`` or ``ppo_land_residual`` (folders under
+    ``recurrent_ppo``, ``ppo_land_wide``, ``ppo_land_residual`` or ``sac_small`` (folders under
     agents/pretrained/)."""
     path = PRETRAINED_DIR / name
     if not path.exists():

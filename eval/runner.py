@@ -71,8 +71,8 @@ class PolicyFailed(UsageError):
 CHUNK_EPISODES = 32  # episodes per work unit (fixed: it is part of the determinism contract)
 BATCH_WIDTH = 16  # vehicles flown side by side in one vector env
 BACKENDS = ("local", "ray")
-LEARNED_NAMES = ("ppo", "sac", "ppo_flight", "ppo_precise", "ppo_land",
-                 "recurrent_ppo", "ppo_land_wide", "ppo_land_residual")  # agents/pretrained/NAME
+LEARNED_NAMES = ("ppo", "sac", "ppo_flight", "ppo_precise", "ppo_land", "recurrent_ppo",
+                 "ppo_land_wide", "ppo_land_residual", "sac_small")  # agents/pretrained/NAME
 
 
 @dataclass(frozen=True)

@@ -18,8 +18,8 @@
 # python -m train uses (the policy acts on [-1.25, 1.25], the env clips to [-1, 1]).
 #
 # No RL Zoo equivalent:
-# - training.eval_seed 1000000: ours draws the evaluation episodes from held-out seeds; the RL Zoo
-#   seeds its evaluation env with the training seed (--seed)
+# - training.eval_seed 10000000: ours draws the evaluation episodes from held-out seeds; the RL
+#   Zoo seeds its evaluation env with the training seed (--seed)
 # - the best model: ours has the highest evaluation success rate (then mean reward), the RL Zoo's
 #   the highest mean reward
 # - checkpoints: ours hold the model, its VecNormalize statistics and the replay buffer (python -m
