@@ -20,7 +20,7 @@ install: $(STAMP)
 chromium:
 	command -v chromium >/dev/null || (apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium)
 
-# One pytest worker per core (pytest-xdist): on 2 cores the suite takes about half the time.
+# One pytest worker per core (pytest-xdist).
 test: $(STAMP) chromium
 	$(PY) -m pytest -q -n auto
 
