@@ -13,10 +13,9 @@ rate.  Nothing is written; the figures depend on what else runs on the cores, he
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
-from eval.commandline import UsageError, check_range, description, run_main
+from eval.commandline import UsageError, check_range, command_main, description
 from train.cli import SEED_RANGE
 from train.config import OFF_POLICY, Config, load_config
 
@@ -64,7 +63,7 @@ def throughput(config: Config, steps: int, seed: int) -> float:
         model.get_env().close()
 
 
-def checked(args: argparse.Namespace) -> list[tuple[str, Config]]:
+def checked(args: argparse.Namespace) -> tuple[list[tuple[str, Config]]]:
     """The configs by name, after every argument is checked (before any training)."""
     check_range("--steps", args.steps, *STEPS_RANGE)
     check_range("--seed", args.seed, *SEED_RANGE)
@@ -72,25 +71,26 @@ def checked(args: argparse.Namespace) -> list[tuple[str, Config]]:
     if "" in names:
         raise UsageError(f"--configs must be comma-separated config names, got "
                          f"{args.configs!r}")
-    return [(name, load_config(name)) for name in names]
+    return ([(name, load_config(name)) for name in names],)
+
+
+def measure(configs: list[tuple[str, Config]], args: argparse.Namespace,
+            command: str) -> list[float]:
+    """Print each config's rate, its ratio to the first's and its budget's wall time."""
+    rates: list[float] = []
+    print(f"{'config':24s} {'env steps/s':>12s} {'ratio':>6s}  wall time of its budget")
+    for name, config in configs:
+        rate = throughput(config, args.steps, args.seed)
+        rates.append(rate)
+        budget = config.training.total_timesteps
+        print(f"{name:24s} {rate:12.1f} {rate / rates[0]:6.2f}  "
+              f"{budget / rate / 60:.0f} min for {budget:,} steps", flush=True)
+    return rates
 
 
 def main(argv: list[str] | None = None) -> list[float]:
-    args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
-
-    def body() -> list[float]:
-        configs = checked(args)
-        rates = []
-        print(f"{'config':24s} {'env steps/s':>12s} {'ratio':>6s}  wall time of its budget")
-        for name, config in configs:
-            rate = throughput(config, args.steps, args.seed)
-            rates.append(rate)
-            budget = config.training.total_timesteps
-            print(f"{name:24s} {rate:12.1f} {rate / rates[0]:6.2f}  "
-                  f"{budget / rate / 60:.0f} min for {budget:,} steps", flush=True)
-        return rates
-
-    return run_main(PROG, body)
+    return command_main(PROG, build_parser(), argv, checked, measure,
+                        lambda args: "nothing was written")
 
 
 if __name__ == "__main__":
