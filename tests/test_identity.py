@@ -1,0 +1,39 @@
+"""Every episode of the frozen suites flies as it did at chute-env 0.2.0.
+
+``tests/data/episodes_SUITE_v0.2.0.csv.gz`` is ``episodes.csv`` of ``python -m eval --policies
+pd,pid,zem,ppo,sac,ppo_flight --suite SUITE --workers 2`` (``zero`` added, as always) written by
+chute-env 0.2.0 before the structure of its packages changed: ``nominal`` whole, the first 300
+episodes of ``train-heldout`` and of ``flight-heldout``.  Every value must come out the same, to
+the last digit, under the CSV's column names.
+"""
+
+from __future__ import annotations
+
+import csv
+import gzip
+from pathlib import Path
+
+import pytest
+
+from eval.cli import main
+
+DATA = Path(__file__).parent / "data"
+SUITES = {"nominal": None, "train-heldout": 300, "flight-heldout": 300}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("suite", sorted(SUITES))
+def test_frozen_suite_episodes_are_those_of_version_0_2_0(tmp_path, suite):
+    out = tmp_path / "eval"
+    episodes = [] if SUITES[suite] is None else ["--episodes", str(SUITES[suite])]
+    main(["--policies", "pd,pid,zem,ppo,sac,ppo_flight", "--suite", suite, *episodes,
+          "--workers", "1", "--no-report", "--no-progress", "--out", str(out)])
+    with gzip.open(DATA / f"episodes_{suite}_v0.2.0.csv.gz", "rt", newline="") as handle:
+        reference = list(csv.DictReader(handle))
+    with open(out / "episodes.csv", newline="") as handle:
+        now = list(csv.DictReader(handle))
+    assert len(now) == len(reference) == 7 * (SUITES[suite] or 500)
+    assert list(now[0]) == list(reference[0])
+    for old, new in zip(reference, now):
+        assert new == old, (old["policy"], old["episode"],
+                            {k: (v, new[k]) for k, v in old.items() if new[k] != v})
