@@ -1,4 +1,4 @@
-"""Learned agents: a policy of ``train.config.ALGORITHMS`` loaded from its run folder with its
+"""Learned agents: a policy of ``agents.run_config.ALGORITHMS`` loaded from its run folder with its
 normalisation.
 
 ``LearnedAgent(run_dir)`` answers the same ``predict(observation, state, episode_start,
@@ -11,7 +11,7 @@ the classical law's action to its own when it was trained as a residual on one
 theirs.  ``env_kwargs`` are the env settings the agent was trained with.
 
 Loading checks the run folder as a whole and raises :class:`RunFolderError` for what does not
-hold together: ``config.yaml`` missing or invalid (``train.config``), the model zip missing or
+hold together: ``config.yaml`` missing or invalid (``agents.run_config``), the model zip missing or
 unreadable, a model whose observation or action space is not the one its config trains on, the
 normalisation statistics missing although the config says they were used (never a silently
 unnormalised agent) or not matching the model.
@@ -29,11 +29,10 @@ import numpy as np
 from chute_env.extras import requires_extra
 
 with requires_extra("eval"):  # a learned agent loads with SB3 (torch) and its YAML config
-    from train.config import ALGORITHMS, ConfigError, load_yaml, parse_config
+    from agents.run_config import ALGORITHMS, ConfigError, load_yaml, parse_config
 
 from agents.residual import add_residual, residual_law
 
-PRETRAINED_DIR = Path(__file__).parent / "pretrained"
 STATS_FILES = {"best": "best_vecnormalize.pkl", "final": "vecnormalize.pkl"}
 
 
@@ -212,11 +211,11 @@ class LearnedAgent(ModelPolicy):
 
 
 def pretrained(name: str) -> LearnedAgent:
-    """A shipped agent by name: ``ppo``, ``sac``, ``ppo_flight``, ``ppo_precise``, ``ppo_land``,
-    ``recurrent_ppo``, ``ppo_land_wide``, ``ppo_land_residual`` or ``sac_small`` (folders under
-    agents/pretrained/)."""
-    path = PRETRAINED_DIR / name
-    if not path.exists():
-        available = sorted(p.name for p in PRETRAINED_DIR.glob("*") if p.is_dir())
-        raise ValueError(f"no pretrained agent {name!r}; available: {available}")
-    return LearnedAgent(path)
+    """A learned configuration of ``agents.catalogue`` by name (a shipped agent of
+    agents/pretrained/ or an experiment of agents/experiments/)."""
+    from agents.catalogue import learned_configurations
+
+    configurations = learned_configurations()
+    if name not in configurations:
+        raise ValueError(f"no pretrained agent {name!r}; available: {list(configurations)}")
+    return LearnedAgent(configurations[name].folder)

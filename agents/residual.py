@@ -22,7 +22,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-from agents.baselines import baseline_for
+from agents.catalogue import baseline_for
 
 NO_RESIDUAL = "none"
 # the laws an agent may learn a residual on: those flown without privileged information

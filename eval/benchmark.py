@@ -6,7 +6,7 @@ only what the shipped cache does not hold)::
 
     python -m eval.benchmark --workers 1 --shipped
 
-The runs come from the manifest ``agents/pretrained/runs.json`` (:func:`load_manifest`): per
+The runs come from the manifest ``agents/catalogue.json`` (:func:`load_manifest`): per
 configuration (``ppo``, ``sac``) the list of its training-run folders, relative to the manifest's
 folder (each self-describing: ``run.json`` with the seed and the command, ``config.yaml``,
 ``best_model.zip``), and the one that is shipped.  The shipped run is chosen on validation
@@ -63,6 +63,7 @@ from numpy.typing import ArrayLike
 from scipy import stats
 
 import chute_env
+from agents.catalogue import CATALOGUE_FILE
 from chute_env.mission import PoweredDescent
 from eval import api, metrics
 from eval.commandline import (
@@ -80,7 +81,7 @@ from eval.suites import SUITE_NAMES, Suite, SuiteError, canonical_json, load_sui
 
 PROG = "python -m eval.benchmark"
 PRETRAINED_DIR = PROJECT_ROOT / "agents" / "pretrained"
-DEFAULT_MANIFEST = PRETRAINED_DIR / "runs.json"
+DEFAULT_MANIFEST = CATALOGUE_FILE
 SHIPPED_OUT = PRETRAINED_DIR / "BENCHMARK.md"  # written only with --shipped
 DEFAULT_OUT = PROJECT_ROOT / "reports" / "BENCHMARK.md"
 CACHE_NAME = "benchmark.json"
@@ -241,7 +242,7 @@ def _run(manifest: Path, configuration: str, folder, shipped: bool) -> Run:
 
 
 def _algo(path: Path) -> str | None:
-    from train.config import ConfigError, load_yaml
+    from agents.run_config import ConfigError, load_yaml
 
     try:
         config = load_yaml((path / "config.yaml").read_text(), str(path / "config.yaml"))
@@ -250,8 +251,10 @@ def _algo(path: Path) -> str | None:
     return config.get("algo") if isinstance(config, dict) else None
 
 
-MANIFEST_KEYS = ("description", "configurations")
-CONFIGURATION_KEYS = ("runs", "shipped", "selection")
+# a manifest's keys; the catalogue (agents/catalogue.json, the default manifest) also lists the
+# classical laws and says of each configuration what agents.catalogue reads
+MANIFEST_KEYS = ("description", "configurations", "classical")
+CONFIGURATION_KEYS = ("runs", "shipped", "selection", "area", "setting", "summary", "question")
 
 
 def load_manifest(path: str | Path) -> list[Configuration]:
@@ -475,7 +478,7 @@ def build_parser() -> argparse.ArgumentParser:
                "--suites paper,nominal --classical pd --episodes 50")
     parser.add_argument("--manifest", type=Path, default=DEFAULT_MANIFEST,
                         help="the runs per configuration (JSON; run folders relative to its "
-                             "folder). Default: agents/pretrained/runs.json")
+                             "folder). Default: agents/catalogue.json")
     parser.add_argument("--suites", default=",".join(SUITE_NAMES),
                         help=f"comma-separated frozen suites of {list(SUITE_NAMES)}. Default: "
                              "all of them")
@@ -577,7 +580,7 @@ def validate(args: argparse.Namespace) -> Plan:
     except ManifestError as error:
         raise UsageError(f"--manifest {error}") from None
     classical: list[PolicySpec] = []
-    from agents.baselines import BASELINES
+    from agents.catalogue import classical_laws
 
     for name in _names("--classical", args.classical, None):
         try:
@@ -586,7 +589,7 @@ def validate(args: argparse.Namespace) -> Plan:
             raise UsageError(f"--classical: {error}") from None
         if spec.kind != "baseline":
             raise UsageError(f"--classical {name!r} is not a classical law: use names of "
-                             f"{sorted(BASELINES)}")
+                             f"{sorted(classical_laws())}")
         if spec.name in [s.name for s in classical]:
             raise UsageError(f"--classical names {spec.name!r} twice ({name!r} is an alias)")
         classical.append(spec)

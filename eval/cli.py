@@ -45,6 +45,7 @@ import os
 import sys
 from pathlib import Path
 
+from agents.catalogue import policy_help
 from eval import api, metrics
 from eval.commandline import (
     POWERED_DESCENT_HELP,
@@ -94,21 +95,11 @@ def build_parser() -> argparse.ArgumentParser:
                "and episodes/s are in summary.json's 'timing'.")
     parser.add_argument(
         "--policies", default=DEFAULT_POLICIES,
-        help="comma-separated policies: pd, pid, ff (PID + wind feed-forward, flown with "
-             "observe_wind=True), zero (no thrust on the parachute, then the lander's divert: "
-             "flown in every evaluation as the row to beat), est / zem / mpc (Kalman wind "
-             "estimate + PD, predicted-miss guidance, L1 MPC; agents.guidance), mpc_wind (MPC "
-             "told the wind: privileged), ppo / sac / ppo_flight / ppo_precise / ppo_land / "
-             "recurrent_ppo / ppo_land_wide / ppo_land_residual / sac_small (the shipped "
-             "agents in agents/pretrained/; "
-             "ppo_flight flies the flight setting, ppo_precise is PPO trained for a small miss, "
-             "ppo_land for landing as often as ZEM, recurrent_ppo an LSTM policy, "
-             "ppo_land_wide ppo_land trained on the wide randomisation, ppo_land_residual "
-             "ppo_land's weights as a bounded residual on zem, sac_small SAC on a "
-             "smaller network, quicker to train), a path "
-             "to a training run folder (python -m train --out DIR), or module:attribute (your "
-             "object with SB3's predict, or a zero-argument factory of one; its env_kwargs "
-             "attribute, if any, sets the env). The reference (--reference) is added when "
+        help=f"comma-separated policies: {policy_help()}; or a path to a training run "
+             "folder (python -m train --out DIR), or module:attribute (your object with SB3's "
+             "predict, or a zero-argument factory of one; its env_kwargs attribute, if any, sets "
+             "the env). zero flies in every evaluation as the "
+             "row to beat; the reference (--reference) is added when missing. "
              f"missing. Default: {DEFAULT_POLICIES}")
     parser.add_argument(
         "--suite", default=DEFAULT_SUITE,

@@ -44,14 +44,12 @@ from fnmatch import fnmatchcase
 from pathlib import Path, PurePath
 from typing import TypeVar
 
+from chute_env.validation import UsageError, check_range
+
 T = TypeVar("T")
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 SOURCE_FOLDERS = ("chute_env", "agents", "eval", "train", "tests", ".git")
 CHECKSUMS = "SHA256SUMS"  # in each staged output: "DIGEST  PATH" per file, as sha256sum writes
-
-
-class UsageError(Exception):
-    """Refused input (an argument, a config value, an output folder): exit status 2."""
 
 
 class _InterruptedWhileLoading:
@@ -229,30 +227,6 @@ def check_backend(args: argparse.Namespace, workers_per_cpu: int) -> None:
             import ray  # noqa: F401
         except ImportError:
             raise UsageError("--backend ray needs Ray: pip install 'chute-env[ray]'") from None
-
-
-def check_range(name: str, value: float, low: float = -math.inf, high: float = math.inf,
-                low_open: bool = False) -> None:
-    """Refuse ``value`` outside ``[low, high]`` (``(low, high]`` with ``low_open``), and any
-    value that is not finite."""
-    above = value > low if low_open else value >= low
-    if math.isfinite(value) and above and value <= high:
-        return
-    sign = ">" if low_open else ">="
-    lo, hi = _bound(low), _bound(high)
-    if high == math.inf:
-        allowed = f"finite and {sign} {lo}" if isinstance(value, float) else f"{sign} {lo}"
-    elif low == -math.inf:
-        allowed = f"<= {hi}"
-    else:
-        allowed = f"in {'(' if low_open else '['}{lo}, {hi}]"
-    raise UsageError(f"{name} must be {allowed}, got {value!r}")
-
-
-def _bound(limit: float) -> str:
-    """A range's limit as written: a whole number in full (4294967295, not 4.29497e+09)."""
-    return str(int(limit)) if math.isfinite(limit) and float(limit).is_integer() \
-        and abs(limit) < 1e16 else f"{limit:g}"
 
 
 @dataclass(frozen=True)

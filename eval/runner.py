@@ -4,8 +4,9 @@ Policies
 --------
 :func:`resolve_policy` turns a name into a :class:`PolicySpec`: the classical baselines of
 ``agents.baselines`` (``pd``, ``pid``, ``ff`` / ``ff_pid`` (wind feed-forward), ``zero``) and
-of ``agents.guidance`` (``est``, ``zem``, ``mpc``, ``mpc_wind``), the shipped learned agents
-``ppo`` / ``sac`` (``agents/pretrained/NAME``), a path to a training run folder
+of ``agents.guidance`` (``est``, ``zem``, ``mpc``, ``mpc_wind``), the learned configurations
+of ``agents.catalogue`` (``agents/pretrained/NAME``, ``agents/experiments/NAME``), a path to a
+training run folder
 (``agents.learned.LearnedAgent``), or a user's ``module:attribute`` (an object with SB3's
 ``predict`` or a zero-argument factory of one, probed once on a batch of observations before
 anything flies).  A policy flies with the env settings it declares (a baseline's or a user
@@ -71,15 +72,12 @@ class PolicyFailed(UsageError):
 CHUNK_EPISODES = 32  # episodes per work unit (fixed: it is part of the determinism contract)
 BATCH_WIDTH = 16  # vehicles flown side by side in one vector env
 BACKENDS = ("local", "ray")
-LEARNED_NAMES = ("ppo", "sac", "ppo_flight", "ppo_precise", "ppo_land", "recurrent_ppo",
-                 "ppo_land_wide", "ppo_land_residual", "sac_small")  # agents/pretrained/NAME
-
 
 @dataclass(frozen=True)
 class PolicySpec:
     """What a worker needs to build a policy and its env.
 
-    ``kind``: "baseline" (``target`` = key of ``agents.baselines.BASELINES``), "learned"
+    ``kind``: "baseline" (``target`` = a classical law of ``agents.catalogue``), "learned"
     (``target`` = run folder) or "user" (``target`` = ``module:attribute``, imported again in the
     worker: only strings travel, so the spec pickles whatever the user's object is).
     ``env_kwargs``: MarsParachute-v0 settings it flies with (``randomization`` excluded, see the
@@ -100,7 +98,7 @@ class PolicySpec:
 
     def build(self):
         if self.kind == "baseline":
-            from agents.baselines import baseline_for
+            from agents.catalogue import baseline_for
 
             return baseline_for(self.target, self.env_kwargs)
         if self.kind == "user":
@@ -140,16 +138,6 @@ def _learned_spec(name: str, run_dir: Path, description: str) -> PolicySpec:
                       str(trained_on), dict(env_kwargs))
 
 
-BASELINE_DESCRIPTIONS = {
-    "pd": "PD guidance, Eq. 20, gains from Table 4's eigenpair",
-    "pid": "PID (PD + banded integral with anti-windup)",
-    "ff_pid": "PID + wind feed-forward",
-    "zero": "no thrust (unguided descent)",
-    "est": "PD + feed-forward of the Kalman-filtered wind estimate",
-    "zem": "predicted-miss (ZEM) guidance, least energy, estimated wind",
-    "mpc": "shrinking-horizon L1 MPC (HiGHS LP), estimated wind",
-    "mpc_wind": "shrinking-horizon L1 MPC, told the current wind (causal reference)",
-}
 # Env settings that hand a policy information an onboard system would not have.
 PRIVILEGED_SETTINGS = {"observe_wind": "wind observation"}
 
@@ -165,31 +153,29 @@ def _described(description: str, env_kwargs: dict) -> str:
 
 
 def resolve_policy(token: str) -> PolicySpec:
-    """A policy by name (``pd``, ``pid``, ``ff``, ``zero``, ``est``, ``zem``, ``mpc``,
-    ``mpc_wind``, ``ppo``, ``sac``), run folder, or ``module:attribute`` of a user's policy."""
-    from agents.baselines import ALIASES, BASELINES
+    """A policy by name (a classical law or a learned configuration of ``agents.catalogue``, an
+    alias of a law), run folder, or ``module:attribute`` of a user's policy."""
+    from agents.catalogue import canonical, classical_laws, learned_configurations
 
-    key = token.strip().lower()
-    key = ALIASES.get(key, key)
-    if key in BASELINES:
-        env_kwargs = dict(BASELINES[key].env_kwargs)
+    key = canonical(token)
+    laws, learned = classical_laws(), learned_configurations()
+    if key in laws:
+        env_kwargs = dict(laws[key].law_class().env_kwargs)
         return PolicySpec(key, "baseline", key, env_kwargs,
-                          _described(BASELINE_DESCRIPTIONS.get(key, key), env_kwargs))
-    if key in LEARNED_NAMES and not Path(token).exists():
-        from agents.learned import PRETRAINED_DIR
-
-        run_dir = PRETRAINED_DIR / key
+                          _described(laws[key].summary, env_kwargs))
+    if key in learned and not Path(token).exists():
+        run_dir = learned[key].folder
         if not run_dir.is_dir():
-            raise ValueError(f"policy {token!r}: no shipped agent at {run_dir}; pass a run "
-                             f"folder instead (python -m train ... --out DIR)")
-        return _learned_spec(key, run_dir, f"agents/pretrained/{key}")
+            raise ValueError(f"policy {token!r}: no agent at {run_dir}; pass a run folder "
+                             f"instead (python -m train ... --out DIR)")
+        return _learned_spec(key, run_dir, f"agents/{learned[key].shipped}")
     path = Path(token)
     if path.is_dir():
         return _learned_spec(path.resolve().name, path, str(path))
     if ":" in token:
         return _user_spec(token.strip())
-    raise ValueError(f"unknown policy {token!r}: use one of {sorted(BASELINES)}, 'ff', "
-                     f"{list(LEARNED_NAMES)}, a run folder or module:attribute")
+    raise ValueError(f"unknown policy {token!r}: use one of {sorted(laws)}, {list(learned)}, "
+                     f"an alias of a law, a run folder or module:attribute")
 
 
 def load_user_policy(target: str):

@@ -9,6 +9,7 @@ import pytest
 
 import chute_env  # noqa: F401
 from agents import baselines as B
+from agents.catalogue import make_baseline
 from agents.gains import pd_gains, pid_gains, wind_feedforward_n_per_m_s
 from chute_env.envs.spec import OBS_SCALE, WIND_SCALE
 
@@ -28,7 +29,7 @@ def observation(y_m: float = 0.0, vy_m_s: float = 0.0, z_above_m: float = 0.0,
 
 @pytest.mark.parametrize("name", ["zero", "pd", "pid", "ff_pid"])
 def test_predict_shapes_single_and_batch(name):
-    agent = B.make_baseline(name)
+    agent = make_baseline(name)
     single = observation(120.0, -3.0, wind_m_s=4.0)
     action, state = agent.predict(single)
     assert action.shape == (1,) and action.dtype == np.float32
@@ -144,12 +145,12 @@ def test_feedforward_uses_the_observed_wind():
 
 
 def test_make_baseline_names():
-    assert isinstance(B.make_baseline("PD"), B.PD)
-    assert isinstance(B.make_baseline("ff-pid"), B.FeedForwardPID)
-    assert isinstance(B.make_baseline("unguided"), B.Zero)
-    assert B.make_baseline("pid", control_period_s=0.02).control_period_s == 0.02
+    assert isinstance(make_baseline("PD"), B.PD)
+    assert isinstance(make_baseline("ff-pid"), B.FeedForwardPID)
+    assert isinstance(make_baseline("unguided"), B.Zero)
+    assert make_baseline("pid", control_period_s=0.02).control_period_s == 0.02
     with pytest.raises(ValueError, match="unknown baseline"):
-        B.make_baseline("lqr")
+        make_baseline("lqr")
 
 
 @pytest.mark.parametrize("name", ["pd", "pid"])
@@ -161,7 +162,7 @@ def test_sb3_evaluate_policy_on_a_vector_env(name):
 
     venv = make_vec_env("MarsParachute-v0", n_envs=2, seed=7,
                         env_kwargs={"randomization": "paper"})
-    agent = B.make_baseline(name)
+    agent = make_baseline(name)
     rewards, lengths = evaluate_policy(agent, venv, n_eval_episodes=2, deterministic=True,
                                        return_episode_rewards=True, warn=False)
     venv.close()

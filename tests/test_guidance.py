@@ -9,7 +9,7 @@ import pytest
 
 import chute_env  # noqa: F401
 from agents import guidance as G
-from agents.baselines import make_baseline
+from agents.catalogue import make_baseline
 from eval import runner
 from eval.suites import load_suite
 

@@ -13,15 +13,17 @@ import pytest
 import yaml
 
 import chute_env  # noqa: F401
-from agents.learned import PRETRAINED_DIR, LearnedAgent, RunFolderError, pretrained
+from agents.catalogue import learned_configurations
+from agents.learned import LearnedAgent, RunFolderError, pretrained
+from agents.run_config import ConfigError, parse_config
 from chute_env.envs.mars_parachute import BODY_NAMES
 from chute_env.envs.sb3 import NativeVecEnv, WideActionVecEnv
 from chute_env.envs.vector import MarsParachuteVectorEnv
-from eval.runner import LEARNED_NAMES, fly
+from eval.runner import fly
 from train import run as train_run
 from train.checkpoints import find_checkpoints, save_checkpoint
 from train.cli import main
-from train.config import ConfigError, load_config, parse_config
+from train.config import load_config
 from train.run import summarize
 
 TINY = ["--set", "env.num_envs=2", "--set", "algorithm.batch_size=64",
@@ -243,7 +245,7 @@ def test_training_evaluation_leaves_numerical_failures_out():
 def test_training_evaluation_flies_the_seeds_episodes():
     """Slot i of the evaluation's vector env flies the episodes of a single env seeded
     eval_seed + i: with no more episodes than slots, the first of each (the same figures)."""
-    from agents.baselines import make_baseline
+    from agents.catalogue import make_baseline
 
     env_kwargs = load_config("ppo.yaml").env_kwargs()
     pd, seed, episodes = make_baseline("pd"), 1_000_000, 3
@@ -473,15 +475,19 @@ def test_a_long_base_chain_is_refused(tmp_path):
     assert load_config(tmp_path / "c5.yaml").algo == "ppo"  # 7 bases
 
 
-@pytest.mark.parametrize("name", ["ppo_precise", "ppo_land", "ppo_flight", "recurrent_ppo",
-                                  "ppo_land_wide", "ppo_land_residual"])
+@pytest.mark.parametrize("name", list(learned_configurations()))
 def test_the_plain_config_trains_the_shipped_agent(name):
     """The shipped folder's config.yaml (the resolved config it was trained with) is what its
     config file gives, bases included: the plain command trains that agent.  A setting added
     since it was trained is absent from it and read at its default, as the agent loads it."""
-    shipped = yaml.safe_load((PRETRAINED_DIR / name / "config.yaml").read_text())
-    resolved = load_config(f"{name}.yaml").to_dict()
-    assert resolved == parse_config(shipped).to_dict()
+    folder = learned_configurations()[name].folder
+    shipped = parse_config(yaml.safe_load((folder / "config.yaml").read_text())).to_dict()
+    # SB3's SAC wrote its own use_sde=False into the policy_kwargs it was given, and sac_small's
+    # config.yaml was written after that (train.run now hands SB3 a copy): the same network
+    policy_kwargs = shipped["algorithm"].get("policy_kwargs", {})
+    if name == "sac_small" and policy_kwargs.get("use_sde") is False:
+        del policy_kwargs["use_sde"]
+    assert load_config(f"{name}.yaml").to_dict() == shipped
 
 
 def test_command_line_errors_are_clear(capsys):
@@ -511,10 +517,10 @@ def test_an_agent_with_a_state_warns_once_when_it_is_dropped():
         assert len(dropped) == warns, (name, passes_state, [str(w.message) for w in caught])
 
 
-@pytest.mark.parametrize("name", LEARNED_NAMES)
+@pytest.mark.parametrize("name", list(learned_configurations()))
 def test_shipped_agents_load_and_fly_one_episode(name):
-    if not (PRETRAINED_DIR / name).exists():
-        pytest.fail(f"shipped agent agents/pretrained/{name} is missing")
+    folder = learned_configurations()[name].folder
+    assert folder.is_dir(), f"agent {name} is missing at {folder}"
     agent = pretrained(name)
     env = gym.make("MarsParachute-v0", **agent.env_kwargs)
     obs, _ = env.reset(seed=0, options={"nominal": True, "offset_m": 300.0, "wind_m_s": 5.0})
@@ -525,8 +531,8 @@ def test_shipped_agents_load_and_fly_one_episode(name):
         episode_start[:] = False
         obs, _, terminated, truncated, info = env.step(action)
     assert terminated and info["is_success"]
-    assert (PRETRAINED_DIR / name / "learning_curve.png").exists()
-    assert sum(f.stat().st_size for f in (PRETRAINED_DIR / name).rglob("*")) < 5e6
+    assert (folder / "learning_curve.png").exists()
+    assert sum(f.stat().st_size for f in folder.rglob("*")) < 5e6
 
 
 # --- agents with a history: frame stacking, RecurrentPPO (sb3-contrib), and TQC ------------------
@@ -643,7 +649,7 @@ def test_a_bounded_residual_corrects_its_law_by_at_most_its_bound():
     """training.residual_bound: the agent's part of the sum is clipped to ±bound before the sum
     is clipped to [-1, 1], in add_residual and in ResidualVecEnv, whose action space it is (at
     the default bound 1, the action space of an agent that commands the thrust itself)."""
-    from agents.baselines import baseline_for
+    from agents.catalogue import baseline_for
     from agents.residual import ResidualVecEnv, add_residual
 
     law = np.array([[0.9], [0.0], [-1.0], [0.1]], dtype=np.float32)
@@ -717,7 +723,7 @@ def test_a_bounded_residual_agent_acts_within_its_bound(tmp_path):
     """training.residual_bound 0.25: the model's action space, the agent's actions (within 0.25
     of its law's), its description and RL Zoo wrapper say so; a config that disagrees with the
     model is refused naming the setting."""
-    from agents.baselines import baseline_for
+    from agents.catalogue import baseline_for
     from eval.runner import resolve_policy
     from train import zoo
 
@@ -800,10 +806,10 @@ def test_an_edited_config_of_a_run_folder_is_refused(tmp_path, capsys):
 
 
 def test_a_config_that_cannot_fit_in_memory_is_refused(tmp_path, capsys):
-    from train import config as train_config
+    from agents import run_config
 
     small = load_config("ppo.yaml", ["env.num_envs=8"])
-    assert 0 < train_config.memory_estimate_bytes(small) < 2**30
+    assert 0 < run_config.memory_estimate_bytes(small) < 2**30
     with pytest.raises(ConfigError, match=r"env.num_envs = 1000000 needs about [\d.]+ GiB"):
         load_config("ppo.yaml", ["env.num_envs=1000000"])
     out = tmp_path / "run"

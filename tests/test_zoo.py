@@ -18,12 +18,13 @@ import numpy as np
 import pytest
 
 import chute_env  # noqa: F401  (registers MarsParachute-v0)
-from agents.baselines import BASELINES
+from agents.catalogue import classical_laws
 from agents.residual import NO_RESIDUAL, ResidualVecEnv, add_residual, residual_law
+from agents.run_config import ALGORITHMS, Config
 from chute_env.envs.core import env_settings
 from chute_env.envs.sb3 import MONITOR_KEYWORDS, NativeVecEnv
 from train import zoo
-from train.config import ALGORITHMS, CONFIG_DIR, Config, load_config
+from train.config import CONFIG_DIR, load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = zoo.config_names()
@@ -131,7 +132,7 @@ def test_the_zoo_reads_every_setting_as_our_config(name, tmp_path, capsys):
             chain.append(chain[-1].venv)
         laws = [type(w.law) for w in chain if isinstance(w, ResidualVecEnv)]
         assert laws == ([] if training.residual == NO_RESIDUAL
-                        else [BASELINES[training.residual]])
+                        else [classical_laws()[training.residual].law_class()])
         assert chain[-1] is base and (not laws or isinstance(chain[-2], ResidualVecEnv))
         wrapped.close()
     for key in ("learning_rate", "clip_range"):  # the zoo turns numbers into schedules

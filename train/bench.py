@@ -15,9 +15,10 @@ from __future__ import annotations
 import argparse
 import time
 
+from agents.run_config import OFF_POLICY, Config
 from eval.commandline import UsageError, check_range, command_main, description
 from train.cli import SEED_RANGE
-from train.config import OFF_POLICY, Config, load_config
+from train.config import load_config
 
 PROG = "python -m train.bench"
 DEFAULT_CONFIGS = "sac.yaml,sac_small.yaml"

@@ -15,8 +15,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from agents.run_config import OFF_POLICY
 from chute_env.extras import requires_extra
-from train.config import OFF_POLICY
 
 with requires_extra("train"):
     from stable_baselines3.common.base_class import BaseAlgorithm

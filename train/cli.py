@@ -15,6 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from agents.run_config import ALGORITHMS, Config
 from eval.commandline import (
     OutputKind,
     UsageError,
@@ -25,7 +26,7 @@ from eval.commandline import (
     parse_json,
     run_main,
 )
-from train.config import ALGORITHMS, CONFIG_DIR, Config, load_config
+from train.config import CONFIG_DIR, load_config
 
 PROG = "python -m train"
 RUN = OutputKind(PROG, "run.json", ())  # the marker of a run folder (never replaced)

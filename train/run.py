@@ -1,4 +1,4 @@
-"""The training pipeline: one run of an algorithm of ``train.config.ALGORITHMS`` (PPO, SAC,
+"""The training pipeline: one run of an algorithm of ``agents.run_config.ALGORITHMS`` (PPO, SAC,
 RecurrentPPO, TQC) on MarsParachute-v0 into a self-describing folder.
 
 Run folder layout::
@@ -39,6 +39,7 @@ from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNorma
 
 from agents.learned import ModelPolicy
 from agents.residual import NO_RESIDUAL, ResidualVecEnv, residual_law
+from agents.run_config import ALGORITHMS, OFF_POLICY, POLICY_NAMES, Config, ConfigError
 from chute_env.envs.sb3 import MONITOR_KEYWORDS, NativeVecEnv, WideActionVecEnv
 from chute_env.envs.vector import MarsParachuteVectorEnv
 from eval import metrics
@@ -46,7 +47,6 @@ from eval.api import provenance
 from eval.commandline import parse_json, write_atomic
 from eval.runner import fly
 from train.checkpoints import Checkpoint, CheckpointCallback
-from train.config import ALGORITHMS, OFF_POLICY, POLICY_NAMES, Config, ConfigError
 
 # the versions run.json records besides chute-env's
 TRAIN_PACKAGES = ("gymnasium", "stable-baselines3", "torch", "numpy", "scipy", "numba")

@@ -39,8 +39,9 @@ MAX_SEEDS = 64
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from agents.run_config import ALGORITHMS
     from train.cli import SEED_RANGE
-    from train.config import ALGORITHMS, CONFIG_DIR
+    from train.config import CONFIG_DIR
 
     parser = argparse.ArgumentParser(prog=PROG, description=description(__doc__))
     parser.add_argument("--algo", choices=sorted(ALGORITHMS), required=True,

@@ -49,9 +49,10 @@ import yaml
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from agents.residual import NO_RESIDUAL, ResidualVecEnv
+from agents.run_config import ALGORITHMS, Config
 from chute_env.envs.core import env_settings
 from chute_env.envs.sb3 import MONITOR_KEYWORDS, WideActionVecEnv
-from train.config import ALGORITHMS, CONFIG_DIR, Config, load_config
+from train.config import CONFIG_DIR, load_config
 
 ENV_ID = "MarsParachute-v0"
 ROOT = Path(__file__).resolve().parents[1]

@@ -16,7 +16,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy.linalg import expm
 
-from agents.baselines import PD, Baseline, make_baseline
+from agents.baselines import PD, Baseline
+from agents.catalogue import make_baseline
 from agents.gains import (
     PDGains,
     PIDGains,

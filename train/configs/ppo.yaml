@@ -8,7 +8,7 @@ env:
   navigation_noise: {}
   num_envs: 16
 training:
-  total_timesteps: 3000000
+  total_timesteps: 1600000     # the shipped ppo's budget
   eval_freq: 100000
   eval_episodes: 100
   eval_seed: 1000000

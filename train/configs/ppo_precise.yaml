@@ -6,5 +6,5 @@ env:
   reward_weights:
     miss: 10.0                # per 100 m of miss at the hand-over (default 1.0)
 training:
-  total_timesteps: 1600000    # the shipped PPO's budget
+  total_timesteps: 1600000
   eval_seed: 10000000         # validation episodes choose the best model

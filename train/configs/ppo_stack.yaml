@@ -4,3 +4,4 @@ base: ppo.yaml
 training:
   # the last 4 observations (0.8 s at 5 Hz) side by side: drift and attitude trends
   frame_stack: 4
+  total_timesteps: 3000000

@@ -3,7 +3,7 @@
 base: ppo.yaml
 algo: recurrent_ppo
 training:
-  total_timesteps: 1600000    # the shipped PPO's budget
+  total_timesteps: 1600000
   eval_seed: 10000000         # validation episodes choose the best model
 algorithm:
   # 16 envs x 128 = 2048 transitions per update in one minibatch of 16 sequences: the LSTM's

@@ -32,7 +32,7 @@
 MarsParachute-v0:
   policy: MlpPolicy
   n_envs: 16
-  n_timesteps: 3000000
+  n_timesteps: 1600000
   normalize: true
   env_kwargs:
     randomization: train

@@ -1,0 +1,186 @@
+"""The one list of the policies a user can fly by name: ``agents/catalogue.json``.
+
+It holds two kinds of entries:
+
+* **classical laws** (``classical``): the name, the class (``law``: ``module:Class``), a one-line
+  summary and the aliases the name may also be given as;
+* **learned configurations** (``configurations``): the training runs of each configuration
+  (folders relative to ``agents/``), the shipped one (the folder the name loads), its ``area``
+  (``pretrained``: a shipped agent, each the answer to a user's ``question``; ``experiments``: a
+  variant, still flyable by name and still benchmarked), the family of its training distribution
+  (``setting``: ``ideal``, ``wide`` or ``flight``) and how the shipped run was selected.
+
+Everything else reads it: the evaluation's policy names and their help text
+(``eval.runner.resolve_policy``), the benchmark's manifest (``python -m eval.benchmark``), the
+model cards (``python -m eval.cards``) and the tests.  A new agent is one entry here.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import json
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+AGENTS_DIR = Path(__file__).parent
+CATALOGUE_FILE = AGENTS_DIR / "catalogue.json"
+AREAS = ("pretrained", "experiments")
+SETTINGS = ("ideal", "wide", "flight")
+
+
+@dataclass(frozen=True)
+class ClassicalLaw:
+    """A classical law of the catalogue."""
+
+    name: str
+    law: str  # "module:Class"
+    summary: str
+    aliases: tuple[str, ...]
+
+    def law_class(self) -> type:
+        module, _, attribute = self.law.partition(":")
+        return getattr(importlib.import_module(module), attribute)
+
+
+@dataclass(frozen=True)
+class LearnedConfiguration:
+    """A learned configuration of the catalogue: its runs and the shipped one (paths relative to
+    ``agents/``)."""
+
+    name: str
+    area: str
+    setting: str
+    summary: str
+    question: str | None
+    runs: tuple[str, ...]
+    shipped: str
+    selection: str
+
+    @property
+    def folder(self) -> Path:
+        """The shipped run's folder: what the name loads."""
+        return AGENTS_DIR / self.shipped
+
+    @property
+    def is_shipped(self) -> bool:
+        return self.area == "pretrained"
+
+
+class CatalogueError(ValueError):
+    """agents/catalogue.json does not hold together (the message names the entry)."""
+
+
+def _text(where: str, value) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise CatalogueError(f"{where} must be a non-empty text, got {value!r}")
+    return value
+
+
+def _classical(name: str, entry) -> ClassicalLaw:
+    where = f"{CATALOGUE_FILE.name}: classical {name!r}"
+    if not isinstance(entry, dict) or set(entry) != {"law", "summary", "aliases"}:
+        raise CatalogueError(f"{where} must have exactly law, summary and aliases")
+    aliases = entry["aliases"]
+    if not isinstance(aliases, list) or not all(isinstance(a, str) for a in aliases):
+        raise CatalogueError(f"{where}: aliases must be a list of names")
+    return ClassicalLaw(name, _text(f"{where}: law", entry["law"]),
+                        _text(f"{where}: summary", entry["summary"]), tuple(aliases))
+
+
+def _learned(name: str, entry) -> LearnedConfiguration:
+    where = f"{CATALOGUE_FILE.name}: configuration {name!r}"
+    required = {"area", "setting", "summary", "runs", "shipped", "selection"}
+    if not isinstance(entry, dict) or not required <= set(entry) <= required | {"question"}:
+        raise CatalogueError(f"{where} must have {sorted(required)} (and a question if "
+                             f"shipped)")
+    if entry["area"] not in AREAS or entry["setting"] not in SETTINGS:
+        raise CatalogueError(f"{where}: area must be one of {list(AREAS)} and setting one of "
+                             f"{list(SETTINGS)}")
+    if (entry["area"] == "pretrained") != ("question" in entry):
+        raise CatalogueError(f"{where}: a shipped agent (area pretrained) answers a question; "
+                             f"an experiment has none")
+    runs = entry["runs"]
+    if not isinstance(runs, list) or not runs or entry["shipped"] not in runs:
+        raise CatalogueError(f"{where}: runs must be a non-empty list holding the shipped run")
+    if not all(isinstance(r, str) and r.startswith(entry["area"] + "/") for r in runs):
+        raise CatalogueError(f"{where}: every run lies in its area's folder agents/"
+                             f"{entry['area']}/")
+    question = entry.get("question")
+    return LearnedConfiguration(name, entry["area"], entry["setting"],
+                                _text(f"{where}: summary", entry["summary"]),
+                                None if question is None else _text(f"{where}: question",
+                                                                    question),
+                                tuple(runs), entry["shipped"],
+                                _text(f"{where}: selection", entry["selection"]))
+
+
+@lru_cache(maxsize=1)
+def _catalogue() -> tuple[dict[str, ClassicalLaw], dict[str, LearnedConfiguration]]:
+    raw = json.loads(CATALOGUE_FILE.read_text())
+    classical = {name: _classical(name, e) for name, e in raw["classical"].items()}
+    learned = {name: _learned(name, e) for name, e in raw["configurations"].items()}
+    names = [*classical, *learned, *(a for law in classical.values() for a in law.aliases)]
+    clashes = sorted({n for n in names if names.count(n) > 1})
+    if clashes:
+        raise CatalogueError(f"{CATALOGUE_FILE.name}: names given twice: {clashes}")
+    return classical, learned
+
+
+def classical_laws() -> dict[str, ClassicalLaw]:
+    """The classical laws by name, in the catalogue's order."""
+    return dict(_catalogue()[0])
+
+
+def learned_configurations() -> dict[str, LearnedConfiguration]:
+    """The learned configurations by name, in the catalogue's order (shipped and experiments)."""
+    return dict(_catalogue()[1])
+
+
+def shipped_agents() -> dict[str, LearnedConfiguration]:
+    """The shipped agents (area ``pretrained``) by name."""
+    return {n: c for n, c in learned_configurations().items() if c.is_shipped}
+
+
+def canonical(name: str) -> str:
+    """A policy name as the catalogue spells it: lower case, an alias replaced by its law."""
+    key = name.strip().lower()
+    for law in classical_laws().values():
+        if key in law.aliases:
+            return law.name
+    return key
+
+
+def make_baseline(name: str, **kw):
+    """A classical law by name or alias (keyword arguments go to its constructor)."""
+    laws = classical_laws()
+    key = canonical(name)
+    if key not in laws:
+        aliases = sorted(a for law in laws.values() for a in law.aliases)
+        raise ValueError(f"unknown baseline {name!r}; choose from {sorted(laws)} "
+                         f"(aliases {aliases})")
+    return laws[key].law_class()(**kw)
+
+
+def baseline_for(name: str, env_kwargs: dict):
+    """A classical law by name (:func:`make_baseline`) built for the env settings it flies with:
+    a law with a control period takes their ``control_rate_hz`` (else the env default's)."""
+    key = canonical(name)
+    rate = env_kwargs.get("control_rate_hz")
+    laws = classical_laws()
+    if (key in laws and rate is not None
+            and "control_period_s" in inspect.signature(laws[key].law_class()).parameters):
+        return make_baseline(key, control_period_s=1.0 / float(rate))
+    return make_baseline(key)
+
+
+def policy_help() -> str:
+    """The policy names for a command's help: every classical law and learned configuration
+    with its summary."""
+    laws = "; ".join(
+        f"{law.name}" + (f" ({', '.join(law.aliases)})" if law.aliases else "")
+        + f": {law.summary}" for law in classical_laws().values())
+    agents = "; ".join(f"{c.name}: {c.summary}" + ("" if c.is_shipped else " (experiment)")
+                       for c in learned_configurations().values())
+    return f"classical laws: {laws}. Learned agents: {agents}"
