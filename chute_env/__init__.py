@@ -1,5 +1,7 @@
 """chute-env: MarsParachute-v0, guided parachute descent on Mars (AIAA 2019-0665)."""
 
+from typing import TYPE_CHECKING, Any
+
 from gymnasium.envs.registration import register
 
 __version__ = "0.2.0"
@@ -12,7 +14,9 @@ from chute_env.conditions import (  # noqa: E402
 )
 from chute_env.envs.core import TIME_LIMIT_S  # noqa: E402
 from chute_env.envs.spec import unscale_observation  # noqa: E402
-from chute_env.rendering import save_gif, save_video  # noqa: E402
+
+if TYPE_CHECKING:
+    from chute_env.rendering import save_gif, save_video
 
 # The time limit is the env's own (time_limit_s, 200 s at any control rate), not a step count:
 # no TimeLimit wrapper is registered (gym.make(..., max_episode_steps=N) still adds one).
@@ -21,6 +25,16 @@ register(
     entry_point="chute_env.envs.mars_parachute:MarsParachuteEnv",
     vector_entry_point="chute_env.envs.vector:MarsParachuteVectorEnv",
 )
+
+
+def __getattr__(name: str) -> Any:
+    """``save_gif`` and ``save_video``: the rendering module (Pillow) is imported at first use."""
+    if name in ("save_gif", "save_video"):
+        from chute_env import rendering
+
+        return getattr(rendering, name)
+    raise AttributeError(f"module 'chute_env' has no attribute {name!r}")
+
 
 __all__ = ["Conditions", "Randomization", "PRESETS", "FLIGHT_SETTINGS", "TIME_LIMIT_S",
            "unscale_observation", "save_gif", "save_video"]

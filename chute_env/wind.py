@@ -17,7 +17,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from chute_env.physics import layout as L
 
@@ -81,6 +80,8 @@ class Dryden:
                              f"got {self.seed!r}")
 
     def sample(self, rng: np.random.Generator, points: int, spacing_m: float) -> np.ndarray:
+        from scipy.signal import lfilter  # imported here: `import chute_env` stays light
+
         phi = math.exp(-spacing_m / self.length_m)
         noise = rng.standard_normal(points) * (self.intensity_m_s * math.sqrt(1.0 - phi * phi))
         noise[0] *= 1.0 / math.sqrt(1.0 - phi * phi)  # start in the stationary distribution
