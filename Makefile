@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: test report paper bench install clean chromium
+.PHONY: test test-fast report benchmark paper bench install clean chromium
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -20,18 +20,28 @@ install: $(STAMP)
 chromium:
 	command -v chromium >/dev/null || (apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium)
 
-# One pytest worker per core (pytest-xdist).
+# One pytest worker per core (pytest-xdist): the whole suite; test-fast leaves out the slow tests
+# (the inner loop).
 test: $(STAMP) chromium
 	$(PY) -m pytest -q -n auto
 
-# The main job: the classical laws and the shipped agents on the flight setting (pulsed
-# thrusters, navigation solution: the headline) and on the ideal env's held-out training
-# distribution (zero, the unguided descent and divert, in both; the oracle row from
-# eval/oracle_results/ where it matches the suite), then the crossover of guided descent
-# against the lander's divert authority.
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -n auto -m "not slow"
+
+# The main job: the headline comparison (zero, the classical laws, the shipped agents: the
+# catalogue's "headline" policies) on the first 300 episodes of the flight setting's and the ideal
+# env's held-out suites, with the oracle row where it was solved.  Every episode and every seed:
+# make benchmark.
 report: $(STAMP)
-	$(PY) -m eval --policies pd,pid,est,zem,mpc,ppo,sac,ppo_precise,ppo_land,ppo_flight --suite flight-heldout --episodes 1000 --workers 2 --out reports/flight
-	$(PY) -m eval --policies pd,pid,est,zem,mpc,ppo,sac,ppo_precise,ppo_land,recurrent_ppo,ppo_land_wide,ppo_land_residual,sac_small --suite train-heldout --episodes 1000 --workers 2 --out reports/eval
+	@echo "make report: the headline comparison on the first 300 episodes of flight-heldout and train-heldout (every episode, every seed: make benchmark)"
+	$(PY) -m eval --policies headline --suite flight-heldout --episodes 300 --workers 2 --out reports/flight
+	$(PY) -m eval --policies headline --suite train-heldout --episodes 300 --workers 2 --out reports/eval
+
+# Every seed of every configuration on every frozen suite (reports/BENCHMARK.md; what the shipped
+# cache holds is read, not flown), then the crossover of guided descent against the lander's
+# divert authority.
+benchmark: $(STAMP)
+	$(PY) -m eval.benchmark --workers 2
 	$(PY) -m eval.crossover --policies pd,pid,ppo_flight --suite flight-heldout --episodes 300 --workers 2 --out reports/crossover
 
 paper: $(STAMP)

@@ -28,6 +28,8 @@ AGENTS_DIR = Path(__file__).parent
 CATALOGUE_FILE = AGENTS_DIR / "catalogue.json"
 AREAS = ("pretrained", "experiments")
 SETTINGS = ("ideal", "wide", "flight")
+UNGUIDED = "zero"  # no thrust on the parachute, then the lander's divert: the row to beat
+HEADLINE = "headline"  # the --policies keyword of headline_policies()
 
 
 @dataclass(frozen=True)
@@ -38,6 +40,7 @@ class ClassicalLaw:
     law: str  # "module:Class"
     summary: str
     aliases: tuple[str, ...]
+    privileged: bool  # told what an onboard system would not know (e.g. the wind)
 
     def law_class(self) -> type:
         module, _, attribute = self.law.partition(":")
@@ -80,13 +83,16 @@ def _text(where: str, value) -> str:
 
 def _classical(name: str, entry) -> ClassicalLaw:
     where = f"{CATALOGUE_FILE.name}: classical {name!r}"
-    if not isinstance(entry, dict) or set(entry) != {"law", "summary", "aliases"}:
-        raise CatalogueError(f"{where} must have exactly law, summary and aliases")
+    if not isinstance(entry, dict) or set(entry) != {"law", "summary", "aliases", "privileged"}:
+        raise CatalogueError(f"{where} must have exactly law, summary, aliases and privileged")
+    if not isinstance(entry["privileged"], bool):
+        raise CatalogueError(f"{where}: privileged must be true or false")
     aliases = entry["aliases"]
     if not isinstance(aliases, list) or not all(isinstance(a, str) for a in aliases):
         raise CatalogueError(f"{where}: aliases must be a list of names")
     return ClassicalLaw(name, _text(f"{where}: law", entry["law"]),
-                        _text(f"{where}: summary", entry["summary"]), tuple(aliases))
+                        _text(f"{where}: summary", entry["summary"]), tuple(aliases),
+                        entry["privileged"])
 
 
 def _learned(name: str, entry) -> LearnedConfiguration:
@@ -141,6 +147,18 @@ def learned_configurations() -> dict[str, LearnedConfiguration]:
 def shipped_agents() -> dict[str, LearnedConfiguration]:
     """The shipped agents (area ``pretrained``) by name."""
     return {n: c for n, c in learned_configurations().items() if c.is_shipped}
+
+
+def comparators() -> tuple[str, ...]:
+    """The classical laws a learned agent is measured against: every law flown without
+    privileged information, but ``zero`` (the unguided descent, the row to beat)."""
+    return tuple(n for n, law in classical_laws().items()
+                 if not law.privileged and n != UNGUIDED)
+
+
+def headline_policies() -> tuple[str, ...]:
+    """What the headline comparison flies: ``zero``, the comparators and the shipped agents."""
+    return (UNGUIDED, *comparators(), *shipped_agents())
 
 
 def canonical(name: str) -> str:

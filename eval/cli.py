@@ -45,7 +45,7 @@ import os
 import sys
 from pathlib import Path
 
-from agents.catalogue import policy_help
+from agents.catalogue import headline_policies, policy_help
 from eval import api, metrics
 from eval.commandline import (
     POWERED_DESCENT_HELP,
@@ -95,7 +95,10 @@ def build_parser() -> argparse.ArgumentParser:
                "and episodes/s are in summary.json's 'timing'.")
     parser.add_argument(
         "--policies", default=DEFAULT_POLICIES,
-        help=f"comma-separated policies: {policy_help()}; or a path to a training run "
+        help=f"comma-separated policies: {policy_help()}; headline: "
+             f"{', '.join(headline_policies())} "
+             "(zero, the classical laws flown without privileged information, the shipped "
+             "agents); or a path to a training run "
              "folder (python -m train --out DIR), or module:attribute (your object with SB3's "
              "predict, or a zero-argument factory of one; its env_kwargs attribute, if any, sets "
              "the env). zero flies in every evaluation as the "

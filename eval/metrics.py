@@ -22,17 +22,14 @@ miss distance may be NaN or a meaningless number).  It counts as a failure in ev
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
-from scipy import stats
 
+from agents.catalogue import comparators
 from chute_env.envs.mars_parachute import BODY_NAMES
+from eval.stats import cvar, mean_interval, percentile, statistic, wilson_interval
 
 SUCCESS_RADIUS_M = 100.0  # the env's default success_radius_m (pinpoint landing)
-CVAR_FRACTION = 0.10
-CONFIDENCE = 0.95
-BOOTSTRAP_RESAMPLES = 4999
 # metric -> (episode column, unit) for the paired differences against the reference
 PAIRED_METRICS = {
     "miss_distance_m": ("miss_distance_m", "m"),
@@ -56,28 +53,6 @@ def column(rows: list[dict], key: str) -> np.ndarray:
     if key == "abs_lateral_speed_m_s":
         return np.abs(np.array([r["lateral_speed_m_s"] for r in rows], dtype=float))
     return np.array([r[key] for r in rows], dtype=float)
-
-
-def cvar(values: np.ndarray, fraction: float = CVAR_FRACTION) -> float:
-    """Mean of the worst (largest) ceil(fraction n) values."""
-    v = np.sort(np.asarray(values, dtype=float))
-    k = max(1, math.ceil(fraction * v.size))
-    return float(v[-k:].mean())
-
-
-def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
-    ci = stats.binomtest(int(successes), int(n)).proportion_ci(confidence_level=confidence,
-                                                               method="wilson")
-    return float(ci.low), float(ci.high)
-
-
-def statistic(function, values: np.ndarray) -> float | None:
-    """``function(values)`` as a float; None for no values."""
-    return float(function(values)) if values.size else None
-
-
-def percentile(q: float):
-    return lambda values: np.percentile(values, q)
 
 
 def summarize(rows: list[dict]) -> dict:
@@ -115,26 +90,6 @@ def summarize(rows: list[dict]) -> dict:
         rms = column(ok, f"rms_attitude_{body}_deg")
         out[f"{body}_rms_p50_deg"] = statistic(percentile(50), rms)
     return out
-
-
-def mean_interval(values: np.ndarray, seed: int, confidence: float = CONFIDENCE,
-                  resamples: int = BOOTSTRAP_RESAMPLES) -> tuple[float, float]:
-    """Bootstrap (BCa) interval of the mean; a constant sample gives the point interval."""
-    values = np.asarray(values, dtype=float)
-    if values.size < 2 or np.all(values == values[0]):
-        return float(values.mean()), float(values.mean())
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # BCa's degenerate-sample warnings: handled below
-        result = stats.bootstrap((values,), np.mean, confidence_level=confidence,
-                                 n_resamples=resamples, method="BCa",
-                                 random_state=np.random.default_rng(seed), vectorized=True)
-    low, high = result.confidence_interval
-    if not (math.isfinite(low) and math.isfinite(high)):  # BCa undefined: percentile instead
-        result = stats.bootstrap((values,), np.mean, confidence_level=confidence,
-                                 n_resamples=resamples, method="percentile",
-                                 random_state=np.random.default_rng(seed), vectorized=True)
-        low, high = result.confidence_interval
-    return float(low), float(high)
 
 
 def paired_differences(reference: list[dict], other: list[dict], seed: int = 0) -> dict:
@@ -390,7 +345,7 @@ def oracle_relative(rows: list[dict], records: dict[int, dict]) -> dict:
 # The classical laws a learned agent is measured against (agents.baselines, agents.guidance);
 # the best of those flown without privileged information is the yardstick of the bar's second
 # part: the highest success rate, ties broken by the lower mean total propellant.
-CLASSICAL_LAWS = ("pd", "pid", "est", "zem", "mpc")
+CLASSICAL_LAWS = comparators()  # agents.catalogue: the non-privileged laws but zero
 BAR_NONINFERIORITY = -0.01  # least lower bound of the paired success difference (1 point)
 
 

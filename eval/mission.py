@@ -40,7 +40,6 @@ from chute_env.mission import PoweredDescent, Touchdown, landed_mass_kg, touchdo
 # The propellant an ideal thruster's tank is loaded with: Trovarelli & Mooij Sec. V, "a tank
 # containing 8 kg of fuel is assumed" (the pulsed thrusters' episodes carry their own load)
 IDEAL_TANK_KG = 8.0
-UNGUIDED = "zero"
 # the separation-safety limits the report's sensitivity table varies (attitude deg, rate deg/s)
 SEPARATION_SENSITIVITY = ((5.0, 5.0), (10.0, 10.0), (15.0, 15.0), (20.0, 20.0), (30.0, 30.0),
                           (180.0, 1e4))

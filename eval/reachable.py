@@ -27,7 +27,8 @@ from chute_env.envs.core import BODY_NAMES, STATE_KEYS, Descents, env_settings
 from chute_env.physics import episode as E
 from chute_env.physics import layout as L
 from eval.commandline import UsageError, check_range, command_main, description
-from eval.metrics import SUCCESS_RADIUS_M, wilson_interval
+from eval.metrics import SUCCESS_RADIUS_M
+from eval.stats import wilson_interval
 from eval.suites import Suite, SuiteError, command_suite
 
 PROG = "python -m eval.reachable"

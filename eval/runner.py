@@ -264,9 +264,14 @@ def _user_spec(target: str) -> PolicySpec:
 
 
 def resolve_policies(tokens: Iterable[str]) -> list[PolicySpec]:
-    """Specs for a list of names; duplicate display names get a ``#2`` suffix."""
+    """Specs for a list of names (``headline``: ``agents.catalogue.headline_policies()``);
+    duplicate display names get a ``#2`` suffix."""
+    from agents.catalogue import HEADLINE, headline_policies
+
     specs, seen = [], {}
-    for token in tokens:
+    expanded = [name for token in tokens for name in (
+        headline_policies() if token.strip().lower() == HEADLINE else (token,))]
+    for token in expanded:
         spec = resolve_policy(token)
         count = seen.get(spec.name, 0) + 1
         seen[spec.name] = count

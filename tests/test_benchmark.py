@@ -22,18 +22,20 @@ from eval.benchmark import (
     ManifestError,
     Plan,
     Run,
-    bootstrap_iqms,
     build_tables,
     cache_key,
-    iqm,
     load_manifest,
     markdown,
+)
+from eval.runner import resolve_policy
+from eval.stats import (
+    bootstrap_iqms,
+    iqm,
     median_index,
     seed_sd,
     stratified_bootstrap_iqm,
     t_interval,
 )
-from eval.runner import resolve_policy
 from eval.suites import load_suite
 
 PROG = "python -m eval.benchmark"

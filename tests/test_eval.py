@@ -18,7 +18,7 @@ from agents.baselines import PD, PID
 from chute_env.conditions import PRESETS, Conditions
 from chute_env.envs.mars_parachute import BODY_NAMES, MarsParachuteEnv
 from chute_env.physics.episode import attitude_from_vertical
-from eval import api, metrics, runner
+from eval import api, metrics, runner, stats
 from eval.cli import EPISODE_COLUMNS, OUTPUT, main
 from eval.commandline import check_output
 from eval.suites import (
@@ -423,8 +423,8 @@ def test_summary_statistics_by_hand():
     assert s["miss_cvar10_m"] == pytest.approx(195.0)  # mean of the worst 2
     assert s["payload_excursion_p50_deg"] == pytest.approx(19.5)
     assert s["payload_excursion_p95_deg"] == pytest.approx(10 + 0.95 * 19)
-    assert metrics.cvar(np.arange(1.0, 101.0)) == pytest.approx(95.5)
-    assert metrics.cvar(np.array([3.0, 1.0])) == 3.0
+    assert stats.cvar(np.arange(1.0, 101.0)) == pytest.approx(95.5)
+    assert stats.cvar(np.array([3.0, 1.0])) == 3.0
 
 
 def test_paired_differences():

@@ -1,0 +1,64 @@
+"""python -m eval.publish: the README's headline table and the model cards are what the shipped
+cache gives, the README stays short, and a stale or unmarked file is named."""
+
+from __future__ import annotations
+
+import pytest
+
+from agents.catalogue import learned_configurations, shipped_agents
+from eval import publish
+from eval.commandline import UsageError
+from eval.stats import wilson_interval
+
+README_LIMIT_BYTES = 10 * 1024
+
+
+def test_the_readme_and_every_card_are_as_generated(capsys):
+    assert publish.main(["--check"]) == 0, capsys.readouterr().err
+    for c in learned_configurations().values():
+        card = (c.folder / publish.CARD_NAME).read_text()
+        assert card.startswith("---\nlibrary_name: stable-baselines3\n")
+        assert f'pretrained("{c.name}")' in card and "## Training" in card
+        assert ("**The answer to:**" in card) == c.is_shipped
+
+
+def test_the_readme_is_short_and_names_every_shipped_agent():
+    text = publish.README.read_text()
+    assert len(text.encode()) <= README_LIMIT_BYTES
+    for name in shipped_agents():
+        assert f"| `{name}` |" in text
+
+
+def test_check_names_a_stale_file_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    readme = tmp_path / "README.md"
+    original = publish.README.read_text()
+    stale = original.replace("| `pid` |", "| `pid` | 100.0 |", 1)
+    readme.write_text(stale)
+    monkeypatch.setattr(publish, "README", readme)
+    assert publish.main(["--check"]) == 1
+    assert "README.md" in capsys.readouterr().err
+    assert readme.read_text() == stale
+
+
+def test_a_readme_without_its_markers_is_refused():
+    with pytest.raises(UsageError, match="marker lines once each"):
+        publish.readme_with_table("# no table here\n", "TABLE")
+    text = f"a\n{publish.BEGIN}\nold\n{publish.END}\nb\n"
+    assert publish.readme_with_table(text, "NEW") == "a\nNEW\nb\n"
+    with pytest.raises(UsageError):
+        publish.readme_with_table(text + publish.END, "NEW")
+
+
+def test_figures_of_an_entry_by_hand():
+    entry = {"per_episode": {"success": [1, 1, 0, 1], "mission_success": [0, 1, 0, 0],
+                             "miss_distance_m": [10.0, 30.0, 500.0, None],
+                             "total_propellant_kg": [2.0, 4.0, 6.0, None]}}
+    f = publish.figures_of(entry)
+    assert f["success"].value == 0.75
+    assert (f["success"].low, f["success"].high) == wilson_interval(3, 4)
+    assert f["mission"].value == 0.25
+    assert f["miss"].value == 30.0  # the median of the three flown
+    assert f["propellant"].value == pytest.approx(4.0)
+    assert f["miss"].low <= 30.0 <= f["miss"].high
+    assert publish.Cell(None).text() == "—"
+    assert publish.Cell(0.5, 0.4, 0.6).text(100.0) == "50.0 [40.0, 60.0]"
