@@ -44,6 +44,7 @@ import numpy as np
 
 from chute_env.hardware import THRUSTER_SIDES, ThrusterConditions
 from chute_env.params import Dispersion, check_fields
+from chute_env.validation import check_number
 from chute_env.wind import SEED_LIMIT, Dryden, Gust, Sinusoid, WindField
 
 SHEAR_DEPTH_M = 6000.0  # the shear layer spans the descent; the wind is constant above it
@@ -56,11 +57,6 @@ def _range(name: str, pair: tuple[float, float], low: float, high: float) -> Non
             and low <= pair[0] <= pair[1] <= high):
         raise ValueError(f"Randomization.{name} must be a (low, high) pair with "
                          f"{low} <= low <= high <= {high}, got {pair!r}")
-
-
-def _probability(name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
-        raise ValueError(f"Randomization.{name} must be a probability in [0, 1], got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -92,13 +88,9 @@ class HardwareSpread:
     propellant_kg: tuple[float, float] = (1000.0, 1000.0)
 
     def __post_init__(self) -> None:
-        for name in ("scale", "misalignment_rad"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                    0.0 <= value <= 0.2):
-                raise ValueError(f"HardwareSpread.{name} must be a number in [0, 0.2], got "
-                                 f"{value!r}")
-        _probability("hardware.failure_probability", self.failure_probability)
+        check_fields(self, "HardwareSpread", 0.0, 0.2, names=("scale", "misalignment_rad"))
+        check_number("Randomization.hardware.failure_probability", self.failure_probability, 0.0,
+                     1.0)
         _range("hardware.failure_altitude_m", self.failure_altitude_m, 0, 20000)
         _range("hardware.failure_fraction", self.failure_fraction, 0, 1)
         _range("hardware.propellant_kg", self.propellant_kg, 0, 10000)
@@ -123,12 +115,7 @@ class Delivery:
     execution_sigma_m: float = 300.0
 
     def __post_init__(self) -> None:
-        for name in ("knowledge_sigma_m", "execution_sigma_m"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                    0.0 <= value <= 1500.0):
-                raise ValueError(f"Randomization.delivery.{name} must be a number in [0, 1500], "
-                                 f"got {value!r}")
+        check_fields(self, "Randomization.delivery", 0.0, 1500.0)
         if self.offset_limit_m > 5000.0:
             raise ValueError(f"Randomization.delivery: 3 x (knowledge_sigma_m + "
                              f"execution_sigma_m) must be at most 5000 m (the offset's range), "
@@ -186,7 +173,7 @@ class Randomization:
             _range(name, getattr(self, name), low, high)
         for name in ("shear_probability", "gust_probability", "dryden_probability",
                      "sine_probability"):
-            _probability(name, getattr(self, name))
+            check_number(f"Randomization.{name}", getattr(self, name), 0.0, 1.0)
         if self.dryden_probability + self.sine_probability > 1.0:
             raise ValueError("Randomization.dryden_probability + sine_probability must be <= 1")
         if 2 * self.gust_ramp_m[1] > self.gust_width_m[0]:
@@ -419,22 +406,6 @@ TURBULENCE_KINDS = {"sine": (Sinusoid, SINE_KEYS), "dryden": (Dryden, DRYDEN_KEY
 NONE = "none"
 
 
-def _number(name: str, value, low: float, high: float, integer: bool = False):
-    """The one check of every number of a condition, at any depth (a bool or a string is not a
-    number); returns it as float (int for seeds)."""
-    kinds = (int, np.integer) if integer else (int, float, np.integer, np.floating)
-    try:
-        ok = not isinstance(value, (bool, np.bool_)) and isinstance(value, kinds) and (
-            math.isfinite(value) and low <= value <= high)
-    except OverflowError:  # an integer too large for a float
-        ok = False
-    if not ok:
-        what = "an integer" if integer else "a number"
-        raise ValueError(f"conditions.{name} must be {what} in [{low}, {high}], got "
-                         f"{value!r}"[:300])
-    return int(value) if integer else float(value)
-
-
 def _typed(name: str, build):
     """Build a gust/turbulence/dispersion record; its own range errors name the condition."""
     try:
@@ -461,11 +432,13 @@ class Conditions:
 
     def __post_init__(self) -> None:
         for name, (low, high) in RANGES.items():
-            value = _number(name, getattr(self, name), low, high, integer=name == "noise_seed")
+            value = check_number(f"conditions.{name}", getattr(self, name), low, high,
+                                 integer=name == "noise_seed")
             object.__setattr__(self, name, value)
         if self.prior_error_m is not None:
-            object.__setattr__(self, "prior_error_m", _number(
-                "prior_error_m", self.prior_error_m, -PRIOR_ERROR_LIMIT_M, PRIOR_ERROR_LIMIT_M))
+            object.__setattr__(self, "prior_error_m", check_number(
+                "conditions.prior_error_m", self.prior_error_m, -PRIOR_ERROR_LIMIT_M,
+                PRIOR_ERROR_LIMIT_M))
         for name, allowed in (("gust", (Gust,)), ("turbulence", (Sinusoid, Dryden)),
                               ("dispersion", (Dispersion,)), ("thrusters", (ThrusterConditions,))):
             value = getattr(self, name)
@@ -576,7 +549,7 @@ def _gust(value) -> Gust | None:
         _unused_zero("gust", value, ())
         return None
     _subdict("gust", value, ("kind", *GUST_KEYS), GUST_KEYS)
-    numbers = {k: _number(f"gust.{k}", value[k], -math.inf, math.inf) for k in GUST_KEYS}
+    numbers = {k: check_number(f"conditions.gust.{k}", value[k]) for k in GUST_KEYS}
     return _typed("gust", lambda: Gust(**numbers))
 
 
@@ -597,24 +570,27 @@ def _turbulence(value) -> Sinusoid | Dryden | None:
     _unused_zero("turbulence", value, keys)
     required = keys[:2] if kind == "sine" else keys  # a sinusoid's phase defaults to 0
     _subdict("turbulence", {k: v for k, v in value.items() if k in keys}, keys, required)
-    numbers = {k: _number(f"turbulence.{k}", value[k], -math.inf if k != "seed" else 0,
-                          math.inf if k != "seed" else SEED_LIMIT, integer=k == "seed")
-               for k in keys if k in value}
+    numbers = {}
+    for k in keys:
+        name = f"conditions.turbulence.{k}"
+        if k == "seed" and k in value:
+            numbers[k] = check_number(name, value[k], 0, SEED_LIMIT, integer=True)
+        elif k in value:
+            numbers[k] = check_number(name, value[k])
     return _typed("turbulence", lambda: cls(**numbers))
 
 
 def _dispersion(value, base: Dispersion) -> Dispersion:
     """A dispersion dict: missing factors keep ``base``'s values."""
     value = _subdict("dispersion", value, DISPERSION_KEYS, ())
-    numbers = {k: _number(f"dispersion.{k}", v, -math.inf, math.inf) for k, v in value.items()}
+    numbers = {k: check_number(f"conditions.dispersion.{k}", v) for k, v in value.items()}
     return _typed("dispersion", lambda: replace(base, **numbers))
 
 
 def _thrusters(value, base: ThrusterConditions) -> ThrusterConditions:
     """A thruster dict: missing fields keep ``base``'s values."""
     value = _subdict("thrusters", value, THRUSTER_KEYS, ())
-    changes = {k: v if k == "failed_thruster" else _number(f"thrusters.{k}", v, -math.inf,
-                                                            math.inf)
+    changes = {k: v if k == "failed_thruster" else check_number(f"conditions.thrusters.{k}", v)
                for k, v in value.items()}
     return _typed("thrusters", lambda: replace(base, **changes))
 

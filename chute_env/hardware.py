@@ -43,8 +43,9 @@ truth: :class:`NavigationSensors`, fused by an error-state Kalman filter in the 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
+
+from chute_env.validation import check_number
 
 THRUSTER_SIDES = ("none", "plus", "minus")  # the failed thruster of ThrusterConditions
 THRUSTER_MODELS = ("ideal", "pulsed")
@@ -77,18 +78,12 @@ class ThrusterConditions:
                            ("scale_plus", 1.5), ("scale_minus", 1.5),
                            ("propellant_kg", 1.0e4), ("failure_altitude_m", 2.0e4),
                            ("failure_fraction", 1.0)):
-            _number("thrusters", name, getattr(self, name), 0.0, high)
+            check_number(f"thrusters.{name}", getattr(self, name), 0.0, high)
         for name in ("misalignment_plus_rad", "misalignment_minus_rad"):
-            _number("thrusters", name, getattr(self, name), -0.2, 0.2)
+            check_number(f"thrusters.{name}", getattr(self, name), -0.2, 0.2)
         if self.failed_thruster not in THRUSTER_SIDES:
             raise ValueError(f"thrusters.failed_thruster must be one of {list(THRUSTER_SIDES)}, "
                              f"got {self.failed_thruster!r}")
-
-
-def _number(prefix: str, name: str, value, low: float, high: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-            math.isfinite(value) and low <= value <= high):
-        raise ValueError(f"{prefix}.{name} must be a number in [{low}, {high}], got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -129,11 +124,6 @@ class NavigationSensors:
     def __post_init__(self) -> None:
         for f in fields(self):
             if f.name != "latency_steps":
-                _number("navigation_sensors", f.name, getattr(self, f.name), 0.0, 1.0e5)
-        latency = self.latency_steps
-        if isinstance(latency, bool) or not isinstance(latency, int) or not 0 <= latency <= 10:
-            raise ValueError(f"navigation_sensors.latency_steps must be an integer in [0, 10], "
-                             f"got {latency!r}")
-        if not self.fix_period_s > 0.0:
-            raise ValueError(f"navigation_sensors.fix_period_s must be > 0, got "
-                             f"{self.fix_period_s!r}")
+                check_number(f"navigation_sensors.{f.name}", getattr(self, f.name), 0.0, 1.0e5,
+                             low_open=f.name == "fix_period_s")
+        check_number("navigation_sensors.latency_steps", self.latency_steps, 0, 10, integer=True)

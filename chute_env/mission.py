@@ -74,12 +74,10 @@ tank's mass left in the 20 kg).  An unguided descent (no thrust at all) carries 
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import asdict, dataclass, fields
 
-import numpy as np
-
 from chute_env.params import STANDARD_GRAVITY_M_S2, Payload
+from chute_env.validation import check_number
 
 MARS_GRAVITY_M_S2 = 3.7114  # Acikmese & Ploen 2007, g
 BACKSHELL_HARDWARE_KG = 12.0  # Trovarelli & Mooij Sec. IV: six ~2 kg thrusters (20 kg less 8 kg)
@@ -95,22 +93,6 @@ MISSION_SUCCESS_REWARD = 10.0
 MISSION_MASS_SCALE_KG = 10.0
 # below any touchdown's terminal reward (at least -1 - a divert's lateral propellant / 10 kg)
 MISSION_LOST_REWARD = -5.0
-
-
-def _number(name: str, value, low: float, high: float, whole: bool = False) -> float:
-    """The one check of a PoweredDescent number: a real number (numpy's too; not a bool or a
-    string), finite, in [low, high], and whole where ``whole``."""
-    what = "a whole number" if whole else "a number"
-    try:
-        ok = (not isinstance(value, (bool, np.bool_)) and isinstance(value, numbers.Real)
-              and math.isfinite(value) and low <= float(value) <= high
-              and (not whole or float(value).is_integer()))
-    except OverflowError:  # an integer too large for a float
-        ok = False
-    if not ok:
-        raise ValueError(f"powered_descent.{name} must be {what} in [{low:g}, {high:g}], got "
-                         f"{value!r}"[:300])
-    return float(value)
 
 
 # field -> allowed range (the one validator of PoweredDescent)
@@ -149,8 +131,8 @@ class PoweredDescent:
             value = getattr(self, name)
             if name == "divert_acceleration_m_s2" and value is None:
                 continue
-            checked = _number(name, value, low, high, whole=name == "engine_count")
-            object.__setattr__(self, name, int(checked) if name == "engine_count" else checked)
+            object.__setattr__(self, name, check_number(f"powered_descent.{name}", value, low, high,
+                                                        whole=name == "engine_count"))
         if self.avoidance_time_s >= self.separation_to_touchdown_s:
             raise ValueError(f"powered_descent.avoidance_time_s must be less than "
                              f"separation_to_touchdown_s ({self.separation_to_touchdown_s:g} s), "

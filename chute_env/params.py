@@ -10,38 +10,22 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields, replace
+from typing import Any
 
 import numpy as np
 
 from chute_env.physics import layout as L
+from chute_env.validation import check_number
 
 STANDARD_GRAVITY_M_S2 = 9.80665  # for Isp in seconds (ISO 80000-3)
 
 
-def check_fields(obj: object, prefix: str, low: float, high: float = math.inf) -> None:
-    """Every field of a dataclass of numbers must be finite and in [low, high]."""
-    for f in fields(obj):
-        value = getattr(obj, f.name)
-        if isinstance(value, bool) or not (isinstance(value, (int, float))
-                                           and math.isfinite(value) and low <= value <= high):
-            raise ValueError(f"{prefix}.{f.name} must be a finite number in [{low}, {high}], "
-                             f"got {value!r}")
-
-
-def _check_positive(obj: object, *names: str) -> None:
-    for name in names:
-        value = getattr(obj, name)
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ValueError(f"{type(obj).__name__}.{name} must be a finite number > 0, "
-                             f"got {value!r}")
-
-
-def _check_nonnegative(obj: object, *names: str) -> None:
-    for name in names:
-        value = getattr(obj, name)
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-            raise ValueError(f"{type(obj).__name__}.{name} must be a finite number >= 0, "
-                             f"got {value!r}")
+def check_fields(obj: Any, prefix: str, low: float, high: float = math.inf, *,
+                 names: tuple[str, ...] = (), low_open: bool = False) -> None:
+    """The fields ``names`` of a dataclass (all of them when empty) must be finite numbers in
+    [low, high] (``(low, high]`` with ``low_open``); an error names ``prefix.field``."""
+    for name in names or tuple(f.name for f in fields(obj)):
+        check_number(f"{prefix}.{name}", getattr(obj, name), low, high, low_open=low_open)
 
 
 @dataclass(frozen=True)
@@ -64,8 +48,9 @@ class MarsAtmosphere:
     radius_m: float = 3389.5e3  # Eq. 11
 
     def __post_init__(self) -> None:
-        _check_positive(self, "pressure_ref_kpa", "gas_constant_kj_kg_k", "mu_m3_s2", "radius_m")
-        _check_nonnegative(self, "pressure_decay_1_m", "layer_altitude_m")
+        check_fields(self, "MarsAtmosphere", 0.0, low_open=True, names=(
+            "pressure_ref_kpa", "gas_constant_kj_kg_k", "mu_m3_s2", "radius_m"))
+        check_fields(self, "MarsAtmosphere", 0.0, names=("pressure_decay_1_m", "layer_altitude_m"))
 
 
 @dataclass(frozen=True)
@@ -84,13 +69,12 @@ class Parachute:
     kcm_1_rad: float = -0.7212  # Sec. IV, k_Cm
 
     def __post_init__(self) -> None:
-        _check_positive(self, "diameter_m", "reference_area_m2", "suspension_length_m",
-                        "mass_kg", "inertia_kg_m2", "cd0")
-        if not 0.0 <= self.porosity < 0.5:
-            raise ValueError(f"Parachute.porosity must be in [0, 0.5), got {self.porosity!r}")
-        if not 0.0 <= self.suspension_half_cone_deg < 90.0:
-            raise ValueError("Parachute.suspension_half_cone_deg must be in [0, 90), got "
-                             f"{self.suspension_half_cone_deg!r}")
+        check_fields(self, "Parachute", 0.0, low_open=True, names=(
+            "diameter_m", "reference_area_m2", "suspension_length_m", "mass_kg", "inertia_kg_m2",
+            "cd0"))
+        check_number("Parachute.porosity", self.porosity, 0.0, 0.5, high_open=True)
+        check_number("Parachute.suspension_half_cone_deg", self.suspension_half_cone_deg, 0.0,
+                     90.0, high_open=True)
 
     @property
     def radius_m(self) -> float:
@@ -130,8 +114,8 @@ class Backshell:
     lower_hinge_m: float = 1.0  # Sec. II-C: COM 1 m above the lower hinge
 
     def __post_init__(self) -> None:
-        _check_positive(self, "mass_kg", "inertia_kg_m2")
-        _check_nonnegative(self, "upper_hinge_m", "lower_hinge_m")
+        check_fields(self, "Backshell", 0.0, low_open=True, names=("mass_kg", "inertia_kg_m2"))
+        check_fields(self, "Backshell", 0.0, names=("upper_hinge_m", "lower_hinge_m"))
 
 
 @dataclass(frozen=True)
@@ -141,8 +125,8 @@ class Payload:
     hinge_m: float = 2.0  # Sec. II-C: COM 2 m below its hinge
 
     def __post_init__(self) -> None:
-        _check_positive(self, "mass_kg", "inertia_kg_m2")
-        _check_nonnegative(self, "hinge_m")
+        check_fields(self, "Payload", 0.0, low_open=True, names=("mass_kg", "inertia_kg_m2"))
+        check_fields(self, "Payload", 0.0, names=("hinge_m",))
 
 
 @dataclass(frozen=True)
@@ -155,8 +139,8 @@ class Risers:
     tension_only: bool = False  # False: bilateral springs as in the paper
 
     def __post_init__(self) -> None:
-        _check_nonnegative(self, "upper_length_m", "lower_length_m")
-        _check_positive(self, "stiffness_n_m")
+        check_fields(self, "Risers", 0.0, names=("upper_length_m", "lower_length_m"))
+        check_fields(self, "Risers", 0.0, low_open=True, names=("stiffness_n_m",))
         if not isinstance(self.tension_only, bool):
             raise ValueError(f"Risers.tension_only must be a bool, got {self.tension_only!r}")
 
@@ -171,7 +155,7 @@ class Thrusters:
     isp_s: float = 230.0
 
     def __post_init__(self) -> None:
-        _check_positive(self, "max_thrust_n", "isp_s")
+        check_fields(self, "Thrusters", 0.0, low_open=True, names=("max_thrust_n", "isp_s"))
 
     def propellant_kg(self, impulse_n_s: float) -> float:
         """Rocket equation for small burns: m = I / (Isp g0)."""
@@ -201,9 +185,9 @@ class Vehicle:
     gravity: bool = True  # False: no gravity (verification)
 
     def __post_init__(self) -> None:
-        _check_positive(self, "rigid_pc_bs_m", "rigid_bs_pl_m")
+        check_fields(self, "Vehicle", 0.0, low_open=True, names=("rigid_pc_bs_m", "rigid_bs_pl_m"))
         if self.force_point_m is not None:
-            _check_nonnegative(self, "force_point_m")
+            check_fields(self, "Vehicle", 0.0, names=("force_point_m",))
         for name in ("airspeed_at_force_point", "aerodynamics", "gravity"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"Vehicle.{name} must be a bool, got {getattr(self, name)!r}")
@@ -257,15 +241,14 @@ def vehicle_from_dict(overrides: dict, base: Vehicle | None = None) -> Vehicle:
         allowed = [f.name for f in fields(current) if f.type in ("float", float)]
         if not isinstance(values, dict):
             raise ValueError(f"vehicle.{component} must be a dict of {allowed}, got {values!r}")
+        numbers = {}
         for name, value in values.items():
             where = f"vehicle.{component}.{name}"
             if name not in allowed:
                 raise ValueError(f"{where}: unknown field; allowed: {allowed}")
-            if isinstance(value, bool) or not (isinstance(value, (int, float))
-                                               and math.isfinite(value)):
-                raise ValueError(f"{where} must be a finite number, got {value!r}")
+            numbers[name] = check_number(where, value)
         try:
-            updated = replace(current, **{k: float(v) for k, v in values.items()})
+            updated = replace(current, **numbers)
         except ValueError as error:
             raise ValueError(f"vehicle.{component}: {error}") from None
         vehicle = replace(vehicle, **{component: updated})

@@ -30,6 +30,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from chute_env.params import Vehicle
 from chute_env.physics.episode import attitude_from_vertical
+from chute_env.validation import check_number
 
 # --- colours (RGB); THRUST_COLOR is used by nothing else, so tests can find the arrow ---------
 SKY_TOP = (196, 142, 104)
@@ -491,8 +492,7 @@ def save_gif(frames: Sequence[np.ndarray], path: str | os.PathLike, fps: float =
     GIF timing is in 1/100 s, so the frame duration is rounded to 10 ms; Pillow merges
     consecutive identical frames into one longer frame.
     """
-    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
-        raise ValueError(f"fps must be a number > 0, got {fps!r}")
+    check_number("fps", fps, 0.0, low_open=True)
     images = _frames_as_images(frames)
     duration = max(10, round(1000.0 / fps / 10.0) * 10)
     images[0].save(os.fspath(path), format="GIF", save_all=True, append_images=images[1:],
@@ -504,8 +504,7 @@ def save_video(frames: Sequence[np.ndarray], path: str | os.PathLike, fps: float
 
     Raises ``RuntimeError`` when no ffmpeg backend is installed: use :func:`save_gif` instead.
     """
-    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
-        raise ValueError(f"fps must be a number > 0, got {fps!r}")
+    check_number("fps", fps, 0.0, low_open=True)
     try:
         import imageio.v2 as imageio
         import imageio_ffmpeg  # noqa: F401 - the backend imageio uses for mp4

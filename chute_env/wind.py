@@ -19,15 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from chute_env.physics import layout as L
+from chute_env.validation import check_number
 
 TABLE_SPACING_M = 1.0
 SEED_LIMIT = 2**31 - 1  # seeds of the per-episode random streams
-
-
-def _finite(name: str, value: float, low: float = -math.inf, high: float = math.inf) -> None:
-    if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)
-                                       and low <= value <= high):
-        raise ValueError(f"{name} must be a finite number in [{low}, {high}], got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -41,10 +36,10 @@ class Gust:
     ramp_m: float = 10.0
 
     def __post_init__(self) -> None:
-        _finite("gust.speed_m_s", self.speed_m_s, -60.0, 60.0)
-        _finite("gust.bottom_m", self.bottom_m, 0.0, 20000.0)
-        _finite("gust.top_m", self.top_m, self.bottom_m, 20000.0)
-        _finite("gust.ramp_m", self.ramp_m, 0.0, 0.5 * (self.top_m - self.bottom_m))
+        check_number("gust.speed_m_s", self.speed_m_s, -60.0, 60.0)
+        check_number("gust.bottom_m", self.bottom_m, 0.0, 20000.0)
+        check_number("gust.top_m", self.top_m, self.bottom_m, 20000.0)
+        check_number("gust.ramp_m", self.ramp_m, 0.0, 0.5 * (self.top_m - self.bottom_m))
 
 
 @dataclass(frozen=True)
@@ -56,9 +51,9 @@ class Sinusoid:
     phase_rad: float = 0.0
 
     def __post_init__(self) -> None:
-        _finite("turbulence.amplitude_m_s", self.amplitude_m_s, 0.0, 30.0)
-        _finite("turbulence.omega_rad_s", self.omega_rad_s, 0.0, 500.0)
-        _finite("turbulence.phase_rad", self.phase_rad, -2 * math.pi, 2 * math.pi)
+        check_number("turbulence.amplitude_m_s", self.amplitude_m_s, 0.0, 30.0)
+        check_number("turbulence.omega_rad_s", self.omega_rad_s, 0.0, 500.0)
+        check_number("turbulence.phase_rad", self.phase_rad, -2 * math.pi, 2 * math.pi)
 
 
 @dataclass(frozen=True)
@@ -72,12 +67,9 @@ class Dryden:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        _finite("turbulence.intensity_m_s", self.intensity_m_s, 0.0, 20.0)
-        _finite("turbulence.length_m", self.length_m, 5.0, 5000.0)
-        if isinstance(self.seed, bool) or not (isinstance(self.seed, (int, np.integer))
-                                               and 0 <= self.seed <= SEED_LIMIT):
-            raise ValueError(f"turbulence.seed must be an integer in [0, {SEED_LIMIT}], "
-                             f"got {self.seed!r}")
+        check_number("turbulence.intensity_m_s", self.intensity_m_s, 0.0, 20.0)
+        check_number("turbulence.length_m", self.length_m, 5.0, 5000.0)
+        check_number("turbulence.seed", self.seed, 0, SEED_LIMIT, integer=True)
 
     def sample(self, rng: np.random.Generator, points: int, spacing_m: float) -> np.ndarray:
         from scipy.signal import lfilter  # imported here: `import chute_env` stays light
@@ -102,14 +94,14 @@ class WindField:
     turbulence: Sinusoid | Dryden | None = None
 
     def __post_init__(self) -> None:
-        _finite("wind_m_s", self.constant_m_s, -60.0, 60.0)
+        check_number("wind_m_s", self.constant_m_s, -60.0, 60.0)
         if self.profile is not None:
             altitudes = [float(a) for a, _ in self.profile]
             if len(altitudes) < 2 or any(b <= a for a, b in zip(altitudes, altitudes[1:])):
                 raise ValueError("wind profile needs >= 2 knots with strictly increasing altitude")
             for altitude, speed in self.profile:
-                _finite("wind profile altitude_m", altitude, 0.0, 20000.0)
-                _finite("wind profile speed_m_s", speed, -60.0, 60.0)
+                check_number("wind profile altitude_m", altitude, 0.0, 20000.0)
+                check_number("wind profile speed_m_s", speed, -60.0, 60.0)
 
     def build(self, rng: np.random.Generator | None, z_min_m: float, z_max_m: float,
               spacing_m: float = TABLE_SPACING_M) -> tuple[np.ndarray, np.ndarray]:

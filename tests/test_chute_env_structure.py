@@ -1,12 +1,27 @@
 """The structure of chute_env: ``import chute_env`` loads neither scipy.signal (the turbulence
-filter) nor the rendering (Pillow, matplotlib) until they are used."""
+filter) nor the rendering (Pillow, matplotlib) until they are used; every number it is given
+goes through one validator (``chute_env.validation.check_number``)."""
 
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
+from fractions import Fraction
 from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chute_env.conditions import Conditions, Randomization
+from chute_env.envs.core import env_settings
+from chute_env.envs.vector import MarsParachuteVectorEnv
+from chute_env.hardware import NavigationSensors, ThrusterConditions
+from chute_env.mission import PoweredDescent
+from chute_env.params import Dispersion, Parachute, Risers, vehicle_from_dict
+from chute_env.validation import check_number
+from chute_env.wind import Dryden, Gust
 
 ROOT = Path(__file__).resolve().parents[1]
 LAZY = ("scipy.signal", "chute_env.rendering", "matplotlib", "PIL")
@@ -52,10 +67,6 @@ print(json.dumps(out))
     assert result["render"] == ["PIL", "chute_env.rendering", "scipy.signal"]
     assert gif.stat().st_size > 0
     # the filter is the AR(1) recursion of the stationary field
-    import numpy as np
-
-    from chute_env.wind import Dryden
-
     d = Dryden(intensity_m_s=2.0, length_m=50.0)
     phi = np.exp(-1.0 / 50.0)
     noise = np.random.default_rng(1).standard_normal(5) * 2.0 * np.sqrt(1.0 - phi * phi)
@@ -65,3 +76,113 @@ print(json.dumps(out))
         expected.append(x + phi * expected[-1])
     np.testing.assert_allclose(result["field"], expected, rtol=1e-12)
     np.testing.assert_array_equal(d.sample(np.random.default_rng(1), 5, 1.0), result["field"])
+
+
+# --- the one number validator ----------------------------------------------------------------
+@pytest.mark.parametrize("value, kwargs, message", [
+    (True, {}, "x must be a finite number, got True"),
+    (np.True_, {}, "x must be a finite number, got np.True_"),
+    ("1.0", {}, "x must be a finite number, got '1.0'"),
+    (None, {}, "x must be a finite number, got None"),
+    (1 + 0j, {}, "x must be a finite number, got (1+0j)"),
+    (math.nan, {"low": 0.0, "high": 1.0}, "x must be a number in [0, 1], got nan"),
+    (math.inf, {"low": 0.0}, "x must be a finite number >= 0, got inf"),
+    (-math.inf, {"high": 5.0}, "x must be a finite number <= 5, got -inf"),
+    (np.float64(np.nan), {}, "x must be a finite number, got np.float64(nan)"),
+    (-0.5, {"low": 0.0, "high": 1.5}, "x must be a number in [0, 1.5], got -0.5"),
+    (1.75, {"low": 0.0, "high": 1.5}, "x must be a number in [0, 1.5], got 1.75"),
+    (0.0, {"low": 0.0, "low_open": True}, "x must be a finite number > 0, got 0.0"),
+    (0.5, {"low": 0.0, "high": 0.5, "high_open": True},
+     "x must be a number in [0, 0.5), got 0.5"),
+    (0.0, {"low": 0.0, "high": 1e5, "low_open": True},
+     "x must be a number in (0, 100000], got 0.0"),
+    (2.5, {"low": 1, "high": 100, "whole": True}, "x must be a whole number in [1, 100], got 2.5"),
+    (3.0, {"low": 0, "high": 10, "integer": True}, "x must be an integer in [0, 10], got 3.0"),
+    (0, {"low": 1, "integer": True}, "x must be an integer >= 1, got 0"),
+    (2**31, {"low": 0, "high": 2**31 - 1, "integer": True},
+     "x must be an integer in [0, 2147483647], got 2147483648"),
+])
+def test_check_number_refuses(value, kwargs, message):
+    with pytest.raises(ValueError) as caught:
+        check_number("x", value, **kwargs)
+    assert str(caught.value) == message
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"low": 0.0, "high": 1.0}, {"whole": True},
+                                    {"integer": True}])
+def test_check_number_refuses_huge_integers(kwargs):
+    with pytest.raises(ValueError) as caught:
+        check_number("powered_descent.lander_mass_kg", 10**400, **kwargs)
+    text = str(caught.value)
+    assert text.startswith("powered_descent.lander_mass_kg must be ") and len(text) == 300
+
+
+@pytest.mark.parametrize("value, kwargs, expected", [
+    (np.float32(0.5), {}, 0.5), (np.float64(-2.0), {"low": -2.0}, -2.0),
+    (np.int64(7), {"low": 0, "high": 10}, 7.0), (3, {}, 3.0), (Fraction(1, 4), {}, 0.25),
+    (1.0, {"low": 0.0, "high": 1.0}, 1.0), (1e-300, {"low": 0.0, "low_open": True}, 1e-300),
+    (np.int64(12), {"low": 1, "high": 100, "whole": True}, 12),
+    (12.0, {"low": 1, "high": 100, "whole": True}, 12),
+    (np.uint32(5), {"low": 0, "high": 10, "integer": True}, 5),
+    (2**31 - 1, {"low": 0, "high": 2**31 - 1, "integer": True}, 2**31 - 1),
+])
+def test_check_number_accepts_real_numbers_numpy_too(value, kwargs, expected):
+    checked = check_number("x", value, **kwargs)
+    assert checked == expected
+    whole = kwargs.get("whole") or kwargs.get("integer")
+    assert type(checked) is (int if whole else float)
+
+
+def test_check_number_cuts_the_message_to_300_characters():
+    with pytest.raises(ValueError) as caught:
+        check_number("conditions.offset_m", "9" * 1000, -5000.0, 5000.0)
+    assert len(str(caught.value)) == 300
+    assert str(caught.value).startswith("conditions.offset_m must be a number in [-5000, 5000], "
+                                        "got '999")
+
+
+@pytest.mark.parametrize("build, message", [
+    (lambda: PoweredDescent(engine_isp_s=math.nan),
+     "powered_descent.engine_isp_s must be a number in [1, 1000], got nan"),
+    (lambda: PoweredDescent(engine_count=2.5),
+     "powered_descent.engine_count must be a whole number in [1, 100], got 2.5"),
+    (lambda: Conditions(offset_m=True),
+     "conditions.offset_m must be a number in [-5000, 5000], got True"),
+    (lambda: Conditions(noise_seed=1.0),
+     "conditions.noise_seed must be an integer in [0, 2147483647], got 1.0"),
+    (lambda: Conditions.from_dict({"gust": {"speed_m_s": "20", "top_m": 3.0, "bottom_m": 2.0,
+                                            "ramp_m": 0.5}}),
+     "conditions.gust.speed_m_s must be a finite number, got '20'"),
+    (lambda: Parachute(cd0=0.0), "Parachute.cd0 must be a finite number > 0, got 0.0"),
+    (lambda: Parachute(porosity=0.5), "Parachute.porosity must be a number in [0, 0.5), got 0.5"),
+    (lambda: Risers(lower_length_m=-1.0),
+     "Risers.lower_length_m must be a finite number >= 0, got -1.0"),
+    (lambda: Dispersion(mass=1.6), "Dispersion.mass must be a number in [0.5, 1.5], got 1.6"),
+    (lambda: Gust(ramp_m=60.0), "gust.ramp_m must be a number in [0, 50], got 60.0"),
+    (lambda: Dryden(seed=-1), "turbulence.seed must be an integer in [0, 2147483647], got -1"),
+    (lambda: ThrusterConditions(scale_plus="1"),
+     "thrusters.scale_plus must be a number in [0, 1.5], got '1'"),
+    (lambda: NavigationSensors(fix_period_s=0.0),
+     "navigation_sensors.fix_period_s must be a number in (0, 100000], got 0.0"),
+    (lambda: NavigationSensors(latency_steps=1.5),
+     "navigation_sensors.latency_steps must be an integer in [0, 10], got 1.5"),
+    (lambda: env_settings(control_rate_hz=0),
+     "control_rate_hz must be a number in [0.1, 1000], got 0"),
+    (lambda: Randomization(gust_probability=True),
+     "Randomization.gust_probability must be a number in [0, 1], got True"),
+    (lambda: vehicle_from_dict({"parachute": {"cd0": "0.3"}}),
+     "vehicle.parachute.cd0 must be a finite number, got '0.3'"),
+    (lambda: MarsParachuteVectorEnv(num_envs=0), "num_envs must be an integer >= 1, got 0"),
+])
+def test_every_number_goes_through_the_validator(build, message):
+    with pytest.raises(ValueError) as caught:
+        build()
+    assert str(caught.value) == message
+
+
+def test_numpy_numbers_are_taken_where_python_numbers_are():
+    c = Conditions(offset_m=np.float32(250.0), noise_seed=np.int64(3))
+    assert c.offset_m == 250.0 and type(c.offset_m) is float and type(c.noise_seed) is int
+    assert PoweredDescent(engine_count=np.float64(12.0)).engine_count == 12
+    venv = MarsParachuteVectorEnv(num_envs=np.int64(2))
+    assert venv.num_envs == 2 and type(venv.num_envs) is int

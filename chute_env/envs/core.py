@@ -49,6 +49,7 @@ from chute_env.simulator import (
     stable_step_limit_s,
     start_step_limit_s,
 )
+from chute_env.validation import check_number
 from chute_env.wind import TABLE_SPACING_M
 
 TIME_LIMIT_S = 200.0  # the default time limit (a descent takes 60-80 s)
@@ -59,14 +60,6 @@ PROPELLANT_SCALE_KG = 10.0  # observation scale of the remaining propellant (obs
 WIND_TABLE_MARGIN_M = 500.0
 STATE_KEYS = ("y_m", "z_m", "theta_rad", "vy_m_s", "vz_m_s", "omega_rad_s")
 BODY_NAMES = ("parachute", "backshell", "payload")
-
-
-def check_number(name: str, value, low: float, high: float) -> float:
-    """A setting must be a finite number (not a bool) in [low, high]."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-            math.isfinite(value) and low <= value <= high):
-        raise ValueError(f"{name} must be a number in [{low}, {high}], got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from chute_env.conditions import Conditions, draw_conditions
 from chute_env.envs.core import Descents, env_settings
 from chute_env.envs.spec import OBS_LIMIT, real_actions
 from chute_env.physics import episode as E
+from chute_env.validation import check_number
 
 
 class MarsParachuteVectorEnv(VectorEnv):
@@ -40,22 +41,16 @@ class MarsParachuteVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 8, max_episode_steps: int | None = None, threads: int = 1,
                  **kwargs) -> None:
-        if isinstance(num_envs, bool) or not (isinstance(num_envs, int) and num_envs >= 1):
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        if isinstance(threads, bool) or not (isinstance(threads, int)
-                                             and 1 <= threads <= numba.config.NUMBA_NUM_THREADS):
-            raise ValueError(f"threads must be an integer in [1, "
-                             f"{numba.config.NUMBA_NUM_THREADS}], got {threads!r}")
+        num_envs = check_number("num_envs", num_envs, 1, integer=True)
+        threads = check_number("threads", threads, 1, numba.config.NUMBA_NUM_THREADS,
+                               integer=True)
         if kwargs.pop("render_mode", None) is not None:
             raise ValueError("the vector env does not render; use the single env for render_mode")
         settings = env_settings(**kwargs)
         if max_episode_steps is not None:
-            if isinstance(max_episode_steps, bool) or not (
-                    isinstance(max_episode_steps, int) and max_episode_steps >= 1):
-                raise ValueError(f"max_episode_steps must be an integer >= 1 (or None: "
-                                 f"time_limit_s), got {max_episode_steps!r}")
+            steps = check_number("max_episode_steps", max_episode_steps, 1, integer=True)
             settings = env_settings(**{**kwargs, "time_limit_s":
-                                       max_episode_steps * settings.control_period_s})
+                                       steps * settings.control_period_s})
         self.settings = settings
         self.threads = threads
         self.num_envs = num_envs
