@@ -15,6 +15,7 @@ from chute_env.aerodynamics import coefficient_table
 from chute_env.params import Dispersion, Vehicle, pack
 from chute_env.physics import kernel
 from chute_env.physics import layout as L
+from chute_env.validation import check_number
 from chute_env.wind import WindField
 
 RK4_STABILITY_LIMIT = 2.78  # |lambda| dt on the imaginary axis with margin (exact: 2 sqrt 2)
@@ -106,6 +107,20 @@ def start_step_limit_s(vehicle: Vehicle, canopy_altitude_m: float, descent_speed
     return min(RK4_STABILITY_LIMIT / stiffest, stable_step_limit_s(vehicle))
 
 
+def check_step_s(name: str, step_s: float, limit_s: float, where: str,
+                 mass_scale: float = 1.0) -> None:
+    """Refuse a physics step ``step_s`` above STABILITY_MARGIN x the RK4 stability limit
+    ``limit_s`` of the stiffest mode of ``where`` (the vehicle, or the condition that stiffens
+    it).  ``mass_scale``: a mass dispersion; the riser modes go as sqrt(k / m), so lighter
+    bodies lower the limit by sqrt(mass_scale).  The error names the step's setting ``name``,
+    the largest step allowed and the step."""
+    largest = STABILITY_MARGIN * limit_s * math.sqrt(mass_scale)
+    if step_s > largest:
+        raise ValueError(f"{name} must be at most {largest:.4g} s for {where} "
+                         f"({STABILITY_MARGIN} x the RK4 stability limit of its stiffest mode), "
+                         f"got {step_s!r}")
+
+
 def hanging_state(vehicle: Vehicle, params: np.ndarray, aero: np.ndarray,
                   canopy_altitude_m: float) -> np.ndarray:
     """Vertical chain with each riser stretched by the weight hanging below it."""
@@ -144,14 +159,9 @@ class Simulator:
         self.model = model
         self._code = MODELS[model]
         limit = stable_step_limit_s(self.nominal_vehicle)
-        if dt_s is None:
-            dt_s = ACCURACY_FRACTION * limit
-        largest = STABILITY_MARGIN * limit
-        if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and 0 < dt_s <= largest):
-            raise ValueError(f"dt_s must be in (0, {largest:.4g}] s for this riser geometry "
-                             f"({STABILITY_MARGIN} x the RK4 stability limit of its stiffest "
-                             f"mode, {limit:.4g} s), got {dt_s!r}")
-        self.dt_s = float(dt_s)
+        self.dt_s = ACCURACY_FRACTION * limit if dt_s is None else check_number(
+            "dt_s", dt_s, 0.0, low_open=True)
+        check_step_s("dt_s", self.dt_s, limit, "this riser geometry")
         self.step_limit_s = limit
         self.aero = coefficient_table(self.nominal_vehicle.parachute)
         self.set_dispersion(dispersion or Dispersion())
@@ -161,13 +171,9 @@ class Simulator:
         self.set_wind(WindField(), None, 0.0, 10000.0)
 
     def set_dispersion(self, dispersion: Dispersion) -> None:
-        """Scale the vehicle.  The riser modes go as sqrt(k / m): lighter bodies lower the RK4
-        limit by sqrt(mass scale), so a step chosen near the margin may become unstable."""
-        limit = STABILITY_MARGIN * self.step_limit_s * math.sqrt(dispersion.mass)
-        if self.dt_s > limit:
-            raise ValueError(f"dispersion.mass = {dispersion.mass} lowers the RK4 stability "
-                             f"limit: the physics step {self.dt_s:.4g} s must be at most "
-                             f"{limit:.4g} s; use a smaller physics_dt_s")
+        """Scale the vehicle (a mass dispersion that makes the step unstable is refused)."""
+        check_step_s("dt_s", self.dt_s, self.step_limit_s,
+                     f"dispersion.mass = {dispersion.mass}", dispersion.mass)
         self.dispersion = dispersion
         self.vehicle = dispersion.apply(self.nominal_vehicle)
         self.params = pack(self.vehicle, density_scale=dispersion.density,

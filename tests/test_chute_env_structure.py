@@ -1,6 +1,7 @@
 """The structure of chute_env: ``import chute_env`` loads neither scipy.signal (the turbulence
 filter) nor the rendering (Pillow, matplotlib) until they are used; every number it is given
-goes through one validator (``chute_env.validation.check_number``)."""
+goes through one validator (``chute_env.validation.check_number``) and every physics step through
+one stability check (``chute_env.simulator.check_step_s``)."""
 
 from __future__ import annotations
 
@@ -16,10 +17,12 @@ import pytest
 
 from chute_env.conditions import Conditions, Randomization
 from chute_env.envs.core import env_settings
+from chute_env.envs.mars_parachute import MarsParachuteEnv
 from chute_env.envs.vector import MarsParachuteVectorEnv
 from chute_env.hardware import NavigationSensors, ThrusterConditions
 from chute_env.mission import PoweredDescent
-from chute_env.params import Dispersion, Parachute, Risers, vehicle_from_dict
+from chute_env.params import Dispersion, Parachute, Risers, Vehicle, vehicle_from_dict
+from chute_env.simulator import STABILITY_MARGIN, Simulator, check_step_s, stable_step_limit_s
 from chute_env.validation import check_number
 from chute_env.wind import Dryden, Gust
 
@@ -186,3 +189,44 @@ def test_numpy_numbers_are_taken_where_python_numbers_are():
     assert PoweredDescent(engine_count=np.float64(12.0)).engine_count == 12
     venv = MarsParachuteVectorEnv(num_envs=np.int64(2))
     assert venv.num_envs == 2 and type(venv.num_envs) is int
+
+
+# --- the one stability check of the physics step ---------------------------------------------
+def test_check_step_s_allows_the_margin_and_names_the_field_the_step_and_the_largest():
+    check_step_s("physics_dt_s", 0.7, 1.0, "this vehicle")
+    with pytest.raises(ValueError) as caught:
+        check_step_s("physics_dt_s", 0.75, 1.0, "this vehicle")
+    assert str(caught.value) == ("physics_dt_s must be at most 0.7 s for this vehicle (0.7 x the "
+                                 "RK4 stability limit of its stiffest mode), got 0.75")
+    check_step_s("dt_s", 0.35, 1.0, "dispersion.mass = 0.25", mass_scale=0.25)
+    with pytest.raises(ValueError, match=r"dt_s must be at most 0.35 s for dispersion.mass = "):
+        check_step_s("dt_s", 0.36, 1.0, "dispersion.mass = 0.25", mass_scale=0.25)
+
+
+def _largest(limit_s: float, mass_scale: float = 1.0) -> str:
+    return f"at most {STABILITY_MARGIN * limit_s * math.sqrt(mass_scale):.4g} s"
+
+
+@pytest.mark.parametrize("build, texts", [
+    (lambda: Simulator(dt_s=0.02), ["dt_s", _largest(stable_step_limit_s(Vehicle())),
+                                     "this riser geometry", "got 0.02"]),
+    (lambda: Simulator(dt_s=0.1 / 7).set_dispersion(Dispersion(mass=0.7)),
+     ["dt_s", _largest(stable_step_limit_s(Vehicle()), 0.7), "dispersion.mass = 0.7",
+      f"got {0.1 / 7!r}"]),
+    (lambda: MarsParachuteEnv(physics_dt_s=0.02),
+     ["physics_dt_s", _largest(stable_step_limit_s(Vehicle())), "got 0.02"]),
+    (lambda: MarsParachuteEnv(physics_dt_s=0.1 / 7, randomization="nominal").reset(
+        seed=0, options={"dispersion": {"mass": 0.7}}),
+     ["physics_dt_s", _largest(stable_step_limit_s(Vehicle()), 0.7),
+      "conditions.dispersion.mass = 0.7", f"got {0.1 / 7!r}"]),
+    (lambda: MarsParachuteEnv(descent_speed_m_s=500.0, physics_dt_s=0.1 / 23,
+                              randomization="nominal").reset(
+        seed=0, options={"dispersion": {"density": 1.5, "drag": 1.5}}),
+     ["physics_dt_s", "canopy's start at 500.0 m/s", "conditions.dispersion (density 1.5, drag "
+      "1.5, mass 1.0)", f"got {0.1 / 23!r}"]),
+])
+def test_every_step_goes_through_the_stability_check(build, texts):
+    with pytest.raises(ValueError, match="RK4 stability limit of its stiffest mode") as caught:
+        build()
+    for text in texts:
+        assert text in str(caught.value)

@@ -43,7 +43,7 @@ from chute_env.physics import layout as L
 from chute_env.physics import navigation as N
 from chute_env.physics import thrusters as T
 from chute_env.simulator import (
-    STABILITY_MARGIN,
+    check_step_s,
     default_step_s,
     initial_state,
     stable_step_limit_s,
@@ -148,11 +148,7 @@ def env_settings(randomization: str | Randomization | None = "train",
         if abs(substeps * dt - period) > 1e-9:
             raise ValueError(f"physics_dt_s must divide the control period {period} s into an "
                              f"integer number of steps, got {physics_dt_s!r}")
-    largest = STABILITY_MARGIN * limit_s
-    if dt > largest:
-        raise ValueError(f"physics_dt_s must be at most {largest:.4g} s for this vehicle and "
-                         f"descent speed ({STABILITY_MARGIN} x the RK4 stability limit of its "
-                         f"stiffest mode), got {dt!r}")
+    check_step_s("physics_dt_s", dt, limit_s, "this vehicle and descent speed")
     return EnvSettings(randomization, period, dt, substeps, vehicle, canopy, speed, handover,
                        radius, observe_wind,
                        coerce(NavigationNoise, navigation_noise, "navigation_noise"),
@@ -246,22 +242,15 @@ class Descents:
                              f"navigation_sensors.prior_position_m > 0 (got navigation="
                              f"{s.navigation!r}, prior {self._sensors[N.N_PRIOR_M]:g} m)")
         dispersion = conditions.dispersion
-        limit = STABILITY_MARGIN * stable_step_limit_s(s.vehicle) * math.sqrt(dispersion.mass)
-        if s.physics_dt_s > limit:  # lighter bodies stiffen the riser modes: sqrt(k / m)
-            raise ValueError(f"conditions.dispersion.mass = {dispersion.mass} lowers the RK4 "
-                             f"stability limit: the physics step {s.physics_dt_s:.4g} s must be "
-                             f"at most {limit:.4g} s; use a smaller physics_dt_s")
+        check_step_s("physics_dt_s", s.physics_dt_s, stable_step_limit_s(s.vehicle),
+                     f"conditions.dispersion.mass = {dispersion.mass}", dispersion.mass)
         vehicle = dispersion.apply(s.vehicle)
         if self._aerodynamics_limited:  # at speed: the dispersed start's own modes
-            limit = STABILITY_MARGIN * start_step_limit_s(
+            check_step_s("physics_dt_s", s.physics_dt_s, start_step_limit_s(
                 vehicle, s.canopy_altitude_m, s.descent_speed_m_s, dispersion.density,
-                dispersion.drag)
-            if s.physics_dt_s > limit:
-                raise ValueError(f"conditions.dispersion (density {dispersion.density}, drag "
-                                 f"{dispersion.drag}, mass {dispersion.mass}) stiffens the "
-                                 f"canopy's start at {s.descent_speed_m_s} m/s: the physics "
-                                 f"step {s.physics_dt_s:.4g} s must be at most {limit:.4g} s; "
-                                 f"use a smaller physics_dt_s")
+                dispersion.drag), f"the canopy's start at {s.descent_speed_m_s} m/s with "
+                f"conditions.dispersion (density {dispersion.density}, drag {dispersion.drag}, "
+                f"mass {dispersion.mass})")
         if self._aero is None:
             from chute_env.aerodynamics import coefficient_table
 
