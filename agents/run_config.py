@@ -202,7 +202,7 @@ def _scalar_types(parameter: inspect.Parameter) -> tuple[type, ...]:
 def _check_algorithm(algo: str, values: Any) -> dict:
     if not isinstance(values, dict):
         raise ConfigError(f"config section 'algorithm' must be a mapping, got {values!r}")
-    parameters = inspect.signature(ALGORITHMS[algo].__init__).parameters
+    parameters = inspect.signature(ALGORITHMS[algo]).parameters
     reserved = {"self", "policy", "env", "seed", "tensorboard_log", "verbose", "device",
                 "_init_setup_model"}
     for key, value in values.items():
@@ -220,7 +220,7 @@ def _algorithm_value(config: Config, key: str) -> Any:
     """An algorithm setting: the config's, or the algorithm class's default."""
     if key in config.algorithm:
         return config.algorithm[key]
-    return inspect.signature(ALGORITHMS[config.algo].__init__).parameters[key].default
+    return inspect.signature(ALGORITHMS[config.algo]).parameters[key].default
 
 
 def _yaml_number(number: float) -> str:

@@ -26,6 +26,7 @@ from importlib import metadata
 from pathlib import Path
 
 import chute_env
+from agents.catalogue import UNGUIDED
 from chute_env.conditions import OUTSIDE_FIELDS, Randomization, resolve_randomization
 from chute_env.envs.core import EnvSettings
 from chute_env.envs.core import env_settings as resolve_env_settings
@@ -146,8 +147,8 @@ def policy_specs(policies: Sequence[str | PolicySpec], reference: str | PolicySp
         reference = resolve_policies([reference])[0]
     if reference.name not in [s.name for s in specs]:
         specs.insert(0, reference)
-    if unguided and mission.UNGUIDED not in [s.name for s in specs]:
-        specs.append(resolve_policies([mission.UNGUIDED])[0])
+    if unguided and UNGUIDED not in [s.name for s in specs]:
+        specs.append(resolve_policies([UNGUIDED])[0])
     return [spec.flown_on(suite.env) for spec in specs], reference.name
 
 
@@ -170,7 +171,7 @@ def summarize(suite: Suite, specs: list[PolicySpec], by_name: dict[str, list[dic
     ``seed``)."""
     descent = descent or PoweredDescent()
     ref_rows = by_name[reference]
-    unguided = by_name.get(mission.UNGUIDED)
+    unguided = by_name.get(UNGUIDED)
     winds = [c.wind_m_s for c in suite.episodes]
     records, oracle = oracle_results(suite)
     entries = {}
@@ -194,7 +195,7 @@ def summarize(suite: Suite, specs: list[PolicySpec], by_name: dict[str, list[dic
     for k, spec in enumerate(specs):
         entry = entries[spec.name]
         entry["rank"] = ranks[spec.name]
-        if unguided is not None and spec.name != mission.UNGUIDED:
+        if unguided is not None and spec.name != UNGUIDED:
             entry["versus_unguided"] = metrics.versus_unguided(
                 unguided, by_name[spec.name], seed=seed + 1000 * k + 700)
         if spec.name != reference:
@@ -222,10 +223,11 @@ def _token(suite: Suite) -> str:
 
 
 def oracle_results(suite: Suite) -> tuple[dict[int, dict] | None, dict]:
-    """The shipped oracle records of the flown episodes (``eval.oracle.oracle_metrics``, keyed by
-    the suite's sha256 and the env version: the suite's own, or those of the whole named suite
-    or suite file it is the first episodes of) and the summary's ``oracle`` entry."""
-    from eval.oracle import oracle_metrics
+    """The shipped oracle records of the flown episodes
+    (``eval.oracle.results.oracle_metrics``, keyed by the suite's sha256 and the env version:
+    the suite's own, or those of the whole named suite or suite file it is the first episodes
+    of) and the summary's ``oracle`` entry."""
+    from eval.oracle.results import oracle_metrics
 
     token = _token(suite)
     ad_hoc = is_ad_hoc(suite)

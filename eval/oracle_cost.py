@@ -24,16 +24,8 @@ import sys
 from dataclasses import dataclass
 
 from eval.commandline import UsageError, check_range, command_main, description
-from eval.oracle import (
-    LOCAL_WORKERS_PER_CPU,
-    RESULTS_DIR,
-    _key,
-    _task,
-    _whole,
-    full_sample,
-    read_results,
-    results_path,
-)
+from eval.oracle.cli import LOCAL_WORKERS_PER_CPU, _task
+from eval.oracle.results import RESULTS_DIR, _key, _whole, full_sample, read_results, results_path
 
 PROG = "python -m eval.oracle_cost"
 PARTS = ("production", "full_dimensional")

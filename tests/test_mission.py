@@ -399,11 +399,11 @@ def _tables(md: str) -> list[str]:
 
 
 def test_end_to_end_mission_columns_and_oracle_row(monkeypatch, tmp_path):
-    import eval.oracle
+    import eval.oracle.results
 
     records = {i: _record(0.5 + i, 0.1 * i, 0.5) for i in range(2)}  # 3 of the 4 flown,
     records[2] = _record(1e6, None, 1e3)  # episode 2's a broken solve: every policy beats it
-    monkeypatch.setattr(eval.oracle, "oracle_metrics", lambda suite: records)
+    monkeypatch.setattr(eval.oracle.results, "oracle_metrics", lambda suite: records)
     out = tmp_path / "report"
     summary = main(["--policies", "pd,zem,mpc_wind", "--suite", "paper", "--episodes", "4",
                     "--workers", "1", "--trajectories", "0", "--out", str(out),
@@ -453,9 +453,9 @@ def test_end_to_end_mission_columns_and_oracle_row(monkeypatch, tmp_path):
 
 
 def test_end_to_end_without_oracle_results(monkeypatch, tmp_path):
-    import eval.oracle
+    import eval.oracle.results
 
-    monkeypatch.setattr(eval.oracle, "oracle_metrics", lambda suite: None)
+    monkeypatch.setattr(eval.oracle.results, "oracle_metrics", lambda suite: None)
     out = tmp_path / "report"
     summary = main(["--policies", "pd,pid", "--suite", "paper", "--episodes", "2",
                     "--workers", "1", "--trajectories", "0", "--out", str(out),

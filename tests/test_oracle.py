@@ -11,7 +11,10 @@ import pytest
 
 import chute_env
 from chute_env.conditions import Conditions
-from eval import metrics, oracle, runner
+from eval import metrics, runner
+from eval.oracle import cli as oracle_cli
+from eval.oracle import results as oracle_results
+from eval.oracle import solver
 from eval.suites import FLIGHT_ENV, load_suite
 
 # The paper's gust case (Sec. II-D): 20 m/s between 3900 and 4000 m, no offset; the cheapest
@@ -34,12 +37,12 @@ ACTUATORS = {"ideal": {}, "pulsed": FLIGHT_ENV}
 def solved(request, paper) -> tuple[Conditions, dict, dict]:
     """The gust episode solved with each actuator model: (conditions, env settings, result)."""
     conditions, env = paper.episodes[GUST_EPISODE], ACTUATORS[request.param]
-    return conditions, env, oracle.solve(conditions, settings=oracle.flown_settings(env))
+    return conditions, env, solver.solve(conditions, settings=solver.flown_settings(env))
 
 
 def test_batch_rows_fly_like_single_rows(paper):
     """A row of a batch (also one copied from row 0 mid-descent) flies bit for bit as alone."""
-    episode = oracle.Episode(paper.episodes[9])
+    episode = solver.Episode(paper.episodes[9])
     rng = np.random.default_rng(0)
     base = rng.uniform(-1.0, 1.0, 700)
     actions = np.repeat(base[None, :], 3, axis=0)
@@ -57,7 +60,7 @@ def test_optimal_histories_replay_in_the_env(solved):
     """(a) Each optimal history replayed in MarsParachute-v0 (with the actuator model it was
     solved for) reproduces its miss within 0.5 m and its impulse within 0.5 %."""
     conditions, env, result = solved
-    episode = oracle.Episode(conditions, oracle.flown_settings(env))
+    episode = solver.Episode(conditions, solver.flown_settings(env))
     expected = {"miss": (result["oracle_miss_m"], result["oracle_miss_fuel_kg"]),
                 "fuel_100m": (result["oracle_fuel_miss_100m_m"], result["oracle_fuel_kg_100m"]),
                 "fuel_floor": (result["oracle_fuel_miss_floor_m"],
@@ -65,7 +68,7 @@ def test_optimal_histories_replay_in_the_env(solved):
     assert set(result["histories"]) == set(expected)
     for key, history in result["histories"].items():
         assert np.all(np.abs(history) <= 1.0)
-        info = oracle.replay(conditions, history, env)
+        info = solver.replay(conditions, history, env)
         miss, fuel = expected[key]
         assert info["miss_distance_m"] == pytest.approx(miss, abs=REPLAY_MISS_M)
         impulse = fuel * episode.exhaust_speed_m_s
@@ -103,13 +106,13 @@ def test_each_figure_takes_the_best_history_of_any_stage(paper, monkeypatch):
     """Stage 1 stalling at 0.8 m while stage 2's floor solve lands at 0.4 m, and the 100 m solve
     stalling above the floor's propellant (both seen with the pulsed thrusters): each figure is
     the best history's, and the record says which came from another stage."""
-    def slp(episode, blocks, start, radius_m, max_iterations=oracle.MAX_ITERATIONS):
+    def slp(episode, blocks, start, radius_m, max_iterations=solver.MAX_ITERATIONS):
         offset = {None: 0.8, 100.0: 99.0}.get(radius_m, 0.4)  # stage 1, 100 m, floor
-        best = oracle.Iterate(np.zeros(blocks.count), offset, 1.0 + offset / 100.0, 600, False)
-        return oracle.Solution(best, "trust_region", 1, 1)
+        best = solver.Iterate(np.zeros(blocks.count), offset, 1.0 + offset / 100.0, 600, False)
+        return solver.Solution(best, "trust_region", 1, 1)
 
-    monkeypatch.setattr(oracle, "slp", slp)
-    result = oracle.solve(paper.episodes[GUST_EPISODE])
+    monkeypatch.setattr(solver, "slp", slp)
+    result = solver.solve(paper.episodes[GUST_EPISODE])
     assert result["oracle_miss_m"] == 0.4
     assert result["radius_floor_m"] == 1.0 and result["oracle_fuel_miss_floor_m"] == 0.4
     assert result["oracle_miss_fuel_kg"] == result["oracle_fuel_kg_floor"]
@@ -122,13 +125,13 @@ def test_the_pulsed_polish_closes_in_on_the_quantised_target(paper):
     """With pulsed thrusters the flown miss is a staircase in the commands: from a history that
     misses by some metres, the polish lands closer (flown, not predicted) and never worse."""
     conditions = paper.episodes[GUST_EPISODE]
-    episode = oracle.Episode(conditions, oracle.flown_settings(FLIGHT_ENV))
-    blocks = oracle.Blocks(10, 80)
-    start = oracle._iterate(episode, blocks, np.full(blocks.count, 0.05))
+    episode = solver.Episode(conditions, solver.flown_settings(FLIGHT_ENV))
+    blocks = solver.Blocks(10, 80)
+    start = solver._iterate(episode, blocks, np.full(blocks.count, 0.05))
     assert abs(start.offset_m) > 5.0
-    polished, flights = oracle.polish(episode, blocks, start)
+    polished, flights = solver.polish(episode, blocks, start)
     assert abs(polished.offset_m) < 0.1 * abs(start.offset_m) and flights > 0
-    again = oracle._iterate(episode, blocks, polished.u)  # the record is the flown history's
+    again = solver._iterate(episode, blocks, polished.u)  # the record is the flown history's
     assert again.offset_m == polished.offset_m and again.fuel_kg == polished.fuel_kg
 
 
@@ -140,12 +143,12 @@ def test_the_lp_predicts_the_change_from_the_flown_merit():
     above its 100 m optimum)."""
     w, g = np.full(6, 0.2), np.linspace(25.0, 5.0, 6)
     u = np.full(6, -1.0)
-    x = oracle.Iterate(u, -0.05, 0.97 * float(w @ np.abs(u)), 600, False)  # 3 % below w.|u|
+    x = solver.Iterate(u, -0.05, 0.97 * float(w @ np.abs(u)), 600, False)  # 3 % below w.|u|
     for radius in (None, 100.0):
-        du, predicted = oracle._lp_step(x, g, w, 0.0, radius)  # no step allowed
+        du, predicted = solver._lp_step(x, g, w, 0.0, radius)  # no step allowed
         assert np.all(du == 0.0)
-        assert predicted == pytest.approx(oracle._merit(x, radius), abs=1e-12)
-    du, predicted = oracle._lp_step(x, g, w, 1.0, 100.0)
+        assert predicted == pytest.approx(solver._merit(x, radius), abs=1e-12)
+    du, predicted = solver._lp_step(x, g, w, 1.0, 100.0)
     saved_kg = float(w @ (np.abs(u) - np.abs(u + du)))
     assert saved_kg > 0.5  # the late, least effective blocks are cut
     assert abs(x.offset_m + g @ du) <= 100.0
@@ -157,13 +160,13 @@ def test_the_pulsed_sensitivity_step_points_into_the_bounds(paper):
     period cannot be exceeded), by at least one minimum on-time; the ideal thruster's step
     stays +FD_STEP."""
     conditions = paper.episodes[GUST_EPISODE]
-    pulsed = oracle.Episode(conditions, oracle.flown_settings(FLIGHT_ENV))
+    pulsed = solver.Episode(conditions, solver.flown_settings(FLIGHT_ENV))
     assert pulsed.fd_step == pytest.approx(
         conditions.thrusters.min_on_time_s / pulsed.settings.control_period_s)
-    assert oracle.Episode(conditions).fd_step == oracle.FD_STEP
-    blocks = oracle.Blocks(10, 80)
-    x = oracle._iterate(pulsed, blocks, np.ones(blocks.count))
-    g, _ = oracle._sensitivity(pulsed, blocks, x)
+    assert solver.Episode(conditions).fd_step == solver.FD_STEP
+    blocks = solver.Blocks(10, 80)
+    x = solver._iterate(pulsed, blocks, np.ones(blocks.count))
+    g, _ = solver._sensitivity(pulsed, blocks, x)
     flown = blocks.flown_steps(x.steps) > 0
     assert np.all(g[flown][:-1] != 0.0)  # each full block flown moves the miss
 
@@ -171,7 +174,7 @@ def test_the_pulsed_sensitivity_step_points_into_the_bounds(paper):
 @pytest.mark.slow
 def test_solve_is_deterministic(solved):
     conditions, env, result = solved
-    again = oracle.solve(conditions, settings=oracle.flown_settings(env))
+    again = solver.solve(conditions, settings=solver.flown_settings(env))
     for key, value in result.items():
         if key == "histories":
             for problem, history in value.items():
@@ -198,21 +201,21 @@ def fake(monkeypatch) -> list[int]:
         calls.append(conditions.offset_m)
         return _fake_solve(conditions, full, env)
 
-    monkeypatch.setattr(oracle, "solve_episode", solve_episode)
+    monkeypatch.setattr(oracle_cli, "solve_episode", solve_episode)
     return calls
 
 
 def test_results_resume_and_load(tmp_path, fake, paper):
     out = tmp_path / "results"
-    oracle.main(["--suite", "paper", "--episodes", "2", "--full-sample", "0", "--out", str(out),
+    oracle_cli.main(["--suite", "paper", "--episodes", "2", "--full-sample", "0", "--out", str(out),
                  "--no-progress"])
     assert fake == [100.0, 200.0]
-    data = oracle.main(["--suite", "paper", "--episodes", "4", "--full-sample", "0", "--out",
+    data = oracle_cli.main(["--suite", "paper", "--episodes", "4", "--full-sample", "0", "--out",
                         str(out), "--no-progress"])
     assert fake == [100.0, 200.0, 300.0, 400.0]  # resumed: only the new episodes
     assert data["key"]["suite_sha256"] == paper.sha256
     assert data["key"]["chute_env_version"] == chute_env.__version__
-    records = oracle.oracle_metrics(paper, out)
+    records = oracle_results.oracle_metrics(paper, out)
     assert sorted(records) == [0, 1, 2, 3]
     assert records[3]["oracle_miss_m"] == 40.0
     # another suite version or env version: no metrics
@@ -220,19 +223,19 @@ def test_results_resume_and_load(tmp_path, fake, paper):
     stale = json.loads(path.read_text())
     stale["key"]["chute_env_version"] = "0.0.0"
     path.write_text(json.dumps(stale))
-    assert oracle.oracle_metrics(paper, out) is None
+    assert oracle_results.oracle_metrics(paper, out) is None
 
 
 def test_full_sample_is_added_on_resume(tmp_path, fake):
     out = tmp_path / "results"
     args = ["--suite", "paper", "--episodes", "3", "--out", str(out), "--no-progress"]
-    oracle.main([*args, "--full-sample", "0"])
-    data = oracle.main(args)  # paper has 11 episodes: all in the sample
+    oracle_cli.main([*args, "--full-sample", "0"])
+    data = oracle_cli.main(args)  # paper has 11 episodes: all in the sample
     assert len(fake) == 6
     assert all("full_dimensional" in r for r in data["episodes"].values())
-    assert oracle.full_sample(1000) == oracle.full_sample(1000)
-    assert len(oracle.full_sample(1000)) == oracle.FULL_SAMPLE
-    assert max(oracle.full_sample(1000)) < oracle.DEFAULT_EPISODES
+    assert oracle_results.full_sample(1000) == oracle_results.full_sample(1000)
+    assert len(oracle_results.full_sample(1000)) == oracle_results.FULL_SAMPLE
+    assert max(oracle_results.full_sample(1000)) < oracle_results.DEFAULT_EPISODES
 
 
 @pytest.mark.parametrize("args, named", [
@@ -248,7 +251,7 @@ def test_full_sample_is_added_on_resume(tmp_path, fake):
 ])
 def test_bad_arguments_exit_2_naming_the_field(tmp_path, capsys, fake, args, named):
     with pytest.raises(SystemExit) as exit_info:
-        oracle.main([*args, "--out", str(tmp_path / "r"), "--no-progress"])
+        oracle_cli.main([*args, "--out", str(tmp_path / "r"), "--no-progress"])
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert named in err and "Traceback" not in err
@@ -260,7 +263,7 @@ def test_foreign_files_are_refused(tmp_path, capsys, fake):
     foreign.write_text('{"something": "else"}')
     for out in (tmp_path, foreign):
         with pytest.raises(SystemExit) as exit_info:
-            oracle.main(["--suite", "paper", "--episodes", "1", "--out", str(out),
+            oracle_cli.main(["--suite", "paper", "--episodes", "1", "--out", str(out),
                          "--no-progress"])
         assert exit_info.value.code == 2
     assert foreign.read_text() == '{"something": "else"}' and fake == []
@@ -271,12 +274,12 @@ def test_shipped_results_match_their_suites():
     problem, and its figures are ordered as the definitions require.  A file whose key no
     longer matches (a changed suite or env version) is reported as a skip: the loader returns
     None for it and ``python -m eval.oracle --suite NAME`` recomputes it."""
-    files = sorted(oracle.RESULTS_DIR.glob("*.json"))
+    files = sorted(oracle_results.RESULTS_DIR.glob("*.json"))
     assert files, "no shipped oracle results"
     stale = []
     for path in files:
         suite = load_suite(path.stem)
-        records = oracle.oracle_metrics(suite)
+        records = oracle_results.oracle_metrics(suite)
         if records is None:
             stale.append(path.name)
             continue
@@ -288,7 +291,7 @@ def test_shipped_results_match_their_suites():
             assert r["oracle_fuel_kg_floor"] <= r["oracle_miss_fuel_kg"] + 1e-9
     paper = load_suite("paper")
     if "paper.json" not in stale:
-        assert sorted(oracle.oracle_metrics(paper)) == list(range(len(paper.episodes)))
+        assert sorted(oracle_results.oracle_metrics(paper)) == list(range(len(paper.episodes)))
     if stale:
         pytest.skip(f"stale oracle results (suite or env version changed): {stale}; rerun "
                     "python -m eval.oracle --suite NAME")
@@ -303,7 +306,7 @@ def test_workers_and_a_suite_file_give_the_same_results(tmp_path):
     results = []
     for workers in ("1", "2"):
         out = tmp_path / f"w{workers}"
-        data = oracle.main(["--suite", str(suite_file), "--workers", workers, "--out", str(out),
+        data = oracle_cli.main(["--suite", str(suite_file), "--workers", workers, "--out", str(out),
                             "--full-sample", "0", "--no-progress"])
         results.append({i: {k: v for k, v in r["production"].items() if k != "wall_s"}
                         for i, r in data["episodes"].items()})
@@ -318,7 +321,7 @@ def test_the_project_and_its_sources_are_refused_as_out(capsys, fake, out):
     """Only the shipped results folder of the sources is the oracle's; the project's own folder
     and the rest of its sources are refused, as every command refuses them."""
     with pytest.raises(SystemExit) as exit_info:
-        oracle.main(["--suite", "paper", "--episodes", "1", "--out", out, "--no-progress"])
+        oracle_cli.main(["--suite", "paper", "--episodes", "1", "--out", out, "--no-progress"])
     assert exit_info.value.code == 2
     assert "the project's own folder" in capsys.readouterr().err and fake == []
 
@@ -328,13 +331,14 @@ def test_an_incomplete_record_is_solved_again_and_never_read(tmp_path):
     metrics the evaluation reads and counts as not solved."""
     suite = load_suite("paper")
     good = {"production": {"oracle_miss_m": 1.0, "status_miss": "optimal"}}
-    data = {"command": oracle.PROG, "key": oracle._key(suite),
+    data = {"command": oracle_results.PROG, "key": oracle_results._key(suite),
             "episodes": {"0": good, "1": "bad", "2": {"production": {"oracle_miss_m": 2.0}},
                          "3": {**good, "full_dimensional": []}}}
     (tmp_path / "paper.json").write_text(json.dumps(data))
-    assert sorted(oracle.oracle_metrics(suite, tmp_path)) == [0, 3]
-    assert [oracle._whole(r) for r in data["episodes"].values()] == [True, False, False, True]
-    assert not oracle._whole(data["episodes"]["3"], "full_dimensional")
+    assert sorted(oracle_results.oracle_metrics(suite, tmp_path)) == [0, 3]
+    whole = [oracle_results._whole(r) for r in data["episodes"].values()]
+    assert whole == [True, False, False, True]
+    assert not oracle_results._whole(data["episodes"]["3"], "full_dimensional")
 
 
 
@@ -346,4 +350,4 @@ def test_an_incomplete_record_is_solved_again_and_never_read(tmp_path):
 ])
 def test_metrics_are_none_for_anything_but_a_results_file(tmp_path, paper, write):
     write(tmp_path / "paper.json")
-    assert oracle.oracle_metrics(paper, tmp_path) is None
+    assert oracle_results.oracle_metrics(paper, tmp_path) is None

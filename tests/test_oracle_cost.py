@@ -48,7 +48,7 @@ def test_end_to_end_on_the_shipped_files(monkeypatch, capsys):
             record["full_dimensional"] = {"flights": 400, "wall_s": 400 * rate * 0.8}
         return index, record
 
-    from eval.oracle import full_sample
+    from eval.oracle.results import full_sample
     from eval.suites import load_suite
 
     suite = load_suite("nominal")
@@ -87,7 +87,7 @@ def test_bad_arguments_are_refused_before_any_solve(monkeypatch, capsys, argv, t
 
 # --- the results files: each kind of bad one is left out by name, before any solve -----------
 def _shipped(name: str) -> dict:
-    from eval.oracle import RESULTS_DIR
+    from eval.oracle.results import RESULTS_DIR
     return json.loads((RESULTS_DIR / f"{name}.json").read_text())
 
 

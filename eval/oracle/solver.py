@@ -51,48 +51,26 @@ same episode gives the same history and metrics.
 
 Results
 -------
-``python -m eval.oracle --suite NAME`` solves the first ``--episodes`` (default 300) episodes of a
-suite and writes ``eval/oracle_results/NAME.json``: per episode the metrics (no thrust
-histories) and each stage's solver status, under a key of the suite's sha256 and
-``chute_env.__version__``; a run resumes from the episodes already in the file.  A random
-sample (``--full-sample``, default 50 per suite, all of a smaller suite) is also solved
-with one free command per control step, and the gap to the 1-s blocks is stored beside it.
-:func:`oracle_metrics` returns a suite's stored metrics, or None when the key does not match.
+``python -m eval.oracle --suite NAME`` (``eval.oracle.cli``) solves the first ``--episodes``
+(default 300) episodes of a suite and writes ``eval/oracle_results/NAME.json``
+(``eval.oracle.results``).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import sys
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-import chute_env
 from chute_env.aerodynamics import coefficient_table
 from chute_env.conditions import Conditions
 from chute_env.envs.core import Descents, EnvSettings, env_settings, settings_vector
 from chute_env.envs.spec import OBS_INDEX, OBS_SCALE, observation_offset
 from chute_env.physics import episode as E
 from chute_env.physics import kernel
-from eval.commandline import (
-    UsageError,
-    check_backend,
-    check_not_project,
-    check_range,
-    claim_output,
-    command_main,
-    parse_json,
-    write_atomic,
-)
 
-PROG = "python -m eval.oracle"
-RESULTS_DIR = Path(__file__).parent / "oracle_results"
-FORMAT = 1  # version of the results file's layout
 BLOCK_S = 1.0  # production parametrisation: the command held over 1 s blocks
 FD_STEP = 0.01  # forward-difference perturbation of a block's command (fraction of T_max)
 MISS_FLOOR_M = 1.0  # stage 2's second radius: max(stage-1 miss, 1 m)
@@ -106,10 +84,6 @@ RADIUS_MARGIN_M = 1e-3  # stage 2's LP aims this far inside the radius
 MIN_TRUST = 1e-4  # stop when the trust region is this small (fraction of T_max)
 POLISH_ROUNDS = 8  # pulsed thrusters: at most this many rounds of stage 1's coordinate polish
 HORIZON_MARGIN_S = 5.0  # blocks beyond the zero-thrust descent time, for slower descents
-DEFAULT_EPISODES = 300
-FULL_SAMPLE = 50
-FULL_SAMPLE_SEED = 13  # the sample of episodes of the full-dimensional check
-LOCAL_WORKERS_PER_CPU = 1  # one solve is one core's work
 
 
 # --- flying histories ----------------------------------------------------------------------------
@@ -583,232 +557,3 @@ def replay(conditions: Conditions, history: np.ndarray, env_kwargs: dict | None 
     return info
 
 
-# --- the results files -----------------------------------------------------------------------
-def results_path(suite_name: str, folder: Path = RESULTS_DIR) -> Path:
-    return Path(folder) / f"{suite_name}.json"
-
-
-def _key(suite) -> dict:
-    return {"suite": suite.name, "suite_version": suite.version, "suite_sha256": suite.sha256,
-            "chute_env_version": chute_env.__version__, "format": FORMAT}
-
-
-def read_results(path: Path) -> dict:
-    """A results file of ours; ValueError saying what else it is."""
-    if not path.is_file():  # a pipe would hang the read, a device never end it
-        raise ValueError("not a regular file")
-    try:
-        data = parse_json(path.read_text())
-    except (OSError, ValueError) as error:  # UnicodeDecodeError is a ValueError
-        raise ValueError(str(error)) from None
-    if not (isinstance(data, dict) and str(data.get("command", "")).startswith(PROG)
-            and isinstance(data.get("key"), dict) and isinstance(data.get("episodes"), dict)):
-        raise ValueError(f"not a results file of {PROG}")
-    return data
-
-
-def _read(path: Path) -> dict | None:
-    """A results file of ours (None: no file); :class:`UsageError` for anything else."""
-    if not path.exists():
-        return None
-    try:
-        return read_results(path)
-    except ValueError as error:
-        raise UsageError(f"{path} is not a results file of {PROG} ({error}); it is left as "
-                         "it is: move it or choose another --out") from None
-
-
-def oracle_metrics(suite, folder: Path = RESULTS_DIR) -> dict[int, dict] | None:
-    """The shipped oracle metrics of a suite (a :class:`eval.suites.Suite`): episode index ->
-    the production record (``oracle_miss_m``, ``oracle_fuel_kg_100m``, ``oracle_fuel_kg_floor``,
-    statuses ...), for the episodes computed; None when there is no results file of ours or its
-    key (suite sha256, ``chute_env.__version__``, file format) does not match."""
-    try:
-        data = read_results(results_path(suite.name, folder))
-    except ValueError:
-        return None
-    if data["key"] != _key(suite):
-        return None
-    return {int(i): record["production"] for i, record in data["episodes"].items()
-            if _whole(record)}
-
-
-def _whole(record, part: str = "production") -> bool:
-    """Whether an episode's record holds a solve (``part``: its production one or its
-    full-dimensional one) as :func:`solve_episode` writes it; anything else is solved again."""
-    return (isinstance(record, dict) and isinstance(record.get(part), dict)
-            and "oracle_miss_m" in record[part] and "status_miss" in record[part])
-
-
-def full_sample(count: int, size: int = FULL_SAMPLE) -> list[int]:
-    """The episodes of the full-dimensional check: a fixed random sample of the first
-    :data:`DEFAULT_EPISODES` (all of them when fewer than ``size``)."""
-    pool = min(count, DEFAULT_EPISODES)
-    if pool <= size:
-        return list(range(pool))
-    rng = np.random.default_rng(FULL_SAMPLE_SEED)
-    return sorted(int(i) for i in rng.choice(pool, size, replace=False))
-
-
-def _task(job: tuple) -> tuple[int, dict]:
-    """Worker entry point: (index, condition dict, full, env settings) -> (index, record)."""
-    index, conditions, full, env = job
-    return index, solve_episode(Conditions.from_dict(conditions), full, env)
-
-
-# --- the command line --------------------------------------------------------------------------
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog=PROG,
-        description="Solve the clairvoyant optimum of each episode of a suite (least miss, then "
-                    "least propellant within 100 m and within max(miss, 1 m)) and store its "
-                    "metrics in a results file keyed by the suite's sha256 and the env version; "
-                    "a second run resumes where the first stopped.",
-        epilog="Example: python -m eval.oracle --suite train-heldout --workers 2")
-    parser.add_argument("--suite", required=True,
-                        help="a named frozen suite (paper, nominal, train-heldout, stress, ood) "
-                             "or a suite JSON file")
-    parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
-                        help="solve the first N episodes (capped at the suite's size). "
-                             f"Default: {DEFAULT_EPISODES}")
-    parser.add_argument("--full-sample", type=int, default=FULL_SAMPLE,
-                        help="episodes of a fixed random sample of the first "
-                             f"{DEFAULT_EPISODES} also solved with one command per control "
-                             "step (the check of the 1-s parametrisation); 0: none. Default: "
-                             f"{FULL_SAMPLE}")
-    parser.add_argument("--workers", type=int, default=1,
-                        help="worker processes (or Ray CPUs); one episode per worker at a time; "
-                             "results are identical for any number. Default: 1")
-    parser.add_argument("--backend", choices=("local", "ray"), default="local",
-                        help="local: a process pool on this machine; ray: Ray tasks (pip "
-                             "install 'chute-env[ray]'), locally or on --ray-address")
-    parser.add_argument("--ray-address", default=None,
-                        help="address of a running Ray cluster (HOST:PORT, ray://HOST:PORT or "
-                             "auto), with --backend ray")
-    parser.add_argument("--out", type=Path, default=RESULTS_DIR,
-                        help="folder of the results files (SUITE.json); a file there is "
-                             "extended only when it is this command's own. Default: "
-                             "eval/oracle_results (the shipped results)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    return parser
-
-
-def validate(args: argparse.Namespace):
-    """The suite, its results path and the existing results; :class:`UsageError` otherwise."""
-    from eval.suites import AD_HOC_PREFIXES, SuiteError, load_suite
-
-    if args.suite.startswith(AD_HOC_PREFIXES):
-        raise UsageError("--suite must be a named suite or a suite JSON file (a preset:NAME or "
-                         f"draw:NAME suite has no frozen identity), got {args.suite!r}")
-    check_range("--episodes", args.episodes, 1)
-    check_range("--full-sample", args.full_sample, 0, DEFAULT_EPISODES)  # of the first 300
-    check_backend(args, LOCAL_WORKERS_PER_CPU)
-    try:
-        suite = load_suite(args.suite)
-    except SuiteError as error:
-        raise UsageError(f"--suite {args.suite}: {error}") from None
-    out = Path(args.out)
-    if out.resolve() != RESULTS_DIR.resolve():  # the shipped results live in the sources
-        check_not_project(out)
-    if out.is_symlink() or (out.exists() and not out.is_dir()):
-        raise UsageError(f"--out {out} must be a folder (it is a file or a link)")
-    path = results_path(suite.name, out)
-    if path.is_symlink() or (path.exists() and not path.is_file()):
-        raise UsageError(f"{path} is not a regular file; it is left as it is")
-    data = _read(path)
-    if data is not None and data["key"] != _key(suite):
-        print(f"{PROG}: {path} was computed for another suite version or env version "
-              f"({data['key']}); it is replaced", file=sys.stderr)
-        data = None
-    claim_output(path)
-    return suite, path, data
-
-
-def main(argv: list[str] | None = None) -> dict:
-    """Solve and store; returns the results file's content (tests call this directly)."""
-    return command_main(PROG, build_parser(), argv, validate, run,
-                        lambda args: "the episodes solved so far are kept in the results file")
-
-
-def run(suite, path: Path, data: dict | None, args, command: str) -> dict:
-    count = min(args.episodes, len(suite.episodes))
-    sampled = set(full_sample(len(suite.episodes), args.full_sample)) if args.full_sample else set()
-    if data is None:
-        data = {"command": command, "key": _key(suite), "method": method(suite.env),
-                "definitions": DEFINITIONS, "episodes": {}}
-    data["command"] = command
-    episodes = data["episodes"]
-
-    def needed(i: int) -> bool:
-        record = episodes.get(str(i))
-        return not _whole(record) or (i in sampled and not _whole(record, "full_dimensional"))
-
-    jobs = [(i, suite.episodes[i].to_dict(), i in sampled, suite.env) for i in range(count)
-            if needed(i)]
-    bar = None
-    if not args.no_progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=count, initial=count - len(jobs), unit="episode", desc="oracle",
-                   file=sys.stderr)
-    path.parent.mkdir(parents=True, exist_ok=True)
-
-    def collect(index: int, record: dict) -> None:
-        record["label"] = suite.labels[index]
-        episodes[str(index)] = record
-        data["episodes"] = dict(sorted(episodes.items(), key=lambda kv: int(kv[0])))
-        write_atomic(path, json.dumps(data, indent=1) + "\n")
-        if bar is not None:
-            bar.update(1)
-
-    from eval.runner import run_tasks
-
-    try:
-        run_tasks(_task, jobs, args.workers, collect, args.backend, args.ray_address)
-    finally:
-        if bar is not None:
-            bar.close()
-    if not jobs and not path.exists():
-        write_atomic(path, json.dumps(data, indent=1) + "\n")
-    print(f"{PROG}: {len(episodes)} episodes of {suite.name} in {path}", file=sys.stderr)
-    return data
-
-
-def method(env: dict) -> dict:
-    """How a suite flown with the env settings ``env`` was solved (stored in its file)."""
-    out = {"solver": "sequential linear programming (HiGHS), trust region, chord steps, "
-                     "second-order correction; multi-start",
-           "production_block_s": BLOCK_S, "fd_step": FD_STEP,
-           "radius_margin_m": RADIUS_MARGIN_M, "target_tolerance_m": TARGET_TOLERANCE_M,
-           "decrease_tolerance": DECREASE_TOLERANCE, "max_iterations": MAX_ITERATIONS,
-           "full_sample_seed": FULL_SAMPLE_SEED,
-           "env": "MarsParachute-v0 defaults (10 Hz control), randomization='nominal', reset "
-                  "with the episode's conditions"}
-    if env:
-        out["env"] += f", flown with the suite's settings {env}"
-        if env.get("thrusters") == "pulsed":
-            out["fd_step"] = ("max(fd_step, the episode's minimum on-time / control period), "
-                              "pointing into [-1, 1]")
-            out["stage1_polish"] = (f"up to {POLISH_ROUNDS} rounds of one-block moves that "
-                                    "cancel the offset on the block's sensitivity, flown side "
-                                    "by side; the SLP's own end is also a start of stage 2")
-    return out
-
-
-DEFINITIONS = {
-    "oracle_miss_m": "stage 1: least |payload y| at the hand-over altitude over open-loop "
-                     "histories within +-T_max (each figure from the best history any stage "
-                     "found: taken_from_other_stage lists those another stage gave)",
-    "oracle_fuel_kg_100m": "stage 2: least propellant with miss <= 100 m (None: unreachable)",
-    "oracle_fuel_kg_floor": "stage 2: least propellant with miss <= radius_floor_m = "
-                            "max(stage 1's miss, 1 m)",
-    "status_*": "optimal (the LP predicts no further decrease on a fresh sensitivity), "
-                "iteration_limit, trust_region (no accepted step down to the smallest trust "
-                "region), infeasible (no history found within the radius)",
-    "full_dimensional": "the same solve with one free command per control step",
-    "gap": "production - full_dimensional (> 0: the 1-s blocks lose that much)",
-}
-
-
-if __name__ == "__main__":
-    main()

@@ -1,0 +1,3 @@
+from eval.oracle.cli import main
+
+main()

@@ -1,0 +1,168 @@
+"""``python -m eval.oracle``: solve the clairvoyant optimum of each episode of a suite and store
+its metrics (``eval.oracle.results``); a second run resumes where the first stopped."""
+
+
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from chute_env.conditions import Conditions
+from eval.commandline import (
+    UsageError,
+    check_backend,
+    check_not_project,
+    check_range,
+    claim_output,
+    command_main,
+    write_atomic,
+)
+from eval.oracle.results import (
+    DEFAULT_EPISODES,
+    DEFINITIONS,
+    FULL_SAMPLE,
+    PROG,
+    RESULTS_DIR,
+    _key,
+    _read,
+    _whole,
+    full_sample,
+    method,
+    results_path,
+)
+from eval.oracle.solver import solve_episode
+
+LOCAL_WORKERS_PER_CPU = 1  # one solve is one core's work
+
+
+
+def _task(job: tuple) -> tuple[int, dict]:
+    """Worker entry point: (index, condition dict, full, env settings) -> (index, record)."""
+    index, conditions, full, env = job
+    return index, solve_episode(Conditions.from_dict(conditions), full, env)
+
+
+# --- the command line --------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="Solve the clairvoyant optimum of each episode of a suite (least miss, then "
+                    "least propellant within 100 m and within max(miss, 1 m)) and store its "
+                    "metrics in a results file keyed by the suite's sha256 and the env version; "
+                    "a second run resumes where the first stopped.",
+        epilog="Example: python -m eval.oracle --suite train-heldout --workers 2")
+    parser.add_argument("--suite", required=True,
+                        help="a named frozen suite (paper, nominal, train-heldout, stress, ood) "
+                             "or a suite JSON file")
+    parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
+                        help="solve the first N episodes (capped at the suite's size). "
+                             f"Default: {DEFAULT_EPISODES}")
+    parser.add_argument("--full-sample", type=int, default=FULL_SAMPLE,
+                        help="episodes of a fixed random sample of the first "
+                             f"{DEFAULT_EPISODES} also solved with one command per control "
+                             "step (the check of the 1-s parametrisation); 0: none. Default: "
+                             f"{FULL_SAMPLE}")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="worker processes (or Ray CPUs); one episode per worker at a time; "
+                             "results are identical for any number. Default: 1")
+    parser.add_argument("--backend", choices=("local", "ray"), default="local",
+                        help="local: a process pool on this machine; ray: Ray tasks (pip "
+                             "install 'chute-env[ray]'), locally or on --ray-address")
+    parser.add_argument("--ray-address", default=None,
+                        help="address of a running Ray cluster (HOST:PORT, ray://HOST:PORT or "
+                             "auto), with --backend ray")
+    parser.add_argument("--out", type=Path, default=RESULTS_DIR,
+                        help="folder of the results files (SUITE.json); a file there is "
+                             "extended only when it is this command's own. Default: "
+                             "eval/oracle_results (the shipped results)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def validate(args: argparse.Namespace):
+    """The suite, its results path and the existing results; :class:`UsageError` otherwise."""
+    from eval.suites import AD_HOC_PREFIXES, SuiteError, load_suite
+
+    if args.suite.startswith(AD_HOC_PREFIXES):
+        raise UsageError("--suite must be a named suite or a suite JSON file (a preset:NAME or "
+                         f"draw:NAME suite has no frozen identity), got {args.suite!r}")
+    check_range("--episodes", args.episodes, 1)
+    check_range("--full-sample", args.full_sample, 0, DEFAULT_EPISODES)  # of the first 300
+    check_backend(args, LOCAL_WORKERS_PER_CPU)
+    try:
+        suite = load_suite(args.suite)
+    except SuiteError as error:
+        raise UsageError(f"--suite {args.suite}: {error}") from None
+    out = Path(args.out)
+    if out.resolve() != RESULTS_DIR.resolve():  # the shipped results live in the sources
+        check_not_project(out)
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise UsageError(f"--out {out} must be a folder (it is a file or a link)")
+    path = results_path(suite.name, out)
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        raise UsageError(f"{path} is not a regular file; it is left as it is")
+    data = _read(path)
+    if data is not None and data["key"] != _key(suite):
+        print(f"{PROG}: {path} was computed for another suite version or env version "
+              f"({data['key']}); it is replaced", file=sys.stderr)
+        data = None
+    claim_output(path)
+    return suite, path, data
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Solve and store; returns the results file's content (tests call this directly)."""
+    return command_main(PROG, build_parser(), argv, validate, run,
+                        lambda args: "the episodes solved so far are kept in the results file")
+
+
+def run(suite, path: Path, data: dict | None, args, command: str) -> dict:
+    count = min(args.episodes, len(suite.episodes))
+    sampled = set(full_sample(len(suite.episodes), args.full_sample)) if args.full_sample else set()
+    if data is None:
+        data = {"command": command, "key": _key(suite), "method": method(suite.env),
+                "definitions": DEFINITIONS, "episodes": {}}
+    data["command"] = command
+    episodes = data["episodes"]
+
+    def needed(i: int) -> bool:
+        record = episodes.get(str(i))
+        return not _whole(record) or (i in sampled and not _whole(record, "full_dimensional"))
+
+    jobs = [(i, suite.episodes[i].to_dict(), i in sampled, suite.env) for i in range(count)
+            if needed(i)]
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=count, initial=count - len(jobs), unit="episode", desc="oracle",
+                   file=sys.stderr)
+    path.parent.mkdir(parents=True, exist_ok=True)
+
+    def collect(index: int, record: dict) -> None:
+        record["label"] = suite.labels[index]
+        episodes[str(index)] = record
+        data["episodes"] = dict(sorted(episodes.items(), key=lambda kv: int(kv[0])))
+        write_atomic(path, json.dumps(data, indent=1) + "\n")
+        if bar is not None:
+            bar.update(1)
+
+    from eval.runner import run_tasks
+
+    try:
+        run_tasks(_task, jobs, args.workers, collect, args.backend, args.ray_address)
+    finally:
+        if bar is not None:
+            bar.close()
+    if not jobs and not path.exists():
+        write_atomic(path, json.dumps(data, indent=1) + "\n")
+    print(f"{PROG}: {len(episodes)} episodes of {suite.name} in {path}", file=sys.stderr)
+    return data
+
+
+
+if __name__ == "__main__":
+    main()
