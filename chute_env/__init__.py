@@ -6,14 +6,10 @@ from gymnasium.envs.registration import register
 
 __version__ = "0.2.0"
 
-from chute_env.conditions import (  # noqa: E402
-    FLIGHT_SETTINGS,
-    PRESETS,
-    Conditions,
-    Randomization,
-)
+from chute_env.distributions import FLIGHT_SETTINGS, PRESETS, Randomization  # noqa: E402
 from chute_env.envs.core import TIME_LIMIT_S  # noqa: E402
 from chute_env.envs.spec import unscale_observation  # noqa: E402
+from chute_env.record import Conditions  # noqa: E402
 
 if TYPE_CHECKING:
     from chute_env.rendering import save_gif, save_video

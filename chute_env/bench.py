@@ -16,7 +16,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from chute_env.conditions import FLIGHT_SETTINGS, draw_conditions
+from chute_env.distributions import FLIGHT_SETTINGS, draw_conditions
 from chute_env.envs.core import Descents, env_settings
 from chute_env.params import Vehicle
 from chute_env.physics import kernel

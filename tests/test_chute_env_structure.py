@@ -1,12 +1,16 @@
 """The structure of chute_env: ``import chute_env`` loads neither scipy.signal (the turbulence
 filter) nor the rendering (Pillow, matplotlib) until they are used; every number it is given
 goes through one validator (``chute_env.validation.check_number``) and every physics step through
-one stability check (``chute_env.simulator.check_step_s``)."""
+one stability check (``chute_env.simulator.check_step_s``); the per-episode record
+(``chute_env.record``) and its distributions (``chute_env.distributions``) are two modules, both
+importable from their public place ``chute_env.conditions``."""
 
 from __future__ import annotations
 
+import ast
 import json
 import math
+import pickle
 import subprocess
 import sys
 from fractions import Fraction
@@ -15,13 +19,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from chute_env.conditions import Conditions, Randomization
+from chute_env import conditions, distributions, record
+from chute_env.distributions import PRESETS, Randomization, draw_conditions
 from chute_env.envs.core import env_settings
 from chute_env.envs.mars_parachute import MarsParachuteEnv
 from chute_env.envs.vector import MarsParachuteVectorEnv
 from chute_env.hardware import NavigationSensors, ThrusterConditions
 from chute_env.mission import PoweredDescent
 from chute_env.params import Dispersion, Parachute, Risers, Vehicle, vehicle_from_dict
+from chute_env.record import Conditions
 from chute_env.simulator import STABILITY_MARGIN, Simulator, check_step_s, stable_step_limit_s
 from chute_env.validation import check_number
 from chute_env.wind import Dryden, Gust
@@ -230,3 +236,53 @@ def test_every_step_goes_through_the_stability_check(build, texts):
         build()
     for text in texts:
         assert text in str(caught.value)
+
+
+# --- the record and its distributions --------------------------------------------------------
+def _imported_modules(module) -> set[str]:
+    tree = ast.parse(Path(module.__file__).read_text())
+    return {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)} | {
+        alias.name for node in ast.walk(tree) if isinstance(node, ast.Import)
+        for alias in node.names}
+
+
+def test_the_record_does_not_know_its_distributions():
+    assert "chute_env.distributions" not in _imported_modules(record)
+    assert "chute_env.record" in _imported_modules(distributions)
+    for module in (record, distributions):
+        assert "chute_env.conditions" not in _imported_modules(module)
+
+
+def _defined_names(module) -> list[str]:
+    """The public names a module defines at its top level (not the ones it imports)."""
+    names = []
+    for node in ast.parse(Path(module.__file__).read_text()).body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            names.append(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names += [t.id for t in targets if isinstance(t, ast.Name)]
+    return [name for name in names if not name.startswith("_")]
+
+
+def test_the_public_place_holds_every_public_name_of_both():
+    for module in (record, distributions):
+        names = _defined_names(module)
+        assert len(names) > 10
+        for name in names:
+            assert getattr(conditions, name) is getattr(module, name), name
+    assert {"Conditions", "KEYS", "json_schema"} <= set(_defined_names(record))
+    assert {"Randomization", "PRESETS", "FLIGHT_SETTINGS", "OUTSIDE_FIELDS", "draw_conditions",
+            "resolve_randomization"} <= set(_defined_names(distributions))
+    assert Conditions.__module__ == "chute_env.record"
+    assert Randomization.__module__ == "chute_env.distributions"
+
+
+def test_drawn_conditions_pickle_and_come_back_from_their_dict():
+    rng = np.random.default_rng(4)
+    for name in ("train", "stress", "flight", "flight-delivery"):
+        drawn = draw_conditions(rng, PRESETS[name])
+        assert pickle.loads(pickle.dumps(drawn)) == drawn
+        assert Conditions.from_dict(drawn.to_dict()) == drawn
+        assert PRESETS[name].outside(drawn) == ()
+    assert pickle.loads(pickle.dumps(PRESETS["flight"])) == PRESETS["flight"]

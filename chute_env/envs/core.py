@@ -16,7 +16,7 @@ import numba
 import numpy as np
 
 from chute_env import mission
-from chute_env.conditions import Conditions, Randomization, resolve_randomization
+from chute_env.distributions import Randomization, resolve_randomization
 from chute_env.envs.spec import (
     OBS_INDEX,
     OBS_LIMIT,
@@ -42,6 +42,7 @@ from chute_env.physics import kernel
 from chute_env.physics import layout as L
 from chute_env.physics import navigation as N
 from chute_env.physics import thrusters as T
+from chute_env.record import Conditions
 from chute_env.simulator import (
     check_step_s,
     default_step_s,

@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 
-from chute_env.conditions import Conditions, draw_conditions
+from chute_env.distributions import draw_conditions
 from chute_env.envs.core import (
     BODY_NAMES,
     STATE_KEYS,
@@ -21,6 +21,7 @@ from chute_env.envs.spec import OBS_LIMIT, real_actions
 from chute_env.physics import episode as E
 from chute_env.physics import layout as L
 from chute_env.physics.episode import TERM_NAMES
+from chute_env.record import Conditions
 from chute_env.simulator import STABILITY_MARGIN
 
 
@@ -85,7 +86,7 @@ class MarsParachuteEnv(gym.Env):
     masses, thrust and Isp) are drawn at reset from `randomization` (a preset name: `nominal`,
     `paper`, `train` (default), `stress`, `wide`, `flight`, `flight-delivery`; or a
     `Randomization`), or set by
-    `reset(options=...)` with the keys of `info["conditions"]` (see `chute_env.conditions`);
+    `reset(options=...)` with the keys of `info["conditions"]` (see `chute_env.record`);
     `{"nominal": True}` makes every condition not given explicitly nominal.
 
     ## Episode End

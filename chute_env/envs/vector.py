@@ -20,10 +20,11 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from chute_env.conditions import Conditions, draw_conditions
+from chute_env.distributions import draw_conditions
 from chute_env.envs.core import Descents, env_settings
 from chute_env.envs.spec import OBS_LIMIT, real_actions
 from chute_env.physics import episode as E
+from chute_env.record import Conditions
 from chute_env.validation import check_number
 
 
