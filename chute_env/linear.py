@@ -39,6 +39,7 @@ from chute_env.params import Vehicle, pack
 from chute_env.physics import kernel
 from chute_env.physics import layout as L
 from chute_env.simulator import jacobian
+from chute_env.validation import check_number
 from chute_env.wind import WindField
 
 THRUST_STEP_N = 1.0  # central-difference step of B = df/dT (the thrust enters linearly)
@@ -66,8 +67,7 @@ class LinearisationPoint:
         if self.mass not in MASS_CHOICES:
             raise ValueError(f"mass must be one of {MASS_CHOICES}, got {self.mass!r}")
         for name in ("altitude_m", "vz_m_s", "theta_deg"):
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"LinearisationPoint.{name} must be finite")
+            check_number(f"LinearisationPoint.{name}", getattr(self, name))
         if self.vz_m_s >= 0.0:
             raise ValueError(f"vz_m_s must be negative (descending), got {self.vz_m_s!r}")
 

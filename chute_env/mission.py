@@ -95,7 +95,7 @@ MISSION_MASS_SCALE_KG = 10.0
 MISSION_LOST_REWARD = -5.0
 
 
-# field -> allowed range (the one validator of PoweredDescent)
+# field -> allowed range (PoweredDescent checks each with chute_env.validation.check_number)
 _RANGES = {"lander_mass_kg": (1.0, 100000.0), "engine_count": (1, 100),
            "engine_thrust_n": (0.0, 1e7), "engine_isp_s": (1.0, 1000.0),
            "separation_to_touchdown_s": (1.0, 600.0), "separation_speed_m_s": (0.0, 500.0),

@@ -1,7 +1,8 @@
 """Rendering of MarsParachute-v0: headless RGB frames (Pillow), a matplotlib window, GIF/MP4.
 
-Kept apart from the physics: nothing here is imported by the simulator, and the env imports this
-module only when ``render()`` is first called.  ``Renderer.draw`` turns the flat 18-entry state
+Kept apart from the physics: nothing here is imported by the simulator; the env imports this
+module only when ``render()`` is first called, and ``chute_env`` when ``save_gif`` or
+``save_video`` is first used.  ``Renderer.draw`` turns the flat 18-entry state
 (layout in ``chute_env.physics.layout``) into an ``(height, width, 3)`` uint8 frame:
 
 * the main view follows the vehicle (centred on its bounding box, fixed metres-per-pixel scale

@@ -25,6 +25,7 @@ from chute_env.envs.core import env_settings
 from chute_env.envs.mars_parachute import MarsParachuteEnv
 from chute_env.envs.vector import MarsParachuteVectorEnv
 from chute_env.hardware import NavigationSensors, ThrusterConditions
+from chute_env.linear import LinearisationPoint
 from chute_env.mission import PoweredDescent
 from chute_env.params import Dispersion, Parachute, Risers, Vehicle, vehicle_from_dict
 from chute_env.record import Conditions
@@ -182,6 +183,8 @@ def test_check_number_cuts_the_message_to_300_characters():
     (lambda: vehicle_from_dict({"parachute": {"cd0": "0.3"}}),
      "vehicle.parachute.cd0 must be a finite number, got '0.3'"),
     (lambda: MarsParachuteVectorEnv(num_envs=0), "num_envs must be an integer >= 1, got 0"),
+    (lambda: LinearisationPoint(altitude_m=math.nan),
+     "LinearisationPoint.altitude_m must be a finite number, got nan"),
 ])
 def test_every_number_goes_through_the_validator(build, message):
     with pytest.raises(ValueError) as caught:

@@ -103,7 +103,7 @@ def test_wide_action_bound_saturates_like_full_thrust():
         plain_obs, plain_reward, _, _ = plain.step(clipped)
         np.testing.assert_array_equal(wide_obs, plain_obs)
         np.testing.assert_array_equal(wide_reward, plain_reward)
-    with pytest.raises(ValueError, match=r"action bound must be in \[1, 2\]"):
+    with pytest.raises(ValueError, match=r"action bound must be a number in \[1, 2\]"):
         WideActionVecEnv(plain, 0.9)
 
 

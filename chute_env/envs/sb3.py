@@ -17,6 +17,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvWrapper
 
 from chute_env.envs.vector import MarsParachuteVectorEnv
+from chute_env.validation import check_number
 
 MONITOR_KEYWORDS = ("miss_distance_m", "fuel_kg", "payload_excursion_deg", "is_success")
 ACTION_BOUND_RANGE = (1.0, 2.0)  # allowed bounds of WideActionVecEnv
@@ -98,9 +99,7 @@ class WideActionVecEnv(VecEnvWrapper):
     """
 
     def __init__(self, venv: VecEnv, bound: float) -> None:
-        low, high = ACTION_BOUND_RANGE
-        if not low <= bound <= high:
-            raise ValueError(f"action bound must be in [{low:g}, {high:g}], got {bound!r}")
+        check_number("action bound", bound, *ACTION_BOUND_RANGE)
         wide = np.full(venv.action_space.shape, bound, dtype=np.float32)
         super().__init__(venv, action_space=spaces.Box(-wide, wide, dtype=np.float32))
 
