@@ -33,7 +33,7 @@ Every argument, the suite, the policies (a run folder's model, config and normal
 beside it and moved into place at the end: a run that fails or is interrupted (Ctrl-C: exit 130)
 leaves the previous output as it was.  See ``eval.suites`` (suites), ``eval.runner`` (policies,
 workers, determinism), ``eval.api`` (the same evaluation from Python, returning the results
-without writing), ``eval.metrics`` (statistics) and ``eval.report`` (figures).
+without writing), ``eval.metrics`` (statistics) and ``eval.reports.evaluation`` (figures).
 """
 
 from __future__ import annotations
@@ -41,14 +41,12 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import sys
 from pathlib import Path
 
-from agents.catalogue import headline_policies, policy_help
+from agents.catalogue import policy_help
 from eval import api, metrics
 from eval.commandline import (
-    POWERED_DESCENT_HELP,
     OutputKind,
     UsageError,
     check_backend,
@@ -59,12 +57,21 @@ from eval.commandline import (
     powered_descent_option,
     staged_output,
 )
-from eval.report import fmt, write_report
-from eval.runner import BACKENDS, resolve_policies
+from eval.options import (
+    add_backend,
+    add_episodes,
+    add_out,
+    add_policies,
+    add_powered_descent,
+    add_progress,
+    add_seed,
+    add_suite,
+    add_workers,
+)
+from eval.reports.evaluation import fmt, write_report
+from eval.runner import resolve_policies
 from eval.suites import (
     FIRST_SUITE_SEED,
-    MAX_AD_HOC_EPISODES,
-    SUITE_NAMES,
     VALIDATION_SEED,
     SuiteError,
     is_ad_hoc,
@@ -93,50 +100,15 @@ def build_parser() -> argparse.ArgumentParser:
                "--suite train-heldout --episodes 1000 --workers 2 --out reports/eval. The "
                "oracle row comes from eval/oracle_results/ (python -m eval.oracle). Wall time "
                "and episodes/s are in summary.json's 'timing'.")
-    parser.add_argument(
-        "--policies", default=DEFAULT_POLICIES,
-        help=f"comma-separated policies: {policy_help()}; headline: "
-             f"{', '.join(headline_policies())} "
-             "(zero, the classical laws flown without privileged information, the shipped "
-             "agents); or a path to a training run "
-             "folder (python -m train --out DIR), or module:attribute (your object with SB3's "
-             "predict, or a zero-argument factory of one; its env_kwargs attribute, if any, sets "
-             "the env). zero flies in every evaluation as the "
-             "row to beat; the reference (--reference) is added when missing. "
-             f"missing. Default: {DEFAULT_POLICIES}")
-    parser.add_argument(
-        "--suite", default=DEFAULT_SUITE,
-        help=f"a named frozen suite ({', '.join(SUITE_NAMES)}), a JSON file of per-episode "
-             "conditions (a list of condition dicts with the keys of env.reset(options=...); "
-             "missing keys are nominal), preset:NAME (--episodes drawn from a randomization "
-             "preset with base seed --seed) or draw:NAME (--episodes of a drawn named suite's "
-             "definition from base seed --seed, e.g. draw:ood --seed 10000000 for validation "
-             "episodes like ood's; refused where it would redraw a frozen suite's episodes). "
-             f"Default: {DEFAULT_SUITE}")
-    parser.add_argument(
-        "--episodes", type=int, default=None,
-        help="fly the first N episodes of the suite (at most its size; a preset:NAME or "
-             f"draw:NAME suite: at most {MAX_AD_HOC_EPISODES:,}; default: all of them)")
-    parser.add_argument(
-        "--seed", type=int, default=0,
-        help="seed of the bootstrap resampling, and the base seed of a preset:NAME or "
-             "draw:NAME suite (episode i drawn as env.reset(seed=SEED + i) would; seeds below "
-             "2,000,000 may coincide with training (0, 1, ...) or training-evaluation "
-             "(1,000,000 + i) streams; validation episodes from 10,000,000). Default: 0")
-    parser.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1,
-        help="worker processes (or Ray CPUs); results are identical for any number; local: "
-             f"at most {LOCAL_WORKERS_PER_CPU} per CPU. Default: the number of CPUs")
-    parser.add_argument(
-        "--backend", choices=BACKENDS, default="local",
-        help="local: a process pool on this machine (default); ray: Ray tasks (pip install "
-             "'chute-env[ray]'), on a local Ray started here or on --ray-address (its nodes "
-             "need chute-env installed)")
-    parser.add_argument(
-        "--ray-address", default=None,
-        help="address of a running Ray cluster, HOST:PORT, ray://HOST:PORT or auto (with "
-             "--backend ray; default: start a local one with --workers CPUs); an address that "
-             "cannot be reached is an error")
+    add_policies(parser, DEFAULT_POLICIES, note=policy_help() + "; or a path to a training "
+                 "run folder (python -m train --out DIR), or module:attribute (your object with "
+                 "SB3's predict, or a zero-argument factory of one; its env_kwargs attribute, if "
+                 "any, sets the env); the reference (--reference) is added when missing")
+    add_suite(parser, DEFAULT_SUITE)
+    add_episodes(parser, None)
+    add_seed(parser, note="also the seed of the bootstrap resampling")
+    add_workers(parser, LOCAL_WORKERS_PER_CPU)
+    add_backend(parser)
     parser.add_argument(
         "--reference", default=api.DEFAULT_REFERENCE,
         help=f"policy the paired differences are taken against. Default: {api.DEFAULT_REFERENCE}")
@@ -144,14 +116,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--trajectories", type=int, default=3,
         help="representative episodes to plot (spread over the reference's miss distances), "
              f"besides the worst episode of each policy; at most {MAX_TRAJECTORIES}. Default: 3")
-    parser.add_argument("--powered-descent", default=None, help=POWERED_DESCENT_HELP)
-    parser.add_argument("--out", default="reports/eval", type=Path,
-                        help="output folder: created, or replaced when it holds an earlier "
-                             "output of this command (summary.json) and nothing else; any other "
-                             "folder or a file is refused. Default: reports/eval")
+    add_powered_descent(parser)
+    add_out(parser, Path("reports/eval"), "episodes.csv, summary.json, report.md, report.html")
     parser.add_argument("--no-report", action="store_true",
                         help="write episodes.csv, summary.json and suite.json only (no figures)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress(parser)
     return parser
 
 

@@ -29,17 +29,16 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import sys
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from agents.catalogue import UNGUIDED
 from chute_env.mission import PoweredDescent
 from eval import api
 from eval.commandline import (
-    POWERED_DESCENT_HELP,
     OutputKind,
     UsageError,
     check_backend,
@@ -51,9 +50,21 @@ from eval.commandline import (
     powered_descent_option,
     staged_output,
 )
-from eval.mission import UNGUIDED, is_guided, outcome_of, row_landed_mass_kg
-from eval.report import fmt
-from eval.runner import BACKENDS, resolve_policies
+from eval.mission import is_guided, outcome_of, row_landed_mass_kg
+from eval.options import (
+    add_backend,
+    add_episodes,
+    add_out,
+    add_policies,
+    add_powered_descent,
+    add_progress,
+    add_seed,
+    add_suite,
+    add_workers,
+)
+from eval.reports.evaluation import fmt
+from eval.reports.render import markdown_table
+from eval.runner import resolve_policies
 from eval.suites import SuiteError, command_suite
 
 PROG = "python -m eval.crossover"
@@ -72,35 +83,23 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROG, description=description(__doc__),
         epilog=f"Example: {PROG} --policies pid,ppo_flight --suite flight-heldout --episodes 300")
-    parser.add_argument("--policies", default=DEFAULT_POLICIES,
-                        help="comma-separated policies, as python -m eval takes them (zero is "
-                             f"always added). Default: {DEFAULT_POLICIES}")
-    parser.add_argument("--suite", default=DEFAULT_SUITE,
-                        help="a named frozen suite, a suite file, preset:NAME or draw:NAME, as "
-                             f"python -m eval takes it. Default: {DEFAULT_SUITE}")
-    parser.add_argument("--episodes", type=int, default=None,
-                        help=f"the suite's first N episodes. Default: the first "
-                             f"{DEFAULT_EPISODES} (all of a smaller suite)")
+    add_policies(parser, DEFAULT_POLICIES)
+    add_suite(parser, DEFAULT_SUITE)
+    add_episodes(parser, None, default_text=f"the first {DEFAULT_EPISODES} (all of a smaller "
+                 "suite)")
     parser.add_argument("--authorities", default=DEFAULT_AUTHORITIES,
                         help="comma-separated lateral divert accelerations [m/s^2], each in "
                              f"(0, 100]. Default: {DEFAULT_AUTHORITIES}")
     parser.add_argument("--radii", default=DEFAULT_RADII,
                         help="comma-separated pinpoint radii [m], each in (0, 10000]. Default: "
                              f"{DEFAULT_RADII}")
-    parser.add_argument("--seed", type=int, default=0,
-                        help="a preset:NAME or draw:NAME suite's base seed. Default: 0")
-    parser.add_argument("--powered-descent", default=None,
-                        help=POWERED_DESCENT_HELP.replace("Default", "The sweep sets "
-                             "divert_acceleration_m_s2 and pinpoint_radius_m; default"))
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
-                        help="worker processes (or Ray CPUs). Default: the number of CPUs")
-    parser.add_argument("--backend", choices=BACKENDS, default="local",
-                        help="local process pool or ray, as python -m eval")
-    parser.add_argument("--out", type=Path, default=Path("reports/crossover"),
-                        help="output folder: created, or replaced when it holds an earlier "
-                             "output of this command and nothing else. Default: "
-                             "reports/crossover")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_seed(parser)
+    add_powered_descent(parser, note="the sweep sets divert_acceleration_m_s2 and "
+                        "pinpoint_radius_m")
+    add_workers(parser, LOCAL_WORKERS_PER_CPU)
+    add_backend(parser)
+    add_out(parser, Path("reports/crossover"))
+    add_progress(parser)
     return parser
 
 
@@ -224,7 +223,8 @@ def run(suite, specs, authorities: list[float], radii: list[float], descent: Pow
                    desc="crossover", file=sys.stderr)
     try:
         result = api.evaluate(specs, suite, reference=specs[0], workers=args.workers,
-                              backend=args.backend, progress=bar.update if bar else None,
+                              backend=args.backend, ray_address=args.ray_address,
+                              progress=bar.update if bar else None,
                               descent=descent)
     finally:
         if bar is not None:
@@ -283,17 +283,13 @@ def markdown(out: dict) -> str:
               "gives the paired intervals at one authority."]
     lines.append("")
     for radius in out["crossover_authority_m_s2"]:
+        rows = [[_label(entry["authority_m_s2"]), *(
+                    f"{100 * f['mission_success_rate']:.1f} % ({fmt(f['landed_mass_mean_kg'], 1)})"
+                    for f in entry["policies"].values()),
+                 "yes" if entry["best_guided_pays"] else "no"]
+                for entry in out["table"] if _label(entry["radius_m"]) == radius]
         lines += [f"## Pinpoint radius {radius} m", "",
-                  "| authority [m/s²] | " + " | ".join(names) + " | best guided pays |",
-                  "|---|" + "---|" * (len(names) + 1)]
-        for entry in out["table"]:
-            if _label(entry['radius_m']) != radius:
-                continue
-            cells = [f"{100 * f['mission_success_rate']:.1f} % ({fmt(f['landed_mass_mean_kg'], 1)})"
-                     for f in entry["policies"].values()]
-            lines.append(f"| {_label(entry['authority_m_s2'])} | " + " | ".join(cells)
-                         + f" | {'yes' if entry['best_guided_pays'] else 'no'} |")
-        lines.append("")
+                  *markdown_table(["authority [m/s²]", *names, "best guided pays"], rows), ""]
     return "\n".join(lines)
 
 

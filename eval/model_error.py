@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -49,8 +48,19 @@ from eval.commandline import (
     description,
     staged_output,
 )
-from eval.report import fmt
-from eval.runner import BACKENDS, resolve_policies
+from eval.options import (
+    add_backend,
+    add_episodes,
+    add_out,
+    add_policies,
+    add_progress,
+    add_seed,
+    add_suite,
+    add_workers,
+)
+from eval.reports.evaluation import fmt
+from eval.reports.render import markdown_row, markdown_table
+from eval.runner import resolve_policies
 from eval.suites import SuiteError, load_suite
 
 PROG = "python -m eval.model_error"
@@ -108,29 +118,17 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG, description=description(__doc__),
         epilog=f"Variants: {', '.join(VARIANTS)}. Example: {PROG} --policies pd,pid,ppo,sac "
                "--suite train-heldout --episodes 300 --workers 2")
-    parser.add_argument("--policies", default=DEFAULT_POLICIES,
-                        help="comma-separated policies, as python -m eval takes them. "
-                             f"Default: {DEFAULT_POLICIES}")
-    parser.add_argument("--suite", default=api.DEFAULT_SUITE,
-                        help="a named frozen suite, a suite file, preset:NAME or draw:NAME, as "
-                             f"python -m eval takes it. Default: {api.DEFAULT_SUITE}")
-    parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
-                        help=f"the suite's first N episodes. Default: {DEFAULT_EPISODES}")
+    add_policies(parser, DEFAULT_POLICIES)
+    add_suite(parser, api.DEFAULT_SUITE)
+    add_episodes(parser, DEFAULT_EPISODES)
     parser.add_argument("--variants", default="all",
                         help=(f"comma-separated variants ({', '.join(VARIANTS)}) or all. "
                               "Default: all").replace("%", "%%"))  # argparse %-formats help
-    parser.add_argument("--seed", type=int, default=0,
-                        help="seed of the bootstrap (and a preset:NAME or draw:NAME suite's base "
-                             "seed). Default: 0")
-    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
-                        help="worker processes (or Ray CPUs). Default: the number of CPUs")
-    parser.add_argument("--backend", choices=BACKENDS, default="local",
-                        help="local process pool or ray, as python -m eval")
-    parser.add_argument("--out", type=Path, default=Path("reports/model_error"),
-                        help="output folder: created, or replaced when it holds an earlier "
-                             "output of this command and nothing else. Default: "
-                             "reports/model_error")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_seed(parser, note="also the seed of the bootstrap")
+    add_workers(parser, LOCAL_WORKERS_PER_CPU)
+    add_backend(parser)
+    add_out(parser, Path("reports/model_error"))
+    add_progress(parser)
     return parser
 
 
@@ -192,6 +190,7 @@ def run(suite, specs, names: list[str], args: argparse.Namespace, command: str) 
             variant = suite if name == "nominal" else variant_suite(suite, name)
             flown[name] = api.evaluate(specs, variant, reference=specs[0], seed=args.seed,
                                        workers=args.workers, backend=args.backend,
+                                       ray_address=args.ray_address,
                                        progress=bar.update if bar else None)
     finally:
         if bar is not None:
@@ -242,22 +241,21 @@ def markdown(result: dict) -> str:
              "episodes)", "",
              "Success on each vehicle variant, and the paired success loss against the nominal "
              "vehicle in points (nominal - variant; 95 % bootstrap interval). Target: at most "
-             f"{TARGET_LOSS_POINTS:g} points.", "",
-             "| variant | " + " | ".join(policies) + " |",
-             "|---|" + "---|" * len(policies),
-             "| nominal | " + " | ".join(f"{100 * p['nominal']['success_rate']:.1f} %"
-                                        for p in policies.values()) + " |"]
+             f"{TARGET_LOSS_POINTS:g} points.", ""]
+    rows = [["nominal", *(f"{100 * p['nominal']['success_rate']:.1f} %"
+                          for p in policies.values())]]
     for name in names:
-        cells = []
+        cells = [name]
         for p in policies.values():
             v = p["variants"][name]
             low, high = v["loss_ci95_points"]
             cells.append(f"{100 * v['success_rate']:.1f} % ({v['loss_points']:+.1f} "
                          f"[{fmt(low, 1)}, {fmt(high, 1)}])")
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    lines += ["", "| worst loss | " + " | ".join(
-        f"{fmt(p['worst_loss_points'], 1)} ({p['worst_variant']})" for p in policies.values())
-        + " |", ""]
+        rows.append(cells)
+    lines += markdown_table(["variant", *policies], rows)
+    lines += ["", markdown_row(["worst loss", *(
+        f"{fmt(p['worst_loss_points'], 1)} ({p['worst_variant']})"
+        for p in policies.values())]), ""]
     return "\n".join(lines) + "\n"
 
 

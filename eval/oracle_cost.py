@@ -24,6 +24,7 @@ import sys
 from dataclasses import dataclass
 
 from eval.commandline import UsageError, check_range, command_main, description
+from eval.options import add_workers
 from eval.oracle.cli import LOCAL_WORKERS_PER_CPU, _task
 from eval.oracle.results import RESULTS_DIR, _key, _whole, full_sample, read_results, results_path
 
@@ -74,8 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--full", type=int, default=1,
                         help="of those, episodes also solved full-dimensionally (about 5 times "
                              "the blocks' cost). Default: 1")
-    parser.add_argument("--workers", type=int, default=2,
-                        help="worker processes, as python -m eval.oracle --workers. Default: 2")
+    add_workers(parser, LOCAL_WORKERS_PER_CPU, default=2)
     return parser
 
 

@@ -28,6 +28,7 @@ from chute_env.physics import episode as E
 from chute_env.physics import layout as L
 from eval.commandline import UsageError, check_range, command_main, description
 from eval.metrics import SUCCESS_RADIUS_M
+from eval.options import add_episodes, add_seed, add_suite
 from eval.stats import wilson_interval
 from eval.suites import Suite, SuiteError, command_suite
 
@@ -79,14 +80,10 @@ def reachable(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=description(__doc__))
-    parser.add_argument("--suite", default="flight-heldout",
-                        help="a named frozen suite, a suite file, preset:NAME or draw:NAME, as "
-                             "python -m eval takes it. Default: flight-heldout")
-    parser.add_argument("--episodes", type=int, default=None,
-                        help=f"the suite's first N episodes. Default: the first "
-                             f"{DEFAULT_EPISODES} (all of a smaller suite)")
-    parser.add_argument("--seed", type=int, default=0,
-                        help="a preset:NAME or draw:NAME suite's base seed. Default: 0")
+    add_suite(parser, "flight-heldout")
+    add_episodes(parser, None, default_text=f"the first {DEFAULT_EPISODES} (all of a smaller "
+                 "suite)")
+    add_seed(parser)
     parser.add_argument("--radius", type=float, default=SUCCESS_RADIUS_M,
                         help=f"the landing radius [m], in (0, 10000]. Default: "
                              f"{SUCCESS_RADIUS_M:g}")

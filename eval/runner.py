@@ -355,7 +355,6 @@ def fly(policy: Policy, env, obs: np.ndarray,
     for slot in range(width):
         start(slot)
     starts = np.ones(width, dtype=bool)
-    dt = env.control_period_s
     results: list[dict] = []
     state = None
     while len(results) < target:
@@ -375,8 +374,7 @@ def fly(policy: Policy, env, obs: np.ndarray,
         for slot in np.flatnonzero(terminated | truncated):
             slot = int(slot)
             if slot_episode[slot] >= 0:
-                result = _episode_metrics(info, slot, int(steps[slot]), dt,
-                                          bool(terminated[slot]))
+                result = _episode_metrics(info, slot, int(steps[slot]), bool(terminated[slot]))
                 result["episode"] = len(results) if drawn else slot_episode[slot]
                 result["return"] = float(returns[slot])
                 if record:
@@ -392,25 +390,33 @@ def fly(policy: Policy, env, obs: np.ndarray,
     return results, obs
 
 
-def _episode_metrics(info: dict, slot: int, steps: int, dt: float, terminated: bool) -> dict:
+# episodes.csv's column of each final-step figure of the env's info (``final_metrics``): the same
+# name where it is a number, else the CSV's established name (``is_success`` is SB3's name, a
+# per-body array is one column per body, in BODY_NAMES order)
+INFO_COLUMNS = {"miss_distance_m": "miss_distance_m", "final_offset_m": "final_offset_m",
+                "lateral_speed_m_s": "lateral_speed_m_s", "fuel_kg": "fuel_kg",
+                "impulse_n_s": "impulse_n_s", "saturated_time_s": "saturated_time_s",
+                "is_success": "success", "numerical_failure": "numerical_failure",
+                "descent_time_s": "descent_time_s"}
+PER_BODY_COLUMNS = {"max_attitude_excursion_deg": "peak_attitude_{body}_deg",
+                    "rms_attitude_excursion_deg": "rms_attitude_{body}_deg"}
+BOOLEAN_COLUMNS = ("success", "numerical_failure")
+
+
+def _episode_metrics(info: dict, slot: int, steps: int, terminated: bool) -> dict:
+    """An episode's row of episodes.csv from the env's final info (:data:`INFO_COLUMNS`,
+    :data:`PER_BODY_COLUMNS`), with the hand-over swing, ``timed_out`` and ``steps``."""
     final = info["final_info"]
-    miss = float(final["miss_distance_m"][slot])
-    offset = final["final_offset_m"][slot]
-    failed = bool(final["numerical_failure"][slot])
-    peak = np.asarray(final["max_attitude_excursion_deg"][slot], dtype=float)
-    rms = np.asarray(final["rms_attitude_excursion_deg"][slot], dtype=float)
-    out = {"miss_distance_m": miss, "final_offset_m": float(offset),
-           "lateral_speed_m_s": float(final["lateral_speed_m_s"][slot]),
-           "fuel_kg": float(final["fuel_kg"][slot]),
-           "impulse_n_s": float(final["impulse_n_s"][slot]),
-           "saturated_time_s": float(final["saturated_time_s"][slot]),
-           "success": bool(final["is_success"][slot]), "numerical_failure": failed,
-           "timed_out": bool(not terminated and not failed),
-           "descent_time_s": steps * dt, "steps": steps}
-    for b, body in enumerate(BODY_NAMES):
-        out[f"peak_attitude_{body}_deg"] = float(peak[b])
-    for b, body in enumerate(BODY_NAMES):
-        out[f"rms_attitude_{body}_deg"] = float(rms[b])
+    out: dict = {}
+    for key, column in INFO_COLUMNS.items():
+        value = final[key][slot]
+        out[column] = bool(value) if column in BOOLEAN_COLUMNS else float(value)
+    failed = out["numerical_failure"]
+    out.update(timed_out=bool(not terminated and not failed), steps=steps)
+    for key, column in PER_BODY_COLUMNS.items():
+        values = np.asarray(final[key][slot], dtype=float)
+        for b, body in enumerate(BODY_NAMES):
+            out[column.format(body=body)] = float(values[b])
     # the payload's swing at the hand-over: its state at the step that crosses it (the step's
     # info, taken before the slot is reloaded); NaN for a numerical failure, as the miss
     payload = BODY_NAMES.index("payload")

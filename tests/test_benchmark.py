@@ -17,16 +17,14 @@ import yaml
 import chute_env
 from chute_env.envs.mars_parachute import MarsParachuteEnv
 from eval import api, benchmark
-from eval.benchmark import (
-    Configuration,
-    ManifestError,
-    Plan,
-    Run,
-    build_tables,
-    cache_key,
-    load_manifest,
-    markdown,
-)
+from eval.benchmark import cache as bench_cache
+from eval.benchmark import cli as benchmark_cli
+from eval.benchmark import manifest
+from eval.benchmark import tables as bench_tables
+from eval.benchmark.cache import cache_key
+from eval.benchmark.manifest import Configuration, ManifestError, Run, load_manifest
+from eval.benchmark.tables import Plan, build_tables
+from eval.reports.benchmark import markdown
 from eval.runner import resolve_policy
 from eval.stats import (
     bootstrap_iqms,
@@ -159,18 +157,18 @@ def workspace(tmp_path, runs) -> Path:
 
 def test_the_shipped_manifest_names_the_shipped_agents():
     """Its shipped run of each configuration is the model agents/pretrained/NAME ships."""
-    configurations = {c.name: c for c in load_manifest(benchmark.DEFAULT_MANIFEST)}
+    configurations = {c.name: c for c in load_manifest(manifest.DEFAULT_MANIFEST)}
     assert {"ppo", "sac"} <= set(configurations)
     for name in ("ppo", "sac"):
         shipped = benchmark.PRETRAINED_DIR / name / benchmark.MODEL_FILE
-        assert configurations[name].shipped.model_sha256 == benchmark.file_sha256(shipped)
+        assert configurations[name].shipped.model_sha256 == manifest.file_sha256(shipped)
 
 
 def test_manifest_reads_seeds_and_model_hashes(workspace):
     (c,) = load_manifest(workspace / "runs.json")
     assert c.name == "tiny" and [r.seed for r in c.runs] == [3, 4]
     assert c.shipped.folder == "seeds/tiny_seed4" and c.runs[0].shipped is False
-    assert c.runs[0].model_sha256 == benchmark.file_sha256(
+    assert c.runs[0].model_sha256 == manifest.file_sha256(
         workspace / "seeds/tiny_seed3/best_model.zip")
     assert c.runs[0].model_sha256 != c.runs[1].model_sha256
     assert "--seed 3" in c.runs[0].command
@@ -261,7 +259,7 @@ class Counting:
 def test_end_to_end_tables_and_cache(workspace, monkeypatch, capsys):
     counting = Counting()
     monkeypatch.setattr(api, "evaluate", counting)
-    tables = benchmark.main(_argv(workspace))
+    tables = benchmark_cli.main(_argv(workspace))
     assert sorted(counting.flown) == [("pd", "paper"), ("tiny_seed3", "paper"),
                                       ("tiny_seed4", "paper")]
     text = (workspace / "BENCHMARK.md").read_text()
@@ -276,7 +274,7 @@ def test_end_to_end_tables_and_cache(workspace, monkeypatch, capsys):
     row = table["rows"][0]
     assert row["seed"] == 3 and table["rows"][1]["seed"] == 4
     assert row["label"] == "seeds/tiny_seed3" and table["rows"][1]["label"].endswith("(shipped)")
-    for key in benchmark.CACHED_FIGURES:
+    for key in bench_cache.CACHED_FIGURES:
         assert row[key] == pytest.approx(direct["tiny_seed3"][key], rel=1e-12)
     # the success on the reachable episodes is the evaluation's own (the paper has the oracle)
     assert row["reachable_success_rate"] == pytest.approx(
@@ -297,21 +295,21 @@ def test_end_to_end_tables_and_cache(workspace, monkeypatch, capsys):
 
     # a second run flies nothing and writes the same table
     counting.flown.clear()
-    benchmark.main(_argv(workspace))
+    benchmark_cli.main(_argv(workspace))
     assert counting.flown == []
     assert (workspace / "BENCHMARK.md").read_text() == text
     # another comparator flies only that law; more episodes fly everything again
-    benchmark.main(_with(_argv(workspace), "--classical", "pd,pid"))
+    benchmark_cli.main(_with(_argv(workspace), "--classical", "pd,pid"))
     assert counting.flown == [("pid", "paper")]
     counting.flown.clear()
-    benchmark.main(_with(_argv(workspace), "--episodes", "4"))
+    benchmark_cli.main(_with(_argv(workspace), "--episodes", "4"))
     assert len(counting.flown) == 3
 
 
 def test_interrupted_run_resumes(workspace, monkeypatch, capsys):
     monkeypatch.setattr(api, "evaluate", Counting(interrupt_after=1))
     with pytest.raises(SystemExit) as stop:
-        benchmark.main(_argv(workspace))
+        benchmark_cli.main(_argv(workspace))
     assert stop.value.code == 130
     assert "rerun the same command to resume" in capsys.readouterr().err
     cache = json.loads((workspace / "benchmark.json").read_text())
@@ -319,35 +317,35 @@ def test_interrupted_run_resumes(workspace, monkeypatch, capsys):
     assert not (workspace / "BENCHMARK.md").exists()
     counting = Counting()
     monkeypatch.setattr(api, "evaluate", counting)
-    benchmark.main(_argv(workspace))
+    benchmark_cli.main(_argv(workspace))
     assert len(counting.flown) == 2 and ("tiny_seed3", "paper") not in counting.flown
 
 
 def _entry(version: str, mission_model: str | None = None) -> dict:
-    """A cache entry with every part the tables read (``benchmark.cache_entry``'s keys)."""
+    """A cache entry with every part the tables read (``bench_cache.cache_entry``'s keys)."""
     return {"policy": "law:pd", "name": "pd", "kind": "baseline", "suite": "paper",
             "episodes": 11, "privileged": [], "chute_env": version,
-            "mission_model": mission_model or benchmark.mission_model(),
-            "figures": {key: 0.5 for key in benchmark.CACHED_FIGURES},
-            "per_episode": {field: [] for field in benchmark.EPISODE_FIELDS}}
+            "mission_model": mission_model or bench_cache.mission_model(),
+            "figures": {key: 0.5 for key in bench_cache.CACHED_FIGURES},
+            "per_episode": {field: [] for field in bench_cache.EPISODE_FIELDS}}
 
 
 def test_cache_keys_and_other_versions(tmp_path, monkeypatch):
     suite = load_suite("paper")
     key = cache_key("law:pd", suite, 11)
     assert suite.sha256 in key and chute_env.__version__ in key and "11 episodes" in key
-    assert f"mission {benchmark.mission_model()}" in key
+    assert f"mission {bench_cache.mission_model()}" in key
     assert cache_key("law:pd", suite, 3) != key
     flight = load_suite("flight-heldout", 3)
     assert "+env:" in cache_key("law:pd", flight, 3)  # its thrusters and navigation
     entries = {key: _entry(chute_env.__version__), "old": _entry("0.0.1"),
                "old mission model": _entry(chute_env.__version__, "0" * 16)}
-    benchmark.write_cache(tmp_path / "benchmark.json", entries, PROG)
-    assert list(benchmark.read_cache(tmp_path / "benchmark.json")) == [key]
+    bench_cache.write_cache(tmp_path / "benchmark.json", entries, PROG)
+    assert list(bench_cache.read_cache(tmp_path / "benchmark.json")) == [key]
     # a second run writing the same cache keeps what the first added meanwhile
     other = {"other": _entry(chute_env.__version__)}
-    benchmark.write_cache(tmp_path / "benchmark.json", other, PROG)
-    assert sorted(benchmark.read_cache(tmp_path / "benchmark.json")) == sorted([key, "other"])
+    bench_cache.write_cache(tmp_path / "benchmark.json", other, PROG)
+    assert sorted(bench_cache.read_cache(tmp_path / "benchmark.json")) == sorted([key, "other"])
     assert sorted(other) == sorted([key, "other"])
 
 
@@ -360,11 +358,11 @@ def test_an_incomplete_cache_entry_is_flown_again(tmp_path, capsys, damage):
     """An entry edited by hand (or cut short) is dropped, said once, never read as figures."""
     path = tmp_path / "benchmark.json"
     version = chute_env.__version__
-    benchmark.write_cache(path, {"kept": _entry(version)}, PROG)
+    bench_cache.write_cache(path, {"kept": _entry(version)}, PROG)
     record = json.loads(path.read_text())
     record["entries"]["edited"] = damage(_entry(version))
     path.write_text(json.dumps(record))
-    assert list(benchmark.read_cache(path)) == ["kept"]
+    assert list(bench_cache.read_cache(path)) == ["kept"]
     assert "1 entries of --cache" in capsys.readouterr().err
 
 
@@ -428,7 +426,7 @@ def test_three_seeds_render_with_their_statistics(tmp_path):
 
 def test_a_suite_without_oracle_results_shows_no_reachable_figure(tmp_path):
     suite = load_suite("preset:train", 3, seed=10_000_000)  # no frozen identity: no oracle
-    assert benchmark.oracle_coverage(suite) == (0, [])
+    assert bench_tables.oracle_coverage(suite) == (0, [])
     runs = tuple(Run("agent", f"seeds/agent_seed{s}", tmp_path, s, "python -m train", 100,
                      f"{s:064x}", s == 1) for s in (1, 2))
     plan = Plan([Configuration("agent", runs, "")], [suite], {suite.name: 3},
@@ -454,7 +452,7 @@ def test_a_suite_without_oracle_results_shows_no_reachable_figure(tmp_path):
 def _refused(argv: list[str], capsys, progress: bool = False) -> str:
     """The one-line refusal (after the progress lines of what flew, with ``progress``)."""
     with pytest.raises(SystemExit) as stop:
-        benchmark.main(argv)
+        benchmark_cli.main(argv)
     assert stop.value.code == 2
     err = capsys.readouterr().err.strip()
     if progress:
@@ -552,11 +550,11 @@ def test_output_replaced_during_the_run_is_kept(workspace, monkeypatch, capsys):
 def test_the_shipped_table_is_written_only_with_shipped(capsys):
     """The default output is the user's reports/BENCHMARK.md; the shipped files only with
     --shipped (which takes no --out)."""
-    args = benchmark.build_parser().parse_args([])
+    args = benchmark_cli.build_parser().parse_args([])
     assert args.out is None and not args.shipped
-    assert benchmark.DEFAULT_OUT.parts[-2:] == ("reports", "BENCHMARK.md")
-    for option, path in (("--out", benchmark.SHIPPED_OUT),
-                         ("--cache", benchmark.SHIPPED_OUT.with_name("benchmark.json"))):
+    assert benchmark_cli.DEFAULT_OUT.parts[-2:] == ("reports", "BENCHMARK.md")
+    for option, path in (("--out", benchmark_cli.SHIPPED_OUT),
+                         ("--cache", benchmark_cli.SHIPPED_OUT.with_name("benchmark.json"))):
         err = _refused(["--suites", "paper", option, str(path)], capsys)
         assert "write them with --shipped" in err
     err = _refused(["--shipped", "--out", "x.md"], capsys)
@@ -570,14 +568,14 @@ def test_a_user_table_reads_the_shipped_cache_without_writing_it(workspace, monk
     monkeypatch.setattr(api, "evaluate", counting)
     shipped = workspace / "shipped"
     shipped.mkdir()
-    monkeypatch.setattr(benchmark, "SHIPPED_OUT", shipped / "BENCHMARK.md")
-    benchmark.main(_argv(workspace))
+    monkeypatch.setattr(benchmark_cli, "SHIPPED_OUT", shipped / "BENCHMARK.md")
+    benchmark_cli.main(_argv(workspace))
     flown = len(counting.flown)
     (shipped / "benchmark.json").write_text((workspace / "benchmark.json").read_text())
     before = (shipped / "benchmark.json").read_text()
     other = workspace / "other"
     other.mkdir()
-    benchmark.main([*_argv(workspace)[:-1], str(other / "BENCHMARK.md")])
+    benchmark_cli.main([*_argv(workspace)[:-1], str(other / "BENCHMARK.md")])
     assert len(counting.flown) == flown  # everything came from the shipped cache
     assert (shipped / "benchmark.json").read_text() == before
     assert (other / "benchmark.json").is_file()

@@ -660,6 +660,7 @@ def test_a_pipe_in_place_of_the_lock_is_not_read(tmp_path, capsys):
 
 def test_the_shipped_benchmark_is_guarded_through_links_and_dots(tmp_path, capsys):
     from eval import benchmark
+    from eval.benchmark import cli as benchmark_cli
 
     link = tmp_path / "link"
     link.symlink_to(benchmark.PRETRAINED_DIR)
@@ -667,5 +668,5 @@ def test_the_shipped_benchmark_is_guarded_through_links_and_dots(tmp_path, capsy
     for argv in (["--out", str(link / "BENCHMARK.md")], ["--out", str(dotted)],
                  ["--out", str(tmp_path / "b.md"), "--cache", str(link / "benchmark.json")]):
         with pytest.raises(SystemExit) as exit_:
-            benchmark.main(["--suites", "paper", "--classical", "pd", "--episodes", "1", *argv])
+            benchmark_cli.main(["--suites", "paper", "--classical", "pd", "--episodes", "1", *argv])
         assert exit_.value.code == 2 and "--shipped" in capsys.readouterr().err

@@ -4,13 +4,16 @@
 pd,pid,zem,ppo,sac,ppo_flight --suite SUITE --workers 2`` (``zero`` added, as always) written by
 chute-env 0.2.0 before the structure of its packages changed: ``nominal`` whole, the first 300
 episodes of ``train-heldout`` and of ``flight-heldout``.  Every value must come out the same, to
-the last digit, under the CSV's column names.
+the last digit, under the CSV's column names, but ``descent_time_s``: it is now the env's own
+figure (``info["descent_time_s"]``, the control periods summed step by step) where 0.2.0
+multiplied the steps by the period, which rounds differently in the last digits.
 """
 
 from __future__ import annotations
 
 import csv
 import gzip
+import math
 from pathlib import Path
 
 import pytest
@@ -19,6 +22,7 @@ from eval.cli import main
 
 DATA = Path(__file__).parent / "data"
 SUITES = {"nominal": None, "train-heldout": 300, "flight-heldout": 300}
+SUMMED = "descent_time_s"
 
 
 @pytest.mark.slow
@@ -35,5 +39,6 @@ def test_frozen_suite_episodes_are_those_of_version_0_2_0(tmp_path, suite):
     assert len(now) == len(reference) == 7 * (SUITES[suite] or 500)
     assert list(now[0]) == list(reference[0])
     for old, new in zip(reference, now):
+        assert math.isclose(float(new.pop(SUMMED)), float(old.pop(SUMMED)), rel_tol=1e-12)
         assert new == old, (old["policy"], old["episode"],
                             {k: (v, new[k]) for k, v in old.items() if new[k] != v})

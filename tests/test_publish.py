@@ -1,13 +1,13 @@
-"""python -m eval.publish: the README's headline table and the model cards are what the shipped
-cache gives, the README stays short, and a stale or unmarked file is named."""
+"""python -m eval.reports.publish: the README's headline table and the model cards are what the
+shipped cache gives, the README stays short, and a stale or unmarked file is named."""
 
 from __future__ import annotations
 
 import pytest
 
 from agents.catalogue import learned_configurations, shipped_agents
-from eval import publish
 from eval.commandline import UsageError
+from eval.reports import publish
 from eval.stats import wilson_interval
 
 README_LIMIT_BYTES = 10 * 1024

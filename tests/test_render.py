@@ -1,11 +1,20 @@
-"""The shared report renderer (``eval.render``): Markdown and self-contained HTML from one list of
-blocks, with the same escaping."""
+"""The shared report renderer (``eval.reports.render``): Markdown and self-contained HTML from one
+list of blocks, with the same escaping."""
 
 from __future__ import annotations
 
 import base64
 
-from eval.render import Bullets, Code, Figure, Heading, Para, Table, render_html, render_markdown
+from eval.reports.render import (
+    Bullets,
+    Code,
+    Figure,
+    Heading,
+    Para,
+    Table,
+    render_html,
+    render_markdown,
+)
 
 PNG = base64.b64decode(  # a 1x1 transparent PNG
     "iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAQAAAC1HAwCAAAAC0lEQVR42mNkYAAAAAYAAjCB0C8AAAAASUVORK5CYII=")
@@ -39,3 +48,11 @@ def test_html_is_self_contained_and_escaped(tmp_path):
     assert "data:image/png;base64," + base64.b64encode(PNG).decode() in page
     assert "<script" not in page and "http" not in page.replace("http-equiv", "")
     assert "&lt;dir&gt;" in page
+
+
+def test_every_markdown_table_is_written_by_one_function():
+    from eval.reports.render import markdown_row, markdown_separator, markdown_table
+
+    assert markdown_table(["a", "b"], [["1", "x|y"]]) == ["| a | b |", "|---|---|",
+                                                          "| 1 | x\\|y |"]
+    assert markdown_separator(3) == "|---|---|---|" and markdown_row(["c"]) == "| c |"

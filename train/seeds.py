@@ -33,6 +33,7 @@ from eval.commandline import (
     description,
     holds_marker,
 )
+from eval.options import add_backend, add_workers
 
 PROG = "python -m train.seeds"
 MAX_SEEDS = 64
@@ -59,14 +60,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="override one config value in every run (YAML syntax); repeatable")
     parser.add_argument("--out", type=Path, default=Path("runs"),
                         help="folder of the run folders <config>_seed<N>. Default: runs")
-    parser.add_argument("--workers", type=int, default=1,
-                        help="seeds trained at once (local processes or Ray CPUs). Default: 1")
-    parser.add_argument("--backend", choices=("local", "ray"), default="local",
-                        help="local: spawned processes on this machine; ray: Ray tasks (pip "
-                             "install 'chute-env[ray]'), locally or on --ray-address")
-    parser.add_argument("--ray-address", default=None,
-                        help="address of a running Ray cluster (HOST:PORT, ray://HOST:PORT or "
-                             "auto), with --backend ray")
+    add_workers(parser, 1, default=1, note="seeds trained at once")
+    add_backend(parser)
     parser.add_argument("--resume", action="store_true",
                         help="continue each seed's run folder from its newest complete checkpoint")
     return parser

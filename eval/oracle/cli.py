@@ -20,6 +20,7 @@ from eval.commandline import (
     command_main,
     write_atomic,
 )
+from eval.options import add_backend, add_episodes, add_progress, add_suite, add_workers
 from eval.oracle.results import (
     DEFAULT_EPISODES,
     DEFINITIONS,
@@ -54,31 +55,21 @@ def build_parser() -> argparse.ArgumentParser:
                     "metrics in a results file keyed by the suite's sha256 and the env version; "
                     "a second run resumes where the first stopped.",
         epilog="Example: python -m eval.oracle --suite train-heldout --workers 2")
-    parser.add_argument("--suite", required=True,
-                        help="a named frozen suite (paper, nominal, train-heldout, stress, ood) "
-                             "or a suite JSON file")
-    parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES,
-                        help="solve the first N episodes (capped at the suite's size). "
-                             f"Default: {DEFAULT_EPISODES}")
+    add_suite(parser, None, ad_hoc=False)
+    add_episodes(parser, DEFAULT_EPISODES, note="capped at the suite's size")
     parser.add_argument("--full-sample", type=int, default=FULL_SAMPLE,
                         help="episodes of a fixed random sample of the first "
                              f"{DEFAULT_EPISODES} also solved with one command per control "
                              "step (the check of the 1-s parametrisation); 0: none. Default: "
                              f"{FULL_SAMPLE}")
-    parser.add_argument("--workers", type=int, default=1,
-                        help="worker processes (or Ray CPUs); one episode per worker at a time; "
-                             "results are identical for any number. Default: 1")
-    parser.add_argument("--backend", choices=("local", "ray"), default="local",
-                        help="local: a process pool on this machine; ray: Ray tasks (pip "
-                             "install 'chute-env[ray]'), locally or on --ray-address")
-    parser.add_argument("--ray-address", default=None,
-                        help="address of a running Ray cluster (HOST:PORT, ray://HOST:PORT or "
-                             "auto), with --backend ray")
+    add_workers(parser, LOCAL_WORKERS_PER_CPU, default=1, note="one episode per worker at a "
+                "time")
+    add_backend(parser)
     parser.add_argument("--out", type=Path, default=RESULTS_DIR,
                         help="folder of the results files (SUITE.json); a file there is "
                              "extended only when it is this command's own. Default: "
                              "eval/oracle_results (the shipped results)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_progress(parser)
     return parser
 
 

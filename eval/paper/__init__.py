@@ -26,7 +26,7 @@ a high control rate, ``--control-rate-hz``, default 50 Hz).
 
 The package, by job: ``published`` (the paper's values, each with its table or figure),
 ``experiments`` (the runs, typed results, ``results.json``), ``figures`` and ``report`` (through
-``eval.render``, the renderer the evaluation report uses); this module is the command line.
+``eval.reports.render``, the renderer the evaluation report uses); this module is the command line.
 """
 
 from __future__ import annotations

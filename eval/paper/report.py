@@ -1,6 +1,6 @@
-"""The reproduction's report: ``report.md`` and a self-contained ``report.html``, rendered through
-``eval.render`` from the content of ``results.json`` alone (so a saved run can be re-rendered),
-each item beside the paper's value (``eval.paper.published``) and the difference.
+"""The reproduction's report: ``report.md`` and a self-contained ``report.html``, rendered
+through ``eval.reports.render`` from the content of ``results.json`` alone (so a saved run can be
+re-rendered), each item beside the paper's value (``eval.paper.published``) and the difference.
 
 The differences section is computed: every statement in it follows from the results and the
 thresholds below (:func:`differences`)."""
@@ -19,7 +19,16 @@ from eval.paper.experiments import (
     WIND_SEARCH_TOL_M_S,
 )
 from eval.paper.figures import CAPTIONS
-from eval.render import Block, Bullets, Figure, Heading, Para, Table, render_html, render_markdown
+from eval.reports.render import (
+    Block,
+    Bullets,
+    Figure,
+    Heading,
+    Para,
+    Table,
+    render_html,
+    render_markdown,
+)
 from eval.stability import textbook_times
 
 TITLE = "Reproduction of Trovarelli & Mooij, AIAA 2019-0665 (Sections III-V)"

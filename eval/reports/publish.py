@@ -1,5 +1,5 @@
-"""``python -m eval.publish``: the README's headline table and the agents' model cards, generated
-from the shipped benchmark cache.
+"""``python -m eval.reports.publish``: the README's headline table and the agents' model cards,
+generated from the shipped benchmark cache.
 
 Both are rendered from ``agents/pretrained/benchmark.json`` (``python -m eval.benchmark
 --shipped`` writes it; nothing is flown here) and the shipped oracle results
@@ -38,20 +38,16 @@ from agents.catalogue import (
 )
 from agents.run_config import parse_config
 from eval import metrics
-from eval.benchmark import (
-    CACHE_NAME,
-    MODEL_FILE,
-    PRETRAINED_DIR,
-    cache_key,
-    file_sha256,
-    read_cache,
-)
+from eval.benchmark import CACHE_NAME, MODEL_FILE, PRETRAINED_DIR
+from eval.benchmark.cache import cache_key, read_cache
+from eval.benchmark.manifest import file_sha256
 from eval.commandline import PROJECT_ROOT, UsageError, command_main, description, parse_json
 from eval.oracle.results import oracle_metrics
+from eval.reports.render import markdown_row, markdown_separator, markdown_table
 from eval.stats import mean_interval, median_interval, wilson_interval
 from eval.suites import SUITE_NAMES, Suite, load_suite
 
-PROG = "python -m eval.publish"
+PROG = "python -m eval.reports.publish"
 README = PROJECT_ROOT / "README.md"
 CACHE = PRETRAINED_DIR / CACHE_NAME
 HEADLINE_SUITES = ("flight-heldout", "train-heldout")
@@ -139,7 +135,7 @@ def headline_table(published: Published) -> str:
     agents = shipped_agents()
     columns = ["success %", "mission success %", "median miss [m]", "system propellant [kg]"]
     head = ["policy", *(f"{c} ({suite})" for suite in HEADLINE_SUITES for c in columns)]
-    lines = [f"| {' | '.join(head)} |", f"|{'---|' * len(head)}"]
+    lines = [markdown_row(head), markdown_separator(len(head))]
     rows: list[tuple[str, list[dict]]] = [
         (f"`{law}`" + (" (unguided + divert)" if law == "zero" else ""),
          [published.entry(f"law:{law}", suite) for suite in HEADLINE_SUITES])
@@ -153,13 +149,13 @@ def headline_table(published: Published) -> str:
             f = figures_of(entry)
             cells += [f["success"].text(100.0), f["mission"].text(100.0), f["miss"].text(),
                       f["propellant"].text(digits=2)]
-        lines.append(f"| {label} | {' | '.join(cells)} |")
+        lines.append(markdown_row([label, *cells]))
     oracle = [_oracle_row(published.suites[suite]) for suite in HEADLINE_SUITES]
     if all(oracle):
         solved = [metrics.oracle_summary(oracle_metrics(published.suites[s]) or {})["solved"]
                   for s in HEADLINE_SUITES]
         label = f"clairvoyant oracle (reference; first {' / '.join(map(str, solved))} episodes)"
-        lines.append(f"| {label} | {' | '.join(c for row in oracle for c in row)} |")
+        lines.append(markdown_row([label, *(c for row in oracle for c in row)]))
     sizes = [len(published.suites[s].episodes) for s in HEADLINE_SUITES]
     note = (f"All {' and '.join(f'{n} episodes of `{s}`' for n, s in zip(sizes, HEADLINE_SUITES))}"
             ", common random numbers; 95 % intervals: Wilson for the rates, a bootstrap for the "
@@ -168,9 +164,10 @@ def headline_table(published: Published) -> str:
             "and the touchdown within 100 m after the lander's divert (docs/mission.md). The "
             "oracle knows each episode's winds in advance: its success is the share of episodes "
             "any policy could land (a bound, not a policy).")
-    pick = ["| which agent? | policy | model card |", "|---|---|---|"]
-    pick += [f"| {c.question} | `{name}` | [agents/{c.shipped}/README.md]"
-             f"(agents/{c.shipped}/README.md) |" for name, c in agents.items()]
+    pick = markdown_table(["which agent?", "policy", "model card"], [
+        [c.question or "", f"`{name}`", f"[agents/{c.shipped}/{CARD_NAME}]"
+                                         f"(agents/{c.shipped}/{CARD_NAME})"]
+        for name, c in agents.items()])
     return "\n".join([BEGIN, "", *lines, "", note, "", *pick, "", END])
 
 
@@ -190,16 +187,17 @@ def _run_record(folder: Path) -> dict:
     return record if isinstance(record, dict) else {}
 
 
-def _reproduce(c: LearnedConfiguration, config, run: str, record: dict) -> str:
-    """The command that trains ``run`` again: the plain one where its config.yaml is what its
-    configuration's file gives, else the command it recorded."""
+def _config_of(folder: Path) -> dict:
     import yaml
 
-    from train.config import load_config
+    return parse_config(yaml.safe_load((folder / "config.yaml").read_text())).to_dict()
 
-    folder = PROJECT_ROOT / "agents" / run
-    own = parse_config(yaml.safe_load((folder / "config.yaml").read_text())).to_dict()
-    if own == load_config(f"{c.name}.yaml").to_dict():
+
+def _reproduce(c: LearnedConfiguration, config, run: str, record: dict) -> str:
+    """The command that trains ``run`` again: the plain one where its config.yaml is the shipped
+    run's (which ``train/configs/NAME.yaml`` gives: tests/test_train.py checks it), else the
+    command it recorded."""
+    if _config_of(PROJECT_ROOT / "agents" / run) == _config_of(c.folder):
         return (f"python -m train --algo {config.algo} --config {c.name}.yaml --seed "
                 f"{record.get('seed')} --out runs/{c.name}_seed{record.get('seed')}")
     return str(record.get("command", "—"))
@@ -262,16 +260,16 @@ def model_card(c: LearnedConfiguration, published: Published) -> str:
                  else f" (bound ±{config.training.residual_bound:g} T_max)"),
               f"- reward: {config.env.reward}, weights {config.env.reward_weights or 'default'}",
               "", f"Every seed trained, on `{home}` (all its episodes):", "",
-              "| run | seed | steps | wall time [min] | success % | mission success % | "
-              "reproduce |", "|---|---|---|---|---|---|---|"]
+              markdown_row(["run", "seed", "steps", "wall time [min]", "success %",
+                            "mission success %", "reproduce"]), markdown_separator(7)]
     for run, record in runs:
         wall, seed = record.get("wall_s"), record.get("seed")
         f = figures_of(published.run_entry(PROJECT_ROOT / "agents" / run, home))
         shipped = " (shipped)" if run == c.shipped else ""
-        lines.append(f"| `{run}`{shipped} | {seed} | {record.get('timesteps_done', 0):,} | "
-                     f"{'—' if wall is None else f'{wall / 60:.0f}'} | "
-                     f"{f['success'].text(100.0)} | {f['mission'].text(100.0)} | "
-                     f"`{_reproduce(c, config, run, record)}` |")
+        lines.append(markdown_row([
+            f"`{run}`{shipped}", str(seed), f"{record.get('timesteps_done', 0):,}",
+            "—" if wall is None else f"{wall / 60:.0f}", f["success"].text(100.0),
+            f["mission"].text(100.0), f"`{_reproduce(c, config, run, record)}`"]))
     lines += ["", f"A run whose config.yaml is what `train/configs/{c.name}.yaml` gives is "
               "reproduced by the plain command; another by its own recorded command.", "",
               f"Selection (on validation episodes): {c.selection}", "",
@@ -280,15 +278,16 @@ def model_card(c: LearnedConfiguration, published: Published) -> str:
               "bootstrap for the median miss and the mean system propellant). From "
               "`agents/pretrained/benchmark.json`; every seed is in "
               f"[BENCHMARK.md]({benchmark_link}).", "",
-              "| suite | episodes | in its training distribution | success % | mission success % "
-              "| median miss [m] | system propellant [kg] |", "|---|---|---|---|---|---|---|"]
+              markdown_row(["suite", "episodes", "in its training distribution", "success %",
+                            "mission success %", "median miss [m]", "system propellant [kg]"]),
+              markdown_separator(7)]
     for suite in SUITE_NAMES:
         entry, f = published.run_entry(folder, suite), figures[suite]
         marking = entry.get("distribution")
         inside = "—" if marking is None else ("yes" if marking["in_distribution"] else "no")
-        lines.append(f"| {suite} | {entry['episodes']} | {inside} | {f['success'].text(100.0)} "
-                     f"| {f['mission'].text(100.0)} | {f['miss'].text()} | "
-                     f"{f['propellant'].text(digits=2)} |")
+        lines.append(markdown_row([suite, str(entry["episodes"]), inside,
+                                   f["success"].text(100.0), f["mission"].text(100.0),
+                                   f["miss"].text(), f["propellant"].text(digits=2)]))
     return "\n".join(lines) + "\n"
 
 

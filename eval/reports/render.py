@@ -1,4 +1,4 @@
-"""One renderer for the reports (``eval.report``, ``eval.paper``): a document is a list of blocks
+"""One renderer for the reports (``eval.reports``, ``eval.paper``): a document is a list of blocks
 (headings, paragraphs, tables, figures, code, bullet lists) rendered to Markdown and to a
 self-contained HTML page, so both always say the same thing and escape the same way (a literal
 ``|`` in a table cell, HTML special characters; `code` and **bold** spans in both)."""
@@ -56,10 +56,7 @@ def render_markdown(title: str, blocks: list[Block]) -> str:
         elif isinstance(b, Para):
             out += [b.text, ""]
         elif isinstance(b, Table):
-            out.append(_markdown_row(b.header))
-            out.append("|" + "|".join("---" for _ in b.header) + "|")
-            out += [_markdown_row(row) for row in b.rows]
-            out.append("")
+            out += markdown_table(b.header, b.rows) + [""]
         elif isinstance(b, Figure):
             out += [f"![{_alt(b.caption)}]({b.path})", "", f"*{b.caption}*", ""]
         elif isinstance(b, Code):
@@ -69,7 +66,19 @@ def render_markdown(title: str, blocks: list[Block]) -> str:
     return "\n".join(out)
 
 
-def _markdown_row(cells: list[str]) -> str:
+def markdown_table(header: list[str], rows: list[list[str]]) -> list[str]:
+    """A Markdown table's lines: the header, the separator and the rows (every report's tables
+    are written by this)."""
+    return [markdown_row(header), markdown_separator(len(header)),
+            *(markdown_row(row) for row in rows)]
+
+
+def markdown_separator(columns: int) -> str:
+    """The line under a Markdown table's header."""
+    return "|" + "|".join("---" for _ in range(columns)) + "|"
+
+
+def markdown_row(cells: list[str]) -> str:
     """A table row; a literal | inside a cell (|wind|, |lateral speed|) is escaped."""
     return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
 

@@ -36,7 +36,7 @@ from eval.metrics import (
     column,
     flown,
 )
-from eval.render import Code, Figure, Heading, Para, Table, render_html, render_markdown
+from eval.reports.render import Code, Figure, Heading, Para, Table, render_html, render_markdown
 
 if TYPE_CHECKING:
     from eval.api import EvaluationResult

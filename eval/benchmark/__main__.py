@@ -1,0 +1,3 @@
+from eval.benchmark.cli import main
+
+main()

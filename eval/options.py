@@ -1,0 +1,102 @@
+"""The options the commands share, declared once: one name, one type and one help text each.
+
+Every command of ``eval`` (and ``python -m train.seeds``) declares ``--policies``, ``--suite``,
+``--episodes``, ``--seed``, ``--workers``, ``--backend`` / ``--ray-address``,
+``--powered-descent``, ``--out`` and ``--no-progress`` through these functions; a command
+passes its own default and, where the option means a little more there, a ``note``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from eval.commandline import POWERED_DESCENT_HELP
+from eval.runner import BACKENDS
+from eval.suites import MAX_AD_HOC_EPISODES, SUITE_NAMES
+
+VALIDATION_SEEDS = "10,000,000-19,999,999"  # the episodes agents and baselines are tuned on
+
+
+def _help(text: str, note: str, default: str | None) -> str:
+    parts = [text + (f" ({note})" if note else "")]
+    if default is not None:
+        parts.append(f"Default: {default}")
+    return (". ".join(parts)).replace("%", "%%")  # argparse %-formats help
+
+
+def add_policies(parser: argparse.ArgumentParser, default: str, note: str = "") -> None:
+    parser.add_argument("--policies", default=default, help=_help(
+        "comma-separated policies, as python -m eval takes them (python -m eval --help lists "
+        "them; headline: zero, the classical laws flown without privileged information and the "
+        "shipped agents; zero is always added)", note, default))
+
+
+def add_suite(parser: argparse.ArgumentParser, default: str | None, note: str = "",
+              ad_hoc: bool = True) -> None:
+    """``--suite`` (required where ``default`` is None; ``ad_hoc``: preset:NAME and draw:NAME
+    suites are taken too)."""
+    drawn = ("; preset:NAME (--episodes drawn from a randomization preset with base seed "
+             "--seed) or draw:NAME (--episodes of a drawn named suite's definition from base "
+             "seed --seed, e.g. draw:ood --seed 10000000 for validation episodes like ood's; "
+             "refused where it would redraw a frozen suite's episodes)") if ad_hoc else ""
+    parser.add_argument("--suite", default=default, required=default is None, help=_help(
+        f"a named frozen suite ({', '.join(SUITE_NAMES)}) or a JSON file of per-episode "
+        "conditions (a list of condition dicts with the keys of env.reset(options=...); "
+        f"missing keys are nominal){drawn}", note, default))
+
+
+def add_episodes(parser: argparse.ArgumentParser, default: int | None, note: str = "",
+                 default_text: str | None = None) -> None:
+    parser.add_argument("--episodes", type=int, default=default, help=_help(
+        "fly the first N episodes of the suite (at most its size; a preset:NAME or draw:NAME "
+        f"suite: at most {MAX_AD_HOC_EPISODES:,})", note,
+        default_text or ("all of them" if default is None else str(default))))
+
+
+def add_seed(parser: argparse.ArgumentParser, note: str = "") -> None:
+    parser.add_argument("--seed", type=int, default=0, help=_help(
+        "the base seed of a preset:NAME or draw:NAME suite (episode i drawn as "
+        "env.reset(seed=SEED + i) would; seeds below 2,000,000 may coincide with training "
+        "(0, 1, ...) or training-evaluation (1,000,000 + i) streams; validation episodes: "
+        f"{VALIDATION_SEEDS})", note, "0"))
+
+
+def add_workers(parser: argparse.ArgumentParser, per_cpu: int, default: int | None = None,
+                note: str = "") -> None:
+    """``--workers`` (default: the number of CPUs)."""
+    parser.add_argument("--workers", type=int, default=default or os.cpu_count() or 1,
+                        help=_help("worker processes (or Ray CPUs); results are identical for "
+                                   f"any number; local: at most {per_cpu} per CPU", note,
+                                   "the number of CPUs" if default is None else str(default)))
+
+
+def add_backend(parser: argparse.ArgumentParser) -> None:
+    """``--backend`` and ``--ray-address``."""
+    parser.add_argument("--backend", choices=BACKENDS, default="local", help=_help(
+        "local: a process pool on this machine; ray: Ray tasks (pip install "
+        "'chute-env[ray]'), on a local Ray started here or on --ray-address (its nodes need "
+        "chute-env installed)", "", "local"))
+    parser.add_argument("--ray-address", default=None, help=_help(
+        "address of a running Ray cluster, HOST:PORT, ray://HOST:PORT or auto (with --backend "
+        "ray; an address that cannot be reached is an error)", "",
+        "start a local one with --workers CPUs"))
+
+
+def add_powered_descent(parser: argparse.ArgumentParser, note: str = "") -> None:
+    parser.add_argument("--powered-descent", default=None,
+                        help=_help(POWERED_DESCENT_HELP, note, None))
+
+
+def add_out(parser: argparse.ArgumentParser, default: Path | None, what: str = "",
+            default_text: str | None = None) -> None:
+    """``--out``: ``what`` says what the command writes there."""
+    parser.add_argument("--out", type=Path, default=default, required=False, help=_help(
+        f"output folder{': ' + what if what else ''}: created, or replaced when it holds an "
+        "earlier output of this command and nothing else; any other folder or a file is "
+        "refused", "", default_text or (None if default is None else str(default))))
+
+
+def add_progress(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
