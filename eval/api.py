@@ -33,8 +33,10 @@ from chute_env.envs.core import env_settings as resolve_env_settings
 from chute_env.hardware import ThrusterConditions
 from chute_env.mission import PoweredDescent, powered_descent
 from eval import metrics, mission
-from eval.runner import BACKENDS, PolicySpec, privileged, resolve_policies, run_policies
+from eval.policies import PolicySpec, privileged, resolve_policies
+from eval.runner import run_policies
 from eval.suites import Suite, is_ad_hoc, load_suite
+from eval.workers import BACKENDS
 
 DEFAULT_SUITE = "train-heldout"
 DEFAULT_REFERENCE = "pd"
@@ -71,7 +73,7 @@ def evaluate(policies: Sequence[str | PolicySpec], suite: str | Suite = DEFAULT_
              command: str | None = None, descent: PoweredDescent | dict | None = None,
              unguided: bool = True) -> EvaluationResult:
     """Fly ``policies`` (names as ``python -m eval --policies`` takes them, or specs of
-    ``eval.runner.resolve_policy``) on ``suite`` (a name, a suite file, ``preset:NAME``,
+    ``eval.policies.resolve_policy``) on ``suite`` (a name, a suite file, ``preset:NAME``,
     ``draw:NAME``, or a :class:`~eval.suites.Suite`; its first ``episodes`` when given) against
     ``reference`` (added first when missing) and summarise them.  ``seed``: the bootstrap
     resampling's (and a preset:NAME or draw:NAME suite's base seed); ``workers``, ``backend``,

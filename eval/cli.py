@@ -68,8 +68,8 @@ from eval.options import (
     add_suite,
     add_workers,
 )
+from eval.policies import resolve_policies
 from eval.reports.evaluation import fmt, write_report
-from eval.runner import resolve_policies
 from eval.suites import (
     FIRST_SUITE_SEED,
     VALIDATION_SEED,

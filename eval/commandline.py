@@ -83,7 +83,7 @@ def quiet_ctrl_c_while_loading(package: str) -> None:
     a process that runs a command: a package calls it while ``python -m`` locates the module
     (``sys.argv[0] == "-m"`` then, as Python documents) and only where Ctrl-C is not ignored:
     never on a plain import, in a job started in the background, or in a spawned worker (those
-    ignore SIGINT, :func:`eval.runner.spawn_pool`)."""
+    ignore SIGINT, :func:`eval.workers.spawn_pool`)."""
     signal.signal(signal.SIGINT, _InterruptedWhileLoading(package))
     sys.unraisablehook = _interrupt_again
 

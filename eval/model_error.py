@@ -58,9 +58,9 @@ from eval.options import (
     add_suite,
     add_workers,
 )
+from eval.policies import resolve_policies
 from eval.reports.evaluation import fmt
 from eval.reports.render import markdown_row, markdown_table
-from eval.runner import resolve_policies
 from eval.suites import SuiteError, load_suite
 
 PROG = "python -m eval.model_error"

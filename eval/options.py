@@ -13,8 +13,8 @@ import os
 from pathlib import Path
 
 from eval.commandline import POWERED_DESCENT_HELP
-from eval.runner import BACKENDS
 from eval.suites import MAX_AD_HOC_EPISODES, SUITE_NAMES
+from eval.workers import BACKENDS
 
 VALIDATION_SEEDS = "10,000,000-19,999,999"  # the episodes agents and baselines are tuned on
 

@@ -110,7 +110,7 @@ def validate(args: argparse.Namespace):
 
 def run(shipped: list, left_out: list[str], args: argparse.Namespace,
         command: str) -> list[SuiteCost]:
-    from eval.runner import run_tasks
+    from eval.workers import run_tasks
 
     jobs: list[tuple] = []
     owner: dict[int, str] = {}  # job -> its suite

@@ -24,8 +24,8 @@ from eval.benchmark import tables as bench_tables
 from eval.benchmark.cache import cache_key
 from eval.benchmark.manifest import Configuration, ManifestError, Run, load_manifest
 from eval.benchmark.tables import Plan, build_tables
+from eval.policies import resolve_policy
 from eval.reports.benchmark import markdown
-from eval.runner import resolve_policy
 from eval.stats import (
     bootstrap_iqms,
     iqm,

@@ -16,7 +16,7 @@ import pytest
 import yaml
 from processes import alive, children
 
-from eval import paper, runner
+from eval import paper, policies, runner
 from eval.cli import main as eval_main
 from eval.commandline import (
     CHECKSUMS,
@@ -539,7 +539,7 @@ def test_files_that_are_not_text_are_refused_naming_them(tmp_path, binary, capsy
     run.mkdir()
     (run / "config.yaml").write_bytes(binary.read_bytes())
     with pytest.raises(ValueError, match="config.yaml: not UTF-8 text"):
-        runner.resolve_policy(str(run))
+        policies.resolve_policy(str(run))
     assert not (tmp_path / "o").exists() and not (tmp_path / "t").exists()
 
 

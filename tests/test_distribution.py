@@ -23,9 +23,9 @@ from chute_env.hardware import ThrusterConditions
 from chute_env.params import Dispersion
 from chute_env.wind import SEED_LIMIT, Dryden, Gust, Sinusoid
 from eval.api import env_outside, evaluate, training_distribution
+from eval.policies import PolicySpec, resolve_policy
 from eval.reports.evaluation import distribution_blocks
 from eval.reports.render import render_markdown
-from eval.runner import PolicySpec, resolve_policy
 from eval.suites import FLIGHT_ENV, Suite, load_suite
 
 HERE = __name__

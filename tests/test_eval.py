@@ -18,7 +18,7 @@ from agents.baselines import PD, PID
 from chute_env.conditions import PRESETS, Conditions
 from chute_env.envs.mars_parachute import BODY_NAMES, MarsParachuteEnv
 from chute_env.physics.episode import attitude_from_vertical
-from eval import api, metrics, runner, stats
+from eval import api, metrics, policies, runner, stats
 from eval.cli import EPISODE_COLUMNS, OUTPUT, main
 from eval.commandline import check_output
 from eval.suites import (
@@ -261,7 +261,7 @@ def test_paired_conditions_identical_across_policies(monkeypatch, heldout, learn
         return obs
 
     monkeypatch.setattr(MarsParachuteVectorEnv, "reset_at", spy)
-    specs = runner.resolve_policies(["pd", "zero", str(learned_run)])
+    specs = policies.resolve_policies(["pd", "zero", str(learned_run)])
     episodes = heldout.episodes[:6]
     for spec in specs:
         current[0] = spec.name
@@ -274,10 +274,10 @@ def test_paired_conditions_identical_across_policies(monkeypatch, heldout, learn
 def test_result_depends_only_on_policy_and_conditions(heldout, learned_run):
     """The same episode in different slots, chunks and batch-mates gives the same result."""
     episode = heldout.episodes[5]
-    noisy = runner.PolicySpec("pd_noisy", "baseline", "pd",
+    noisy = policies.PolicySpec("pd_noisy", "baseline", "pd",
                               {"navigation_noise": {"position_m": 5.0, "velocity_m_s": 0.3}})
     for token in ("pd", "pid", str(learned_run), noisy):
-        spec = token if isinstance(token, runner.PolicySpec) else runner.resolve_policy(token)
+        spec = token if isinstance(token, policies.PolicySpec) else policies.resolve_policy(token)
         alone = runner.run_chunk(spec, [(0, episode)])[0]
         crowd = [(k, heldout.episodes[k]) for k in range(10)] + [(99, episode)]
         mixed = {r["episode"]: r for r in runner.run_chunk(spec, crowd)}
@@ -313,7 +313,7 @@ def test_runner_matches_single_env_and_hand_computed_metrics(heldout):
         y1, z1 = info["state"]["y_m"][2], info["state"]["z_m"][2]
         f = (z_prev - 1000.0) / (z_prev - z1)
         signed = y_prev + f * (y1 - y_prev)
-        got = runner.run_chunk(runner.resolve_policy("pd"), [(k, conditions)])[0]
+        got = runner.run_chunk(policies.resolve_policy("pd"), [(k, conditions)])[0]
         assert got["miss_distance_m"] == pytest.approx(abs(signed), abs=1e-9)
         assert got["final_offset_m"] == pytest.approx(signed, abs=1e-9)
         assert got["miss_distance_m"] == info["miss_distance_m"]
@@ -338,7 +338,7 @@ def test_stateful_pid_and_noisy_pd_match_single_env(heldout):
         obs, _, terminated, truncated, info = env.step(pd.predict(obs)[0])
         if terminated or truncated:
             break
-    spec = runner.PolicySpec("pd_noisy", "baseline", "pd", {"navigation_noise": noise})
+    spec = policies.PolicySpec("pd_noisy", "baseline", "pd", {"navigation_noise": noise})
     got = runner.run_chunk(spec, [(k, heldout.episodes[k]) for k in range(8)])[4]
     assert got["miss_distance_m"] == info["miss_distance_m"]
 
@@ -352,13 +352,13 @@ def test_stateful_pid_and_noisy_pd_match_single_env(heldout):
         if terminated or truncated:
             break
     crowd = [(k, heldout.episodes[k]) for k in range(8)]
-    got = runner.run_chunk(runner.resolve_policy("pid"), crowd)[2]
+    got = runner.run_chunk(policies.resolve_policy("pid"), crowd)[2]
     assert got["miss_distance_m"] == info["miss_distance_m"]
     assert got["fuel_kg"] == info["fuel_kg"]
 
 
 def test_worker_count_invariance(heldout, learned_run):
-    specs = runner.resolve_policies(["pd", str(learned_run)])
+    specs = policies.resolve_policies(["pd", str(learned_run)])
     one = runner.run_policies(specs, heldout.episodes, workers=1)
     two = runner.run_policies(specs, heldout.episodes, workers=2, chunk_size=5)
     assert one == two
@@ -368,7 +368,7 @@ def test_worker_count_invariance(heldout, learned_run):
 @pytest.mark.slow
 def test_ray_backend_matches_local(heldout):
     ray = pytest.importorskip("ray", reason="Ray is not installed: pip install 'chute-env[ray]'")
-    specs = runner.resolve_policies(["pd", "zero"])
+    specs = policies.resolve_policies(["pd", "zero"])
     episodes = heldout.episodes[:12]
     local = runner.run_policies(specs, episodes, workers=1)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
@@ -380,14 +380,14 @@ def test_ray_backend_matches_local(heldout):
 
 
 def test_policy_resolution(learned_run):
-    ff = runner.resolve_policy("ff")
+    ff = policies.resolve_policy("ff")
     assert ff.env_kwargs == {"observe_wind": True} and ff.target == "ff_pid"
-    learned = runner.resolve_policy(str(learned_run))
+    learned = policies.resolve_policy(str(learned_run))
     assert learned.kind == "learned" and learned.env_kwargs["control_rate_hz"] == 5.0
     assert "randomization" not in learned.env_kwargs and learned.trained_on == "train"
-    assert [s.name for s in runner.resolve_policies(["pd", "pd"])] == ["pd", "pd#2"]
+    assert [s.name for s in policies.resolve_policies(["pd", "pd"])] == ["pd", "pd#2"]
     with pytest.raises(ValueError, match="unknown policy"):
-        runner.resolve_policy("nonsense")
+        policies.resolve_policy("nonsense")
 
 
 # --- statistics ---------------------------------------------------------------------------------

@@ -10,7 +10,7 @@ import pytest
 import chute_env  # noqa: F401
 from agents import guidance as G
 from agents.catalogue import make_baseline
-from eval import runner
+from eval import policies, runner
 from eval.suites import load_suite
 
 LAWS = ["est", "zem", "mpc", "mpc_wind"]
@@ -46,9 +46,9 @@ def test_predict_shapes_and_state(name):
 
 
 def test_privileged_mpc_declares_and_needs_the_wind():
-    spec = runner.resolve_policy("mpc_wind")
+    spec = policies.resolve_policy("mpc_wind")
     assert spec.env_kwargs == {"observe_wind": True} and "privileged" in spec.description
-    assert "privileged" not in runner.resolve_policy("mpc").description
+    assert "privileged" not in policies.resolve_policy("mpc").description
     with pytest.raises(ValueError, match="observe_wind"):
         G.PrivilegedMPC().predict(_observations(1, wind=False))
 
@@ -98,7 +98,7 @@ def test_each_lands_what_the_pid_lands():
     """A paired look on a handful of train-heldout episodes (validation-tuned laws, frozen
     suite only checked here)."""
     suite = load_suite("train-heldout", 12)
-    specs = runner.resolve_policies(["pid", "est", "zem", "mpc"])
+    specs = policies.resolve_policies(["pid", "est", "zem", "mpc"])
     results = runner.run_policies(specs, suite.episodes, workers=1)
     pid = [r["success"] for r in results[0]]
     for spec, rows in zip(specs[1:], results[1:]):

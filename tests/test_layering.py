@@ -59,7 +59,7 @@ def test_the_parser_sees_the_imports_it_must():
     graph = _graph()
     assert "agents.baselines" in graph["agents.guidance"]
     assert "chute_env.envs.core" in graph["agents.baselines"]
-    assert "agents.learned" in graph["eval.runner"]  # inside a function
+    assert "agents.learned" in graph["eval.policies"]  # inside a function
 
 
 def test_no_package_imports_a_package_above_it():

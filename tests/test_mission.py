@@ -647,7 +647,7 @@ def test_prior_error_needs_the_flight_navigation():
 
 def test_a_pulsed_policy_on_a_suite_without_a_drawn_tank_loads_the_papers():
     from eval import api
-    from eval.runner import resolve_policy
+    from eval.policies import resolve_policy
     from eval.suites import load_suite
 
     spec = resolve_policy("pd").flown_on({"thrusters": "pulsed"})

@@ -11,7 +11,7 @@ import pytest
 
 import chute_env
 from chute_env.conditions import Conditions
-from eval import metrics, runner
+from eval import metrics, policies, runner
 from eval.oracle import cli as oracle_cli
 from eval.oracle import results as oracle_results
 from eval.oracle import solver
@@ -85,7 +85,7 @@ def test_no_policy_beats_the_bound(solved):
     conditions, env, result = solved
     record = {k: v for k, v in result.items() if k != "histories"}
     for name in ("pd", "pid"):
-        rows = runner.run_chunk(runner.resolve_policy(name).flown_on(env),
+        rows = runner.run_chunk(policies.resolve_policy(name).flown_on(env),
                                 [(GUST_EPISODE, conditions.to_dict())])
         assert metrics.bound_violations({GUST_EPISODE: record}, rows) == []
 

@@ -710,7 +710,7 @@ def test_a_residual_agent_trains_loads_and_flies_on_its_law(tmp_path):
     action, state = agent.predict(obs, episode_start=np.ones(2, dtype=bool))
     law_action, _ = PID(control_period_s=0.2).predict(obs, None, np.ones(2, dtype=bool))
     assert state is not None and np.all(np.abs(action - law_action) < 0.5)
-    from eval.runner import resolve_policy
+    from eval.policies import resolve_policy
 
     assert "PPO agent (a residual on pid)" in resolve_policy(str(out)).description
     config = load_config(out / "config.yaml")
@@ -724,7 +724,7 @@ def test_a_bounded_residual_agent_acts_within_its_bound(tmp_path):
     of its law's), its description and RL Zoo wrapper say so; a config that disagrees with the
     model is refused naming the setting."""
     from agents.catalogue import baseline_for
-    from eval.runner import resolve_policy
+    from eval.policies import resolve_policy
     from train import zoo
 
     out = tiny_run(tmp_path, "ppo", timesteps=256,

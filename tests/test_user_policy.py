@@ -9,7 +9,7 @@ import pickle
 import numpy as np
 import pytest
 
-from eval import runner
+from eval import policies
 from eval.cli import main
 
 HERE = __name__  # this module, importable by name: the policies below are the user's
@@ -95,7 +95,7 @@ def test_user_policy_evaluated_like_a_baseline(tmp_path):
 
 
 def test_declared_env_settings_and_privilege():
-    spec = runner.resolve_policy(f"{HERE}:wind_aware")
+    spec = policies.resolve_policy(f"{HERE}:wind_aware")
     assert spec.env_kwargs == {"observe_wind": True}
     assert "privileged" in spec.description
     assert pickle.loads(pickle.dumps(spec)) == spec  # workers receive the spec, not the object
@@ -114,7 +114,7 @@ def test_declared_env_settings_and_privilege():
 ])
 def test_bad_user_policies_are_refused_by_name(attribute, message):
     with pytest.raises(ValueError, match=message) as caught:
-        runner.resolve_policy(f"{HERE}:{attribute}")
+        policies.resolve_policy(f"{HERE}:{attribute}")
     assert f"{HERE}:{attribute}" in str(caught.value)
 
 

@@ -11,8 +11,8 @@ any other (command, seed, revision, timing, learning curve).  Everything is chec
 first seed starts: the seeds (whole numbers in the seed range, no repeats), the config with its
 overrides (built once, as ``python -m train`` builds it), each run folder (missing or empty; with
 ``--resume``, a run of this configuration to continue).  ``--backend local`` runs ``--workers``
-seeds at a time in spawned single-threaded processes (``eval.runner.spawn_pool``), ``ray`` as
-Ray tasks of one CPU each (``eval.runner.run_ray``: a local Ray, or the cluster at
+seeds at a time in spawned single-threaded processes (``eval.workers.spawn_pool``), ``ray`` as
+Ray tasks of one CPU each (``eval.workers.run_ray``: a local Ray, or the cluster at
 ``--ray-address``, whose nodes need the checkout).  A seed's result does not depend on how many
 run beside it (each run is seeded and single-threaded; its wall time does).
 """
@@ -148,7 +148,7 @@ def run(jobs: list[tuple], args: argparse.Namespace, command: str) -> list[str]:
         done.append(out)
         print(f"{PROG}: seed {seed} done: {out}", file=sys.stderr)
 
-    from eval.runner import run_tasks
+    from eval.workers import run_tasks
 
     run_tasks(train_seed, jobs, args.workers, collect, args.backend, args.ray_address)
     return sorted(done)

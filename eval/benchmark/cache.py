@@ -19,7 +19,7 @@ from eval.commandline import (
     parse_json,
     write_atomic,
 )
-from eval.runner import PolicySpec
+from eval.policies import PolicySpec
 from eval.suites import Suite, canonical_json
 
 CACHE_FORMAT = 1

@@ -33,8 +33,8 @@ from eval.commandline import (
     write_atomic,
 )
 from eval.options import add_episodes, add_workers
+from eval.policies import PolicySpec, resolve_policy
 from eval.reports.benchmark import markdown
-from eval.runner import PolicySpec, resolve_policy
 from eval.suites import SUITE_NAMES, Suite, SuiteError, load_suite
 
 SHIPPED_OUT = PRETRAINED_DIR / "BENCHMARK.md"  # written only with --shipped

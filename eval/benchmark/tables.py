@@ -15,7 +15,7 @@ from eval.benchmark.manifest import Configuration, Run
 from eval.commandline import (
     PROJECT_ROOT,
 )
-from eval.runner import PolicySpec
+from eval.policies import PolicySpec
 from eval.stats import (
     median_index,
     seed_sd,

@@ -141,7 +141,7 @@ def run(suite, path: Path, data: dict | None, args, command: str) -> dict:
         if bar is not None:
             bar.update(1)
 
-    from eval.runner import run_tasks
+    from eval.workers import run_tasks
 
     try:
         run_tasks(_task, jobs, args.workers, collect, args.backend, args.ray_address)

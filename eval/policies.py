@@ -1,0 +1,244 @@
+"""Policies by name: what a worker needs to build a policy and the env settings it flies with.
+
+:func:`resolve_policy` turns a name into a :class:`PolicySpec`: the classical baselines of
+``agents.baselines`` (``pd``, ``pid``, ``ff`` / ``ff_pid`` (wind feed-forward), ``zero``) and
+of ``agents.guidance`` (``est``, ``zem``, ``mpc``, ``mpc_wind``), the learned configurations
+of ``agents.catalogue`` (``agents/pretrained/NAME``, ``agents/experiments/NAME``), a path to a
+training run folder
+(``agents.learned.LearnedAgent``), or a user's ``module:attribute`` (an object with SB3's
+``predict`` or a zero-argument factory of one, probed once on a batch of observations before
+anything flies).  A policy flies with the env settings it declares (a baseline's or a user
+object's ``env_kwargs`` attribute, a learned agent's training settings); one that sets a
+privileged setting (:data:`PRIVILEGED_SETTINGS`: ``observe_wind=True``, as ``ff`` and
+``mpc_wind`` do) is labelled privileged in its description.  A learned agent declares its
+training distribution (its config's randomization and env settings), a user's object may (a
+``trained_on`` attribute: a preset name or a ``Randomization``; its ``env_kwargs`` then are its
+training env settings); the classical laws declare none.  A spec is small and picklable; the
+policy itself is built inside the worker that flies it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from chute_env.conditions import Randomization, resolve_randomization
+from eval.commandline import UsageError
+
+
+class PolicyFailed(UsageError):
+    """A user's policy raised while flying (its ``predict``): the run stops naming it."""
+
+
+BATCH_WIDTH = 16  # vehicles flown side by side in one vector env (the probe's batch too)
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """What a worker needs to build a policy and its env.
+
+    ``kind``: "baseline" (``target`` = a classical law of ``agents.catalogue``), "learned"
+    (``target`` = run folder) or "user" (``target`` = ``module:attribute``, imported again in the
+    worker: only strings travel, so the spec pickles whatever the user's object is).
+    ``env_kwargs``: MarsParachute-v0 settings it flies with (``randomization`` excluded, see the
+    module docstring).  ``trained_on``: the training distribution a learned agent (or a user
+    policy with a ``trained_on`` attribute) declares, a preset name of
+    ``chute_env.conditions.PRESETS`` or a ``Randomization``, and ``trained_env`` the env settings
+    it was trained with (``randomization`` excluded; :meth:`flown_on` leaves them as they are):
+    ``eval.api.training_distribution`` marks a suite in or out of them.  None for the classical
+    laws: they declare no training distribution."""
+
+    name: str
+    kind: str
+    target: str
+    env_kwargs: dict = field(default_factory=dict)
+    description: str = ""
+    trained_on: str | Randomization | None = None
+    trained_env: dict | None = None
+
+    def build(self):
+        if self.kind == "baseline":
+            from agents.catalogue import baseline_for
+
+            return baseline_for(self.target, self.env_kwargs)
+        if self.kind == "user":
+            return load_user_policy(self.target)[0]
+        import torch
+
+        from agents.learned import LearnedAgent
+
+        torch.set_num_threads(1)  # one core per worker; also fixes the reduction order
+        return LearnedAgent(self.target)
+
+    def flown_on(self, suite_env: dict) -> PolicySpec:
+        """This policy with a suite's env settings (e.g. the flight setting's thrusters and
+        navigation): the suite's settings win, so every policy flies the same episodes."""
+        if not suite_env:
+            return self
+        return replace(self, env_kwargs={**self.env_kwargs, **suite_env})
+
+
+def _learned_spec(name: str, run_dir: Path, description: str) -> PolicySpec:
+    from agents.learned import LearnedAgent, RunFolderError
+
+    # Loaded once here so that a broken run folder is refused before anything flies (the
+    # workers load their own copy).
+    try:
+        agent = LearnedAgent(run_dir)
+    except RunFolderError as error:
+        raise ValueError(f"policy {name!r}: {error}") from None
+    env_kwargs = dict(agent.env_kwargs)
+    trained_on = env_kwargs.pop("randomization")
+    law = agent.config["training"]["residual"]
+    bound = agent.residual_bound
+    residual = "" if agent.residual_on is None else (
+        f" (a residual on {law}" + ("" if bound == 1.0 else f", within ±{bound:g} T_max") + ")")
+    return PolicySpec(name, "learned", str(run_dir.resolve()), env_kwargs,
+                      f"{agent.algo.upper()} agent{residual}, run folder {description}",
+                      str(trained_on), dict(env_kwargs))
+
+
+# Env settings that hand a policy information an onboard system would not have.
+PRIVILEGED_SETTINGS = {"observe_wind": "wind observation"}
+
+
+def privileged(env_kwargs: dict) -> list[str]:
+    """What the env settings give away (the truthy ones of :data:`PRIVILEGED_SETTINGS`)."""
+    return [what for key, what in PRIVILEGED_SETTINGS.items() if env_kwargs.get(key)]
+
+
+def _described(description: str, env_kwargs: dict) -> str:
+    given = privileged(env_kwargs)
+    return f"{description} (privileged: {', '.join(given)})" if given else description
+
+
+def resolve_policy(token: str) -> PolicySpec:
+    """A policy by name (a classical law or a learned configuration of ``agents.catalogue``, an
+    alias of a law), run folder, or ``module:attribute`` of a user's policy."""
+    from agents.catalogue import canonical, classical_laws, learned_configurations
+
+    key = canonical(token)
+    laws, learned = classical_laws(), learned_configurations()
+    if key in laws:
+        env_kwargs = dict(getattr(laws[key].law_class(), "env_kwargs", {}))
+        return PolicySpec(key, "baseline", key, env_kwargs,
+                          _described(laws[key].summary, env_kwargs))
+    if key in learned and not Path(token).exists():
+        run_dir = learned[key].folder
+        if not run_dir.is_dir():
+            raise ValueError(f"policy {token!r}: no agent at {run_dir}; pass a run folder "
+                             f"instead (python -m train ... --out DIR)")
+        return _learned_spec(key, run_dir, f"agents/{learned[key].shipped}")
+    path = Path(token)
+    if path.is_dir():
+        return _learned_spec(path.resolve().name, path, str(path))
+    if ":" in token:
+        return _user_spec(token.strip())
+    raise ValueError(f"unknown policy {token!r}: use one of {sorted(laws)}, {list(learned)}, "
+                     f"an alias of a law, a run folder or module:attribute")
+
+
+def load_user_policy(target: str):
+    """A user's policy from ``module:attribute`` (an object with SB3's ``predict``, or a
+    zero-argument factory returning one) and the env settings it declares (its ``env_kwargs``
+    attribute, a dict; default none).  Errors are ValueErrors naming the policy."""
+    import importlib
+
+    module_name, _, attribute = target.partition(":")
+    if not module_name or not attribute:
+        raise ValueError(f"policy {target!r}: a user policy is 'module:attribute'")
+    try:
+        module = importlib.import_module(module_name)
+    except (Exception, SystemExit) as error:  # any import-time failure of the user's module
+        raise ValueError(f"policy {target!r}: cannot import {module_name!r}: "
+                         f"{type(error).__name__}: {error}") from None
+    obj = module
+    for part in attribute.split("."):
+        if not hasattr(obj, part):
+            raise ValueError(f"policy {target!r}: {module_name!r} has no attribute "
+                             f"{attribute!r}")
+        obj = getattr(obj, part)
+    if not callable(getattr(obj, "predict", None)):
+        if not callable(obj):
+            raise ValueError(f"policy {target!r}: {attribute!r} has no predict() and is not "
+                             f"a factory")
+        try:
+            obj = obj()
+        except (Exception, SystemExit) as error:
+            raise ValueError(f"policy {target!r}: the factory {attribute}() failed: "
+                             f"{type(error).__name__}: {error}") from None
+        if not callable(getattr(obj, "predict", None)):
+            raise ValueError(f"policy {target!r}: {attribute}() returned {type(obj).__name__}, "
+                             f"which has no predict(observation, state, episode_start, "
+                             f"deterministic)")
+    env_kwargs = getattr(obj, "env_kwargs", None) or {}
+    if not isinstance(env_kwargs, dict):
+        raise ValueError(f"policy {target!r}: env_kwargs must be a dict, got "
+                         f"{type(env_kwargs).__name__}")
+    return obj, {k: v for k, v in env_kwargs.items() if k != "randomization"}
+
+
+def _probe(target: str, policy, env_kwargs: dict) -> None:
+    """One ``predict`` on a batch of the env's first observations: (n, 1) finite actions."""
+    from chute_env.envs.vector import MarsParachuteVectorEnv
+
+    try:
+        env = MarsParachuteVectorEnv(num_envs=BATCH_WIDTH, randomization="nominal",
+                                     **env_kwargs)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"policy {target!r}: its env_kwargs {env_kwargs!r} are refused by "
+                         f"MarsParachute-v0: {error}") from None
+    obs, _ = env.reset(seed=0)
+    try:
+        out = policy.predict(obs, state=None, episode_start=np.ones(BATCH_WIDTH, dtype=bool),
+                             deterministic=True)
+    except (Exception, SystemExit) as error:
+        raise ValueError(f"policy {target!r}: predict() failed on a batch of "
+                         f"{BATCH_WIDTH} observations of shape {obs.shape[1:]}: "
+                         f"{type(error).__name__}: {error}") from None
+    if not (isinstance(out, tuple) and len(out) == 2):
+        raise ValueError(f"policy {target!r}: predict() must return (actions, state) like "
+                         f"SB3, got {type(out).__name__}")
+    actions = np.asarray(out[0])
+    if actions.shape != (BATCH_WIDTH, 1) or not np.issubdtype(actions.dtype, np.number):
+        raise ValueError(f"policy {target!r}: predict() on {BATCH_WIDTH} observations must "
+                         f"return actions of shape ({BATCH_WIDTH}, 1), got {actions.shape} "
+                         f"{actions.dtype}")
+    if not np.all(np.isfinite(actions)):
+        raise ValueError(f"policy {target!r}: predict() returned non-finite actions")
+
+
+def _user_spec(target: str) -> PolicySpec:
+    policy, env_kwargs = load_user_policy(target)
+    _probe(target, policy, env_kwargs)
+    trained_on = getattr(policy, "trained_on", None)  # a declared training distribution
+    if trained_on is not None:
+        try:
+            resolve_randomization(trained_on)
+        except ValueError as error:
+            raise ValueError(f"policy {target!r}: trained_on must name its training "
+                             f"distribution: {error}") from None
+    return PolicySpec(target, "user", target, env_kwargs,
+                      _described(f"user policy {target}", env_kwargs), trained_on,
+                      dict(env_kwargs) if trained_on is not None else None)
+
+
+def resolve_policies(tokens: Iterable[str]) -> list[PolicySpec]:
+    """Specs for a list of names (``headline``: ``agents.catalogue.headline_policies()``);
+    duplicate display names get a ``#2`` suffix."""
+    from agents.catalogue import HEADLINE, headline_policies
+
+    specs: list[PolicySpec] = []
+    seen: dict[str, int] = {}
+    expanded = [name for token in tokens for name in (
+        headline_policies() if token.strip().lower() == HEADLINE else (token,))]
+    for token in expanded:
+        spec = resolve_policy(token)
+        count = seen.get(spec.name, 0) + 1
+        seen[spec.name] = count
+        if count > 1:
+            spec = replace(spec, name=f"{spec.name}#{count}")
+        specs.append(spec)
+    return specs
