@@ -102,8 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
                "and episodes/s are in summary.json's 'timing'.")
     add_policies(parser, DEFAULT_POLICIES, note=policy_help() + "; or a path to a training "
                  "run folder (python -m train --out DIR), or module:attribute (your object with "
-                 "SB3's predict, or a zero-argument factory of one; its env_kwargs attribute, if "
-                 "any, sets the env); the reference (--reference) is added when missing")
+                 "SB3's predict, or a zero-argument factory of one; its env_kwargs attribute may "
+                 "set control_rate_hz, observe_wind and observe_propellant: the rest is the "
+                 "suite's task); the reference (--reference) is added when missing")
     add_suite(parser, DEFAULT_SUITE)
     add_episodes(parser, None)
     add_seed(parser, note="also the seed of the bootstrap resampling")

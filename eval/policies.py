@@ -102,6 +102,9 @@ def _learned_spec(name: str, run_dir: Path, description: str) -> PolicySpec:
 
 # Env settings that hand a policy information an onboard system would not have.
 PRIVILEGED_SETTINGS = {"observe_wind": "wind observation"}
+# what a user's policy may set of the env: its control rate and its observation options (the
+# vehicle, the hardware, the navigation, the success radius, the time limit ... are the task)
+POLICY_SETTINGS = ("control_rate_hz", "observe_wind", "observe_propellant")
 
 
 def privileged(env_kwargs: dict) -> list[str]:
@@ -177,7 +180,13 @@ def load_user_policy(target: str):
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"policy {target!r}: env_kwargs must be a dict, got "
                          f"{type(env_kwargs).__name__}")
-    return obj, {k: v for k, v in env_kwargs.items() if k != "randomization"}
+    env_kwargs = {k: v for k, v in env_kwargs.items() if k != "randomization"}
+    task = sorted(str(k) for k in env_kwargs if k not in POLICY_SETTINGS)
+    if task:
+        raise ValueError(f"policy {target!r}: env_kwargs may set only {list(POLICY_SETTINGS)} "
+                         f"(how the policy is flown); {task} belong to the task, which is the "
+                         "suite's (its env settings and conditions)"[:400])
+    return obj, env_kwargs
 
 
 def _probe(target: str, policy, env_kwargs: dict) -> None:

@@ -1,8 +1,13 @@
-"""A command's processes under test, from /proc (Linux): its children, whether one lives."""
+"""A command's processes under test, from /proc (Linux): its children, whether one lives, and
+its end by SIGTERM."""
 
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 
@@ -28,3 +33,21 @@ def alive(pid: int) -> bool:
     except (ProcessLookupError, OSError, IndexError):
         return False
     return state != "Z"
+
+
+def terminate_when(process: subprocess.Popen, ready: Callable[[], bool], timeout_s: float,
+                   settle_s: float = 0.0) -> tuple[list[int], str]:
+    """Wait until ``ready()`` (at most ``timeout_s``) and ``settle_s`` more, then SIGTERM the
+    command: its worker processes at that moment (at least two) and its stderr."""
+    try:
+        deadline = time.monotonic() + timeout_s
+        while not ready() and time.monotonic() < deadline:
+            time.sleep(0.5)
+        time.sleep(settle_s)
+        workers = children(process.pid)
+        assert len(workers) >= 2, workers
+        process.send_signal(signal.SIGTERM)
+        _, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    return workers, err

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from processes import alive, children
+from processes import alive, children, terminate_when
 
 from eval import paper, policies, runner
 from eval.cli import main as eval_main
@@ -493,9 +493,12 @@ def test_staged_output_error_leaves_previous_output(tmp_path):
 
 
 # --- --help --------------------------------------------------------------------------------------
-COMMANDS = {"python -m eval": "eval.cli", "python -m eval.oracle": "eval.oracle",
+COMMANDS = {"python -m eval": "eval.cli", "python -m eval.oracle": "eval.oracle.cli",
             "python -m eval.oracle_cost": "eval.oracle_cost",
-            "python -m eval.benchmark": "eval.benchmark",
+            "python -m eval.benchmark": "eval.benchmark.cli",
+            "python -m eval.crossover": "eval.crossover",
+            "python -m eval.reachable": "eval.reachable",
+            "python -m eval.reports.publish": "eval.reports.publish",
             "python -m eval.model_error": "eval.model_error", "python -m eval.paper": "eval.paper",
             "python -m eval.suites": "eval.suites", "python -m train": "train.cli",
             "python -m train.seeds": "train.seeds", "python -m train.zoo": "train.zoo",
@@ -571,17 +574,8 @@ def test_sigterm_ends_the_workers_and_exits_143(tmp_path):
          "--episodes", "20000", "--seed", "5000000", "--workers", "2", "--no-report",
          "--no-progress", "--out", str(out)], cwd=PROJECT_ROOT, stderr=subprocess.PIPE,
         text=True, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 60
-        while len(children(process.pid)) < 2 and time.monotonic() < deadline:
-            time.sleep(0.5)
-        time.sleep(3.0)  # the workers started flying
-        workers = children(process.pid)
-        assert len(workers) >= 2
-        process.send_signal(signal.SIGTERM)
-        _, err = process.communicate(timeout=30)
-    finally:
-        process.kill()
+    workers, err = terminate_when(process, lambda: len(children(process.pid)) >= 2, 60,
+                                  settle_s=3.0)  # the workers started flying
     assert process.returncode == 143, err
     assert "terminated" in err and "Traceback" not in err, err
     time.sleep(1.0)

@@ -120,14 +120,10 @@ def test_end_to_end(tmp_path):
     (["--suite", "draw:ood", "--seed", "10000000", "--episodes", "1000000000"], "--episodes"),
     (["--suite", "draw:stress", "--seed", "4000000"], "--suite"),  # the frozen stress suite
 ])
-def test_bad_arguments_exit_2_naming_the_field(tmp_path, capsys, args, named):
+def test_bad_arguments_exit_2_naming_the_field(tmp_path, refused, args, named):
     argv = ["--suite", "paper", "--episodes", "2", "--out", str(tmp_path / "o"),
             "--no-progress", *args]
-    with pytest.raises(SystemExit) as exit_:
-        model_error.main(argv)
-    assert exit_.value.code == 2
-    err = capsys.readouterr().err
-    assert named in err and "Traceback" not in err
+    assert named in refused(model_error.main, argv)
     assert not (tmp_path / "o").exists()
 
 

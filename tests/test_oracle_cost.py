@@ -77,12 +77,9 @@ def test_end_to_end_on_the_shipped_files(monkeypatch, capsys):
     (["--workers", "0"], "--workers must be in [1, "),
     (["--workers", "1000"], "--workers must be in [1, "),
 ])
-def test_bad_arguments_are_refused_before_any_solve(monkeypatch, capsys, argv, text):
+def test_bad_arguments_are_refused_before_any_solve(monkeypatch, refused, argv, text):
     monkeypatch.setattr(oracle_cost, "_task", lambda job: pytest.fail("a solve started"))
-    with pytest.raises(SystemExit) as exit_:
-        oracle_cost.main(argv)
-    assert exit_.value.code == 2
-    assert text in capsys.readouterr().err
+    assert text in refused(oracle_cost.main, argv)
 
 
 # --- the results files: each kind of bad one is left out by name, before any solve -----------
@@ -162,12 +159,9 @@ def test_other_files_in_the_folder_are_not_read(results):
 
 
 @pytest.mark.parametrize("remove", ["file", "folder"])
-def test_without_the_baseline_nothing_runs(results, capsys, remove):
+def test_without_the_baseline_nothing_runs(results, refused, remove):
     if remove == "file":
         (results / "nominal.json").write_text(_key_changed())
     else:
         oracle_cost.RESULTS_DIR = results / "missing"  # restored by monkeypatch
-    with pytest.raises(SystemExit) as exit_:
-        oracle_cost.main([])
-    assert exit_.value.code == 2
-    assert "no usable results file" in capsys.readouterr().err
+    assert "no usable results file" in refused(oracle_cost.main, [])

@@ -44,8 +44,5 @@ def test_command_prints_and_writes_nothing(tmp_path, capsys, monkeypatch):
     (["--episodes", "0"], "--episodes"), (["--radius", "0"], "--radius"),
     (["--radius", "nan"], "--radius"), (["--seed", "-1"], "--seed"),
     (["--suite", "nope"], "--suite"), (["--suite", "paper", "--episodes", "12"], "--episodes")])
-def test_bad_input_is_refused_in_one_line(argv, option, capsys):
-    with pytest.raises(SystemExit) as exit_:
-        reachable.main(argv)
-    err = capsys.readouterr().err
-    assert exit_.value.code == 2 and option in err and "Traceback" not in err
+def test_bad_input_is_refused_in_one_line(argv, option, refused):
+    assert option in refused(reachable.main, argv)

@@ -81,12 +81,11 @@ def test_sigterm_ends_both_training_workers(tmp_path):
     """SIGTERM to python -m train.seeds --workers 2 ends both trainings (no orphan runs on),
     exits 143 and says what is kept."""
     import os
-    import signal
     import subprocess
     import sys
     import time
 
-    from processes import alive, children
+    from processes import alive, terminate_when
 
     from eval.commandline import PROJECT_ROOT
 
@@ -95,17 +94,8 @@ def test_sigterm_ends_both_training_workers(tmp_path):
         [sys.executable, "-m", "train.seeds", "--algo", "ppo", "--seeds", "1,2", "--workers",
          "2", "--out", str(tmp_path / "runs"), *long], cwd=PROJECT_ROOT,
         stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and not all(
-                (tmp_path / "runs" / f"ppo_seed{s}" / "run.json").exists() for s in (1, 2)):
-            time.sleep(0.5)
-        workers = children(process.pid)
-        assert len(workers) >= 2
-        process.send_signal(signal.SIGTERM)
-        _, err = process.communicate(timeout=60)
-    finally:
-        process.kill()
+    workers, err = terminate_when(process, lambda: all(
+        (tmp_path / "runs" / f"ppo_seed{s}" / "run.json").exists() for s in (1, 2)), 120)
     assert process.returncode == 143, err
     assert "terminated" in err and "--resume" in err and "Traceback" not in err, err
     time.sleep(2.0)

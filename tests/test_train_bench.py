@@ -40,11 +40,8 @@ def test_each_config_gets_a_rate_and_its_ratio_to_the_first(tmp_path, monkeypatc
     (["--configs", "sac.yaml,"], "--configs must be comma-separated config names"),
     (["--configs", "nowhere.yaml"], "nowhere.yaml"),
 ])
-def test_bad_input_is_refused_before_any_training(argv, message, monkeypatch, capsys):
+def test_bad_input_is_refused_before_any_training(argv, message, monkeypatch, refused):
     monkeypatch.setattr(bench, "throughput", lambda *args: pytest.fail("trained"))
-    with pytest.raises(SystemExit) as exit_info:
-        bench.main(argv)
-    assert exit_info.value.code == 2
-    err = capsys.readouterr().err
+    err = refused(bench.main, argv)
     assert err.startswith("python -m train.bench: error: ") and message in err
     assert re.search(r"Traceback", err) is None

@@ -78,6 +78,13 @@ def fails_later():
 wrong_shape, no_tuple, raises = WrongShape(), NoTuple(), Raises()
 bad_env_kwargs = HoldStill()
 bad_env_kwargs.env_kwargs = {"control_rate_hz": -1.0}
+TASK_SETTINGS = {"success_radius_m": 10000.0, "handover_altitude_m": 2000.0,
+                 "canopy_altitude_m": 3000.0, "descent_speed_m_s": 0.0, "vehicle": None,
+                 "time_limit_s": 10.0, "thrusters": "pulsed", "navigation": "flight",
+                 "navigation_noise": {"position_m": 0.0}, "reward": "mission"}
+for _name, _value in TASK_SETTINGS.items():  # one policy per setting of the task
+    globals()[f"sets_{_name}"] = _policy = HoldStill()
+    _policy.env_kwargs = {"control_rate_hz": 5.0, _name: _value}
 not_callable = 3.0
 
 
@@ -116,6 +123,14 @@ def test_bad_user_policies_are_refused_by_name(attribute, message):
     with pytest.raises(ValueError, match=message) as caught:
         policies.resolve_policy(f"{HERE}:{attribute}")
     assert f"{HERE}:{attribute}" in str(caught.value)
+
+
+@pytest.mark.parametrize("setting", sorted(TASK_SETTINGS))
+def test_a_policy_may_not_set_the_task(setting):
+    """A zero-thrust policy with success_radius_m=10000 would score 100 %: env_kwargs may set
+    the control rate and the observation options only."""
+    with pytest.raises(ValueError, match=f"env_kwargs may set only .*'{setting}'"):
+        policies.resolve_policy(f"{HERE}:sets_{setting}")
 
 
 def test_failed_import_is_refused_before_anything_flies(tmp_path, capsys):

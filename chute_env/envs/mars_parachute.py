@@ -53,7 +53,7 @@ class MarsParachuteEnv(gym.Env):
     | 1     | payload lateral velocity                           | m/s   | 20    |
     | 2     | payload altitude above the hand-over altitude      | m     | 5000  |
     | 3     | payload vertical velocity (negative: descending)   | m/s   | 100   |
-    | 4-6   | attitude from vertical, theta + 90 deg (pc, bs, pl)| rad   | 0.5   |
+    | 4-6   | tilt, theta + 90 deg, unwrapped (pc, bs, pl)       | rad   | 0.5   |
     | 7-9   | pitch rates (pc, bs, pl)                           | rad/s | 2     |
     | 10    | wind at the canopy force point (`observe_wind`)    | m/s   | 20    |
 
@@ -110,8 +110,10 @@ class MarsParachuteEnv(gym.Env):
     steps), `payload_excursion_deg`, `rms_attitude_excursion_deg` (per body, over the control
     steps), `saturated_time_s`, `descent_time_s`, `is_success`, `numerical_failure`,
     `riser_compression_m` (largest shortening of each riser below its nominal length; > 0: the
-    bilateral spring was compressed) and `conditions`.  The attitude from vertical is
-    theta + 90 deg wrapped to [-180, 180) deg (`chute_env.physics.episode.attitude_from_vertical`).
+    bilateral spring was compressed) and `conditions`.  The attitude from vertical of these
+    metrics is theta + 90 deg wrapped to [-180, 180) deg
+    (`chute_env.physics.episode.attitude_from_vertical`); the observation's tilt (obs[4:7]) is
+    theta + 90 deg as integrated, not wrapped.
 
     ## Arguments
     `gym.make("MarsParachute-v0", randomization="train", control_rate_hz=10.0, physics_dt_s=None,

@@ -20,9 +20,10 @@ OBSERVATION_TABLE = (
     ("payload lateral velocity", "m/s", 20.0),
     ("payload altitude above the hand-over altitude", "m", 5000.0),
     ("payload vertical velocity (negative: descending)", "m/s", 100.0),
-    ("parachute attitude from vertical, theta + 90 deg", "rad", 0.5),
-    ("backshell attitude from vertical", "rad", 0.5),
-    ("payload attitude from vertical", "rad", 0.5),
+    # theta + 90 deg as integrated, not wrapped (the metrics' attitude_from_vertical wraps it)
+    ("parachute tilt, theta + 90 deg (unwrapped)", "rad", 0.5),
+    ("backshell tilt, theta + 90 deg (unwrapped)", "rad", 0.5),
+    ("payload tilt, theta + 90 deg (unwrapped)", "rad", 0.5),
     ("parachute pitch rate", "rad/s", 2.0),
     ("backshell pitch rate", "rad/s", 2.0),
     ("payload pitch rate", "rad/s", 2.0),
@@ -41,7 +42,7 @@ OBS_INDEX = np.array([PAYLOAD + L.Y, PAYLOAD + L.VY, PAYLOAD + L.Z, PAYLOAD + L.
 
 
 def observation_offset(handover_altitude_m: float) -> np.ndarray:
-    """Added to state[..., OBS_INDEX]: altitude above the hand-over, attitude from vertical."""
+    """Added to state[..., OBS_INDEX]: altitude above the hand-over, tilt theta + 90 deg."""
     offset = np.zeros(OBS_INDEX.size)
     offset[2] = -handover_altitude_m
     offset[4:7] = math.pi / 2
