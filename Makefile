@@ -33,9 +33,10 @@ test-fast: $(STAMP)
 # env's held-out suites, with the oracle row where it was solved.  Every episode and every seed:
 # make benchmark.
 report: $(STAMP)
-	@echo "make report: the headline comparison on the first 300 episodes of flight-heldout and train-heldout (every episode, every seed: make benchmark)"
-	$(PY) -m eval --policies headline --suite flight-heldout --episodes 300 --workers 2 --out reports/flight
-	$(PY) -m eval --policies headline --suite train-heldout --episodes 300 --workers 2 --out reports/eval
+	@echo "make report: the headline comparison on the first 300 episodes of flight-heldout and train-heldout, the two flown side by side (every episode, every seed: make benchmark)"
+	$(PY) -m eval --policies headline --suite flight-heldout --episodes 300 --trajectories 1 --workers 1 --no-progress --out reports/flight & flight=$$!; \
+	$(PY) -m eval --policies headline --suite train-heldout --episodes 300 --trajectories 1 --workers 1 --no-progress --out reports/eval & ideal=$$!; \
+	wait $$flight; flight_rc=$$?; wait $$ideal; ideal_rc=$$?; [ $$flight_rc -eq 0 ] && [ $$ideal_rc -eq 0 ]
 
 # Every seed of every configuration on every frozen suite (reports/BENCHMARK.md; what the shipped
 # cache holds is read, not flown), then the crossover of guided descent against the lander's
