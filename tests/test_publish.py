@@ -13,10 +13,17 @@ from eval.stats import wilson_interval
 README_LIMIT_BYTES = 10 * 1024
 
 
-def test_the_readme_and_every_card_are_as_generated(capsys):
-    assert publish.main(["--check"]) == 0, capsys.readouterr().err
+@pytest.fixture(scope="module")
+def generated() -> dict:
+    """Every file the command writes, with its text (computed once: about 20 s)."""
+    return publish.outputs(publish.Published())
+
+
+def test_the_readme_and_every_card_are_as_generated(generated):
+    stale = [str(path) for path, text in generated.items() if path.read_text() != text]
+    assert stale == [], f"run python -m eval.reports.publish: {stale}"
     for c in learned_configurations().values():
-        card = (c.folder / publish.CARD_NAME).read_text()
+        card = generated[c.folder / publish.CARD_NAME]
         assert card.startswith("---\nlibrary_name: stable-baselines3\n")
         assert f'pretrained("{c.name}")' in card and "## Training" in card
         assert ("**The answer to:**" in card) == c.is_shipped
@@ -29,15 +36,20 @@ def test_the_readme_is_short_and_names_every_shipped_agent():
         assert f"| `{name}` |" in text
 
 
-def test_check_names_a_stale_file_and_writes_nothing(tmp_path, monkeypatch, capsys):
-    readme = tmp_path / "README.md"
-    original = publish.README.read_text()
-    stale = original.replace("| `pid` |", "| `pid` | 100.0 |", 1)
+def test_check_names_a_stale_file_and_writes_nothing(tmp_path, monkeypatch, capsys, generated):
+    readme, card = tmp_path / "README.md", tmp_path / "card.md"
+    text = generated[publish.README]
+    stale = text.replace("| `pid` |", "| `pid` | 100.0 |", 1)
     readme.write_text(stale)
-    monkeypatch.setattr(publish, "README", readme)
+    card.write_text("fresh")
+    monkeypatch.setattr(publish, "Published", lambda: None)
+    monkeypatch.setattr(publish, "outputs", lambda published: {readme: text, card: "fresh"})
     assert publish.main(["--check"]) == 1
-    assert "README.md" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "README.md" in err and "card.md" not in err
     assert readme.read_text() == stale
+    assert publish.main([]) == 0 and readme.read_text() == text  # written without --check
+    assert publish.main(["--check"]) == 0
 
 
 def test_a_readme_without_its_markers_is_refused():
