@@ -113,14 +113,23 @@ class ModelPolicy:
 
 def _check_unedited(run_dir: Path, config_text: str) -> None:
     """A run folder's config.yaml as it was trained: the sha256 its run.json records (runs
-    trained before the record have none, and are read as they are)."""
+    trained before the record have none, and are read as they are).  The run record itself
+    must be there and readable: without it an edited config.yaml could not be told."""
     import hashlib
     import json
 
+    path = run_dir / "run.json"
     try:
-        recorded = json.loads((run_dir / "run.json").read_text()).get("config_sha256")
-    except (OSError, ValueError, AttributeError, RecursionError):
-        return  # no readable run record: nothing to compare with
+        record = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise RunFolderError(f"{run_dir} has no run.json (python -m train writes it with the "
+                             "config's sha256): not a run folder as trained") from None
+    except (OSError, ValueError, RecursionError) as error:
+        raise RunFolderError(f"{path} is not a readable run record: {type(error).__name__}")\
+            from None
+    if not isinstance(record, dict):
+        raise RunFolderError(f"{path} is not a run record (a JSON object)")
+    recorded = record.get("config_sha256")
     actual = hashlib.sha256(config_text.encode()).hexdigest()
     if recorded is not None and recorded != actual:
         raise RunFolderError(f"{run_dir / 'config.yaml'} changed since the run was trained "

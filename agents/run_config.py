@@ -38,16 +38,19 @@ POLICY_NAMES = {"ppo": "MlpPolicy", "sac": "MlpPolicy", "recurrent_ppo": "MlpLst
                 "tqc": "MlpPolicy"}
 OFF_POLICY = ("sac", "tqc")  # a replay buffer (checkpointed with the model)
 INF = math.inf
+MAX_TIMESTEPS = 10**10  # about 50 days of a core at today's ~2,300 env steps/s
+MAX_EVAL_EPISODES = 100_000  # a validation evaluation of minutes, not days
+MAX_TORCH_THREADS = 256  # torch's thread pool aborts the process far above the cores it has
 # key -> (low, high, low_open): the values a run can work with (numbers only; SAC's ent_coef
 # may also be "auto" / "auto_0.1").  The env settings are checked by the env itself.
 RANGES = {
     "env.num_envs": (1, INF, False),
-    "training.total_timesteps": (1, INF, False),
+    "training.total_timesteps": (1, MAX_TIMESTEPS, False),
     "training.eval_freq": (1, INF, False),
-    "training.eval_episodes": (1, INF, False),
+    "training.eval_episodes": (1, MAX_EVAL_EPISODES, False),
     "training.eval_seed": (0, 2**32 - 1, False),
     "training.checkpoint_freq": (1, INF, False),
-    "training.torch_threads": (1, INF, False),
+    "training.torch_threads": (1, MAX_TORCH_THREADS, False),
     "training.frame_stack": (1, 64, False),
     "algorithm.learning_rate": (0, INF, True),
     "algorithm.n_steps": (1, INF, False),
@@ -349,11 +352,36 @@ def _check_together(config: Config) -> None:
                               f"no update would run; got {starts}")
 
 
+class _ConfigLoader(yaml.SafeLoader):
+    """PyYAML's safe loader without aliases (``*a`` repeats an anchored node: a few lines of
+    them expand to billions of nodes) and without a key given twice in one mapping (the last
+    would silently win)."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.events.AliasEvent):
+            mark = self.peek_event().start_mark
+            raise yaml.composer.ComposerError(None, None, "a config may not use aliases (*name)",
+                                              mark)
+        return super().compose_node(parent, index)
+
+    def construct_mapping(self, node, deep=False):
+        seen: set = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if isinstance(key, (str, int, float, bool)):
+                if key in seen:  # the repeat is named where it stands
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"the key {key!r} is given twice", key_node.start_mark)
+                seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
 def load_yaml(text: str, what: str) -> Any:
-    """``yaml.safe_load(text)``; any failure is a :class:`ConfigError` of one line, ``WHAT is not
+    """The YAML ``text`` read safely, with neither aliases nor repeated keys
+    (:class:`_ConfigLoader`); any failure is a :class:`ConfigError` of one line, ``WHAT is not
     valid YAML: ...``, with the line and column where PyYAML has them."""
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_ConfigLoader)  # noqa: S506 (a SafeLoader)
     except yaml.YAMLError as error:
         problem = _yaml_problem(error)
     except (ValueError, TypeError) as error:  # a tag's constructor: "!!int 1e9", "!!float x"

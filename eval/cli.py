@@ -67,6 +67,7 @@ from eval.options import (
     add_seed,
     add_suite,
     add_workers,
+    whole_number,
 )
 from eval.policies import resolve_policies
 from eval.reports.evaluation import fmt, write_report
@@ -114,7 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--reference", default=api.DEFAULT_REFERENCE,
         help=f"policy the paired differences are taken against. Default: {api.DEFAULT_REFERENCE}")
     parser.add_argument(
-        "--trajectories", type=int, default=3,
+        "--trajectories", type=whole_number, default=3,
         help="representative episodes to plot (spread over the reference's miss distances), "
              f"besides the worst episode of each policy; at most {MAX_TRAJECTORIES}. Default: 3")
     add_powered_descent(parser)

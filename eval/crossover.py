@@ -61,6 +61,7 @@ from eval.options import (
     add_seed,
     add_suite,
     add_workers,
+    decimal_number,
 )
 from eval.policies import resolve_policies
 from eval.reports.evaluation import fmt
@@ -111,7 +112,7 @@ def _numbers(option: str, text: str, high: float) -> list[float]:
     values = []
     for token in tokens:
         try:
-            value = float(token)
+            value = decimal_number(token)
         except ValueError:
             raise UsageError(f"{option} must be comma-separated numbers in (0, {high:g}], got "
                              f"{token!r}") from None

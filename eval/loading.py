@@ -16,9 +16,20 @@ class _InterruptedWhileLoading:
         self.package = package
 
     def __call__(self, signum, frame) -> None:
-        print(f"python -m {self.package}: interrupted while loading; nothing was written",
-              file=sys.stderr)
+        print(f"python -m {_command(self.package)}: interrupted while loading; nothing was "
+              "written", file=sys.stderr)
         raise SystemExit(130)
+
+
+def _command(package: str) -> str:
+    """The module ``python -m`` runs (``eval.oracle``, not only ``eval``), from the
+    interpreter's own command line."""
+    argv = getattr(sys, "orig_argv", [])
+    if "-m" in argv[:-1]:
+        module = argv[argv.index("-m") + 1]
+        if module == package or module.startswith(package + "."):
+            return module
+    return package
 
 
 def _interrupt_again(unraisable) -> None:

@@ -12,11 +12,12 @@ difference (``scipy.stats.bootstrap``, BCa, seeded).  Definitions:
 * the benchmark bar (:func:`benchmark_bar`): what a learned agent must show against the PD on
   held-out seeds of the ``train`` preset.
 
-Numerical failures: an episode whose ``numerical_failure`` flag is set has no physical result (its
-miss distance may be NaN or a meaningless number).  It counts as a failure in every success rate
+Numerical failures and cut-off episodes: an episode whose ``numerical_failure`` flag is set, or
+one the time limit cut off before the hand-over (``timed_out``), has no physical result (its miss
+distance may be NaN, or measured kilometres up).  It counts as a failure in every success rate
 (:func:`column` of ``success``), is left out of every miss, propellant, speed and attitude figure
 (:func:`flown`) and of the paired differences of those metrics, and is counted on its own
-(``numerical_failures``).  A statistic with no episode left is None.
+(``numerical_failures``, ``timed_out``).  A statistic with no episode left is None.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import numpy as np
 
 from agents.catalogue import comparators
 from chute_env.envs.mars_parachute import BODY_NAMES
+from eval.mission import has_handover
 from eval.stats import cvar, mean_interval, percentile, statistic, wilson_interval
 
 SUCCESS_RADIUS_M = 100.0  # the env's default success_radius_m (pinpoint landing)
@@ -41,14 +43,15 @@ PAIRED_METRICS = {
 
 
 def flown(rows: list[dict]) -> list[dict]:
-    """The episodes with a physical result (no numerical failure)."""
-    return [r for r in rows if not r["numerical_failure"]]
+    """The episodes with a physical result: they reached the hand-over, with no numerical
+    failure and not cut off by the time limit (``eval.mission.has_handover``)."""
+    return [r for r in rows if has_handover(r)]
 
 
 def column(rows: list[dict], key: str) -> np.ndarray:
     """One metric of the rows as floats; ``success`` is 0 for a numerical failure."""
     if key == "success":
-        return np.array([bool(r["success"]) and not r["numerical_failure"] for r in rows],
+        return np.array([bool(r["success"]) and has_handover(r) for r in rows],
                         dtype=float)
     if key == "abs_lateral_speed_m_s":
         return np.abs(np.array([r["lateral_speed_m_s"] for r in rows], dtype=float))
@@ -101,7 +104,7 @@ def paired_differences(reference: list[dict], other: list[dict], seed: int = 0) 
     if ref_index != [r["episode"] for r in other]:
         raise ValueError("paired differences need the same episodes for both policies")
     both = [k for k, (a, b) in enumerate(zip(reference, other))
-            if not (a["numerical_failure"] or b["numerical_failure"])]
+            if has_handover(a) and has_handover(b)]
     out = {}
     for k, (name, (key, unit)) in enumerate(PAIRED_METRICS.items()):
         pairs = range(len(other)) if key == "success" else both
@@ -162,9 +165,9 @@ def benchmark_bar(reference: list[dict], other: list[dict], winds_m_s) -> dict:
     excursion = None if None in peak else peak[0] - peak[1]
     out["payload_excursion_p50_increase_deg"] = {
         "value": excursion, "target": "<= 0", "met": None if excursion is None else excursion <= 0}
-    # the episodes the reference lands and the policy flies without a numerical failure
-    landed = column(reference, "success").astype(bool) & ~np.array(
-        [bool(r["numerical_failure"]) for r in other])
+    # the episodes the reference lands and the policy flies to the hand-over
+    landed = column(reference, "success").astype(bool) & np.array(
+        [has_handover(r) for r in other])
     increase = (float(column(other, "fuel_kg")[landed].mean()
                       / column(reference, "fuel_kg")[landed].mean() - 1.0)
                 if landed.any() else None)
@@ -177,12 +180,6 @@ def benchmark_bar(reference: list[dict], other: list[dict], winds_m_s) -> dict:
 
 
 # --- mission figures (eval.mission), the oracle, the classical yardstick -----------------------
-def handed_over(rows: list[dict]) -> list[dict]:
-    """The episodes that reached the hand-over (no numerical failure, not cut off by the time
-    limit): those with mission figures."""
-    return [r for r in rows if not (r["numerical_failure"] or r["timed_out"])]
-
-
 def mission_summary(rows: list[dict]) -> dict:
     """Statistics of the mission figures of ``eval.mission`` (rows carrying them): mission
     success (an episode without a hand-over is a failure), touchdown miss (over the safe
@@ -190,7 +187,7 @@ def mission_summary(rows: list[dict]) -> dict:
     counted in ``divert_infeasible``), system propellant and landed mass over the episodes that
     reached the hand-over."""
     n = len(rows)
-    ok = handed_over(rows)
+    ok = flown(rows)
     successes = int(column(rows, "mission_success").sum())
     dv = column(ok, "divert_dv_m_s")
     landed = [r for r in ok if r["touchdown_miss_m"] is not None]
@@ -228,7 +225,7 @@ def versus_unguided(unguided: list[dict], other: list[dict], seed: int = 0) -> d
     d = column(other, "mission_success") - column(unguided, "mission_success")
     out = {"mission_success": {"mean": float(d.mean()), "ci95": list(mean_interval(d, seed))}}
     both = [k for k, (a, b) in enumerate(zip(unguided, other))
-            if handed_over([a]) and handed_over([b])]
+            if has_handover(a) and has_handover(b)]
     mass = (column([other[k] for k in both], "landed_mass_kg")
             - column([unguided[k] for k in both], "landed_mass_kg"))
     out["landed_mass_kg"] = {"episodes": len(both),
@@ -381,7 +378,7 @@ def classical_bar(best: list[dict], other: list[dict], seed: int = 0) -> dict:
         "value": low, "mean": float(d.mean()), "target": f">= {BAR_NONINFERIORITY:g}",
         "met": bool(low >= BAR_NONINFERIORITY)}}
     both = [k for k, (a, b) in enumerate(zip(best, other))
-            if handed_over([a]) and handed_over([b])]
+            if has_handover(a) and has_handover(b)]
     if both:
         total = (column([other[k] for k in both], "total_propellant_kg")
                  - column([best[k] for k in both], "total_propellant_kg"))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 from pathlib import Path
 
 from eval.commandline import POWERED_DESCENT_HELP
@@ -17,6 +18,34 @@ from eval.suites import MAX_AD_HOC_EPISODES, SUITE_NAMES
 from eval.workers import BACKENDS
 
 VALIDATION_SEEDS = "10,000,000-19,999,999"  # the episodes agents and baselines are tuned on
+# a number as a command line writes it: decimal digits, a point, an exponent; no "1_0" (Python's
+# int() and float() read it as 10), no "0x10", no "inf" or "nan"
+DECIMAL = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+WHOLE = re.compile(r"[+-]?\d+")
+
+
+def whole_number(text: str) -> int:
+    """argparse ``type`` of a whole-number option: decimal digits only."""
+    if not WHOLE.fullmatch(text.strip()):
+        raise argparse.ArgumentTypeError(f"must be a whole number in decimal digits, got "
+                                         f"{text[:80]!r}")
+    return int(text)
+
+
+def decimal_option(text: str) -> float:
+    """argparse ``type`` of a number option: decimal notation only (:data:`DECIMAL`)."""
+    try:
+        return decimal_number(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in decimal notation, got "
+                                         f"{text[:80]!r}") from None
+
+
+def decimal_number(text: str) -> float:
+    """A number in decimal notation (see :data:`DECIMAL`); ValueError otherwise."""
+    if not DECIMAL.fullmatch(text.strip()):
+        raise ValueError(text)
+    return float(text)
 
 
 def _help(text: str, note: str, default: str | None) -> str:
@@ -49,14 +78,14 @@ def add_suite(parser: argparse.ArgumentParser, default: str | None, note: str = 
 
 def add_episodes(parser: argparse.ArgumentParser, default: int | None, note: str = "",
                  default_text: str | None = None) -> None:
-    parser.add_argument("--episodes", type=int, default=default, help=_help(
+    parser.add_argument("--episodes", type=whole_number, default=default, help=_help(
         "fly the first N episodes of the suite (at most its size; a preset:NAME or draw:NAME "
         f"suite: at most {MAX_AD_HOC_EPISODES:,})", note,
         default_text or ("all of them" if default is None else str(default))))
 
 
 def add_seed(parser: argparse.ArgumentParser, note: str = "") -> None:
-    parser.add_argument("--seed", type=int, default=0, help=_help(
+    parser.add_argument("--seed", type=whole_number, default=0, help=_help(
         "the base seed of a preset:NAME or draw:NAME suite (episode i drawn as "
         "env.reset(seed=SEED + i) would; seeds below 2,000,000 may coincide with training "
         "(0, 1, ...) or training-evaluation (1,000,000 + i) streams; validation episodes: "
@@ -66,7 +95,7 @@ def add_seed(parser: argparse.ArgumentParser, note: str = "") -> None:
 def add_workers(parser: argparse.ArgumentParser, per_cpu: int, default: int | None = None,
                 note: str = "") -> None:
     """``--workers`` (default: the number of CPUs)."""
-    parser.add_argument("--workers", type=int, default=default or os.cpu_count() or 1,
+    parser.add_argument("--workers", type=whole_number, default=default or os.cpu_count() or 1,
                         help=_help("worker processes (or Ray CPUs); results are identical for "
                                    f"any number; local: at most {per_cpu} per CPU", note,
                                    "the number of CPUs" if default is None else str(default)))

@@ -24,7 +24,7 @@ import sys
 from dataclasses import dataclass
 
 from eval.commandline import UsageError, check_range, command_main, description
-from eval.options import add_workers
+from eval.options import add_workers, whole_number
 from eval.oracle.cli import LOCAL_WORKERS_PER_CPU, _task
 from eval.oracle.results import RESULTS_DIR, _key, _whole, full_sample, read_results, results_path
 
@@ -70,9 +70,9 @@ def stored_costs(data: dict) -> tuple[dict[str, int], float]:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=description(__doc__))
-    parser.add_argument("--episodes", type=int, default=2,
+    parser.add_argument("--episodes", type=whole_number, default=2,
                         help="episodes of each suite solved with the 1-s blocks. Default: 2")
-    parser.add_argument("--full", type=int, default=1,
+    parser.add_argument("--full", type=whole_number, default=1,
                         help="of those, episodes also solved full-dimensionally (about 5 times "
                              "the blocks' cost). Default: 1")
     add_workers(parser, LOCAL_WORKERS_PER_CPU, default=2)

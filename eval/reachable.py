@@ -28,7 +28,7 @@ from chute_env.physics import episode as E
 from chute_env.physics import layout as L
 from eval.commandline import UsageError, check_range, command_main, description
 from eval.metrics import SUCCESS_RADIUS_M
-from eval.options import add_episodes, add_seed, add_suite
+from eval.options import add_episodes, add_seed, add_suite, decimal_option
 from eval.stats import wilson_interval
 from eval.suites import Suite, SuiteError, command_suite
 
@@ -84,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_episodes(parser, None, default_text=f"the first {DEFAULT_EPISODES} (all of a smaller "
                  "suite)")
     add_seed(parser)
-    parser.add_argument("--radius", type=float, default=SUCCESS_RADIUS_M,
+    parser.add_argument("--radius", type=decimal_option, default=SUCCESS_RADIUS_M,
                         help=f"the landing radius [m], in (0, 10000]. Default: "
                              f"{SUCCESS_RADIUS_M:g}")
     return parser

@@ -173,11 +173,12 @@ def _in_a_terminal() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def _ctrl_c(eval_args: list[str], delay_s: float, timeout_s: float) -> tuple[int, str, float]:
-    """``python -m eval ARGS`` in its own process group, SIGINT to the group (what Ctrl-C
+def _ctrl_c(eval_args: list[str], delay_s: float, timeout_s: float, module: str = "eval"
+            ) -> tuple[int, str, float]:
+    """``python -m MODULE ARGS`` in its own process group, SIGINT to the group (what Ctrl-C
     does) after ``delay_s``: its exit status, its stderr and the seconds it took to exit."""
     process = subprocess.Popen(
-        [sys.executable, "-m", "eval", *eval_args], cwd=PROJECT_ROOT, stderr=subprocess.PIPE,
+        [sys.executable, "-m", module, *eval_args], cwd=PROJECT_ROOT, stderr=subprocess.PIPE,
         text=True, start_new_session=True, preexec_fn=_in_a_terminal)
     time.sleep(delay_s)
     start = time.perf_counter()
@@ -261,6 +262,13 @@ def test_ctrl_c_while_a_command_loads_is_one_line(monkeypatch, capsys):
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     finally:
         signal.signal(signal.SIGINT, inherited)
+
+
+@pytest.mark.parametrize("module", ["eval.oracle", "eval.benchmark", "train.seeds"])
+def test_ctrl_c_while_loading_names_the_command(module):
+    returncode, err, _ = _ctrl_c(["--help"], 0.3, 60, module)
+    assert returncode == 130, err
+    assert err.strip() == f"python -m {module}: interrupted while loading; nothing was written"
 
 
 def test_ctrl_c_early_in_a_command_is_never_a_traceback(tmp_path):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import math
 import pickle
@@ -51,7 +52,11 @@ def learned_run(tmp_path_factory) -> Path:
     out.mkdir()
     env_settings = {"randomization": "train", "control_rate_hz": 5.0, "observe_wind": False,
                     "reward_weights": {}, "navigation_noise": {}, "num_envs": 2}
-    (out / "config.yaml").write_text(yaml.safe_dump({"algo": "ppo", "env": env_settings}))
+    config = yaml.safe_dump({"algo": "ppo", "env": env_settings})
+    (out / "config.yaml").write_text(config)
+    (out / "run.json").write_text(json.dumps({
+        "command": "python -m train --algo ppo", "seed": 0,
+        "config_sha256": hashlib.sha256(config.encode()).hexdigest()}))
     venv = VecNormalize(DummyVecEnv([lambda: MarsParachuteEnv(control_rate_hz=5.0)]))
     venv.seed(0)
     venv.reset()
@@ -201,17 +206,38 @@ def _spoil_model(run):
     (run / "best_model.zip").write_bytes(b"not a zip")
 
 
+def _trained_with(run, config: str) -> None:
+    """The run as if trained with this config.yaml (its run.json records the text's sha256)."""
+    (run / "config.yaml").write_text(config)
+    record = json.loads((run / "run.json").read_text())
+    record["config_sha256"] = hashlib.sha256(config.encode()).hexdigest()
+    (run / "run.json").write_text(json.dumps(record))
+
+
 def _spoil_config(key, value):
     def spoil(run):
         config = yaml.safe_load((run / "config.yaml").read_text())
         section, name = key.split(".")
         config.setdefault(section, {})[name] = value
-        (run / "config.yaml").write_text(yaml.safe_dump(config))
+        _trained_with(run, yaml.safe_dump(config))
     return spoil
 
 
 def _spoil_yaml(run):
-    (run / "config.yaml").write_text("algo: ppo\nenv: {control_rate_hz: [\n")
+    _trained_with(run, "algo: ppo\nenv: {control_rate_hz: [\n")
+
+
+def _spoil_record(text):
+    def spoil(run):
+        if text is None:
+            (run / "run.json").unlink()
+        else:
+            (run / "run.json").write_text(text)
+    return spoil
+
+
+def _spoil_edited(run):
+    (run / "config.yaml").write_text((run / "config.yaml").read_text() + "# edited\n")
 
 
 @pytest.mark.parametrize("spoil, message", [
@@ -222,6 +248,10 @@ def _spoil_yaml(run):
     (_spoil_config("training.normalize_observations", False), "norm_obs"),
     (_spoil_config("env.control_rate_hz", "fast"), "env.control_rate_hz"),
     (_spoil_yaml, "config.yaml is not valid YAML: line 3, column 1: "),
+    (_spoil_record(None), "has no run.json"),
+    (_spoil_record("{not json"), "run.json is not a readable run record"),
+    (_spoil_record("[1, 2]"), "run.json is not a run record"),
+    (_spoil_edited, "config.yaml changed since the run was trained"),
 ])
 def test_cli_checks_a_run_folder_before_anything_flies(monkeypatch, tmp_path, capsys,
                                                        learned_run, spoil, message):
@@ -405,6 +435,20 @@ def _rows(miss, fuel=None, success=None):
             row[f"rms_attitude_{body}_deg"] = 2.0
         rows.append(row)
     return rows
+
+
+def test_an_episode_cut_off_by_the_time_limit_has_no_miss_and_never_succeeds():
+    """A tiny time limit cuts an episode off kilometres up: it is a failure, counted apart, and
+    none of its figures enters the miss or propellant statistics or a paired difference."""
+    rows = _rows([10.0, 30.0, 4000.0], success=[True, True, True])
+    rows[2]["timed_out"] = True
+    s = metrics.summarize(rows)
+    assert s["successes"] == 2 and s["timed_out"] == 1
+    assert s["miss_max_m"] == 30.0 and s["miss_p50_m"] == 20.0
+    paired = metrics.paired_differences(_rows([10.0, 30.0, 50.0]), rows)
+    assert paired["miss_distance_m"]["episodes"] == 2
+    assert paired["success"]["episodes"] == 3
+    assert paired["success"]["mean"] == pytest.approx(-1 / 3)  # the cut-off one failed
 
 
 def test_summary_statistics_by_hand():

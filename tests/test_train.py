@@ -323,10 +323,23 @@ def test_number_text_is_refused_anywhere_in_a_config(raw, message):
         parse_config({"algo": "ppo", **raw})
 
 
+@pytest.mark.parametrize("setting, allowed", [
+    ("training.total_timesteps=100000000000", r"\[1, 10000000000\]"),
+    ("training.eval_episodes=1000000000", r"\[1, 100000\]"),
+    ("training.torch_threads=1000", r"\[1, 256\]")])
+def test_budgets_beyond_any_run_are_refused(setting, allowed):
+    """Days of training, an evaluation without end, a thread pool torch aborts on: refused
+    with the range before anything is built."""
+    with pytest.raises(ConfigError, match=f"{setting.split('=')[0].split('.')[1]} must be in "
+                                          f"{allowed}"):
+        load_config("ppo.yaml", [setting])
+
+
 def test_a_number_spelled_out_of_range_names_the_range():
     with pytest.raises(ConfigError, match="write -1000000$"):
         load_config("ppo.yaml", ["training.total_timesteps=-1e6"])
-    with pytest.raises(ConfigError, match=r"total_timesteps must be >= 1, got -1000000$"):
+    with pytest.raises(ConfigError,
+                       match=r"total_timesteps must be in \[1, 10000000000\], got -1000000$"):
         load_config("ppo.yaml", ["training.total_timesteps=-1000000"])
     with pytest.raises(ConfigError, match=r"eval_seed must be in \[0, 4294967295\], got "):
         load_config("ppo.yaml", ["training.eval_seed=10000000000"])
@@ -350,7 +363,12 @@ def test_algorithm_settings_take_the_types_sb3_annotates(algo, key, value, accep
 @pytest.mark.parametrize("text, place", [
     ("algo: ppo\ntraining:\n  total_timesteps: [1\n", "line 4, column 1: expected ',' or ']'"),
     ("algo: ppo\n\tenv: {}\n", "line 2, column 1: found character '\\t'"),
-    ("algo: ppo\nenv: *x\n", "line 2, column 6: found undefined alias 'x'"),
+    ("algo: ppo\nenv: *x\n", "line 2, column 6: a config may not use aliases (*name)"),
+    ("a: &a [1, 1]\nb: &b [*a, *a]\nc: [*b, *b]\nalgo: ppo\n",  # an alias bomb's first rungs
+     "line 2, column 8: a config may not use aliases (*name)"),
+    ("algo: ppo\ntraining:\n  total_timesteps: 5\n  total_timesteps: 6\n",
+     "line 4, column 3: the key 'total_timesteps' is given twice"),
+    ("algo: ppo\nalgo: sac\n", "line 2, column 1: the key 'algo' is given twice"),
     ("algo: ppo\ntraining:\n  total_timesteps: !!int 1e9\n",
      "a tagged value cannot be built (invalid literal for int() with base 10: '1e9')"),
     ("algo: ppo\nalgorithm:\n  learning_rate: !!float abc\n", "a tagged value cannot be built"),

@@ -17,6 +17,7 @@ import time
 
 from agents.run_config import OFF_POLICY, Config
 from eval.commandline import UsageError, check_range, command_main, description
+from eval.options import whole_number
 from train.cli import SEED_RANGE
 from train.config import load_config
 
@@ -31,10 +32,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="comma-separated training configs (a bare name is looked up in "
                              f"train/configs/); the first is the baseline. Default: "
                              f"{DEFAULT_CONFIGS}")
-    parser.add_argument("--steps", type=int, default=2000,
+    parser.add_argument("--steps", type=whole_number, default=2000,
                         help="timed environment steps per config, after its warm-up, in "
                              f"[{STEPS_RANGE[0]}, {STEPS_RANGE[1]:,}] (default: 2000)")
-    parser.add_argument("--seed", type=int, default=0,
+    parser.add_argument("--seed", type=whole_number, default=0,
                         help=f"seed of every model and env, in [{SEED_RANGE[0]}, "
                              f"{SEED_RANGE[1]}] (default: 0)")
     return parser

@@ -15,7 +15,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents.run_config import ALGORITHMS, Config
+from agents.run_config import ALGORITHMS, MAX_TIMESTEPS, Config
 from eval.commandline import (
     OutputKind,
     UsageError,
@@ -26,6 +26,7 @@ from eval.commandline import (
     parse_json,
     run_main,
 )
+from eval.options import whole_number
 from train.config import CONFIG_DIR, load_config
 
 PROG = "python -m train"
@@ -48,11 +49,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"YAML config (default: {CONFIG_DIR}/<algo>.yaml, or with --resume "
                              "the run's config.yaml); a bare file name is also looked up in "
                              "that folder")
-    parser.add_argument("--seed", type=int, default=None,
+    parser.add_argument("--seed", type=whole_number, default=None,
                         help=f"seed of the policy initialisation and the training episodes, in "
                              f"[{SEED_RANGE[0]}, {SEED_RANGE[1]}] (default: 0, or with --resume "
                              "the run's)")
-    parser.add_argument("--timesteps", type=int, default=None,
+    parser.add_argument("--timesteps", type=whole_number, default=None,
                         help="total environment steps (overrides training.total_timesteps)")
     parser.add_argument("--out", type=Path, required=True,
                         help="run folder to write: missing or empty (or with --resume, the run "
@@ -96,7 +97,7 @@ def _train(args: argparse.Namespace, argv: list[str]) -> Path:
         check_range("--seed", args.seed, *SEED_RANGE)
     overrides = list(args.set)
     if args.timesteps is not None:
-        check_range("--timesteps", args.timesteps, 1)
+        check_range("--timesteps", args.timesteps, 1, MAX_TIMESTEPS)
         overrides.append(f"training.total_timesteps={args.timesteps}")
     if args.resume:
         config, seed, checkpoint = _resumable(args, overrides)

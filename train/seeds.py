@@ -33,7 +33,7 @@ from eval.commandline import (
     description,
     holds_marker,
 )
-from eval.options import add_backend, add_workers
+from eval.options import add_backend, add_workers, whole_number
 
 PROG = "python -m train.seeds"
 MAX_SEEDS = 64
@@ -53,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seeds", required=True,
                         help=f"comma-separated seeds, whole numbers in [{SEED_RANGE[0]}, "
                              f"{SEED_RANGE[1]}], at most {MAX_SEEDS}, e.g. 1,2,3")
-    parser.add_argument("--timesteps", type=int, default=None,
+    parser.add_argument("--timesteps", type=whole_number, default=None,
                         help="total environment steps of each run (overrides "
                              "training.total_timesteps)")
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -101,6 +101,7 @@ def run_argv(args: argparse.Namespace, seed: int, out: Path) -> list[str]:
 
 def validate(args: argparse.Namespace) -> tuple:
     """The (seed, run folder, train argv) jobs; :class:`UsageError` for anything refused."""
+    from agents.run_config import MAX_TIMESTEPS
     from train.cli import RUN
     from train.config import load_config
     from train.run import check_buildable
@@ -109,7 +110,7 @@ def validate(args: argparse.Namespace) -> tuple:
     check_backend(args, 1)  # one training per core
     overrides = list(args.set)
     if args.timesteps is not None:
-        check_range("--timesteps", args.timesteps, 1)
+        check_range("--timesteps", args.timesteps, 1, MAX_TIMESTEPS)
         overrides.append(f"training.total_timesteps={args.timesteps}")
     config_name = f"{args.algo}.yaml" if args.config is None else args.config
     config = load_config(config_name, overrides)

@@ -19,6 +19,7 @@ from eval.commandline import (
     parse_json,
     write_atomic,
 )
+from eval.mission import has_handover
 from eval.policies import PolicySpec
 from eval.suites import Suite, canonical_json
 
@@ -73,7 +74,7 @@ def cache_entry(policy: str, spec: PolicySpec, suite: Suite, result: api.Evaluat
     episodes: dict[str, list] = {}
     for field in EPISODE_FIELDS:
         if field in ("miss_distance_m", "total_propellant_kg"):
-            episodes[field] = [None if r["numerical_failure"] or r[field] is None
+            episodes[field] = [None if not has_handover(r) or r[field] is None
                                else _number(r[field]) for r in rows]
         else:
             episodes[field] = [int(bool(r[field])) for r in rows]

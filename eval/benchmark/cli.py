@@ -131,6 +131,8 @@ def validate(args: argparse.Namespace) -> Plan:
                          "with --shipped")
     if out.absolute() == cache.absolute():
         raise UsageError(f"--out and --cache are the same file ({out})")
+    if args.out is None and not args.shipped:  # the default's folder, reports/, is ours
+        DEFAULT_OUT.parent.mkdir(exist_ok=True)
     _check_file(out, "--out", _holds_marker)
     _check_file(cache, "--cache", lambda p: True)  # its content is checked by read_cache
     read_cache(cache)
@@ -141,6 +143,7 @@ def validate(args: argparse.Namespace) -> Plan:
     classical: list[PolicySpec] = []
     from agents.catalogue import classical_laws
 
+    given: dict[str, str] = {}
     for name in _names("--classical", args.classical, None):
         try:
             spec = resolve_policy(name)
@@ -149,8 +152,10 @@ def validate(args: argparse.Namespace) -> Plan:
         if spec.kind != "baseline":
             raise UsageError(f"--classical {name!r} is not a classical law: use names of "
                              f"{sorted(classical_laws())}")
-        if spec.name in [s.name for s in classical]:
-            raise UsageError(f"--classical names {spec.name!r} twice ({name!r} is an alias)")
+        if spec.name in given:
+            raise UsageError(f"--classical names {spec.name!r} twice ({given[spec.name]!r} and "
+                             f"{name!r})")
+        given[spec.name] = name
         classical.append(spec)
     specs = {}
     for configuration in configurations:

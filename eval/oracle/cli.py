@@ -20,7 +20,14 @@ from eval.commandline import (
     command_main,
     write_atomic,
 )
-from eval.options import add_backend, add_episodes, add_progress, add_suite, add_workers
+from eval.options import (
+    add_backend,
+    add_episodes,
+    add_progress,
+    add_suite,
+    add_workers,
+    whole_number,
+)
 from eval.oracle.results import (
     DEFAULT_EPISODES,
     DEFINITIONS,
@@ -57,7 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Example: python -m eval.oracle --suite train-heldout --workers 2")
     add_suite(parser, None, ad_hoc=False)
     add_episodes(parser, DEFAULT_EPISODES, note="capped at the suite's size")
-    parser.add_argument("--full-sample", type=int, default=FULL_SAMPLE,
+    parser.add_argument("--full-sample", type=whole_number, default=FULL_SAMPLE,
                         help="episodes of a fixed random sample of the first "
                              f"{DEFAULT_EPISODES} also solved with one command per control "
                              "step (the check of the 1-s parametrisation); 0: none. Default: "

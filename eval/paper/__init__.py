@@ -48,6 +48,7 @@ from eval.commandline import (
     run_main,
     staged_output,
 )
+from eval.options import decimal_option
 from eval.paper import published
 from eval.paper.experiments import DEFAULT_CONTROL_RATE_HZ, reproduce
 from eval.paper.figures import write_figures
@@ -72,7 +73,7 @@ def main(argv: list[str] | None = None) -> dict:
                              "command (results.json) and nothing else; any other folder is "
                              "refused")
     low, high = CONTROL_RATE_RANGE_HZ
-    parser.add_argument("--control-rate-hz", type=float, default=DEFAULT_CONTROL_RATE_HZ,
+    parser.add_argument("--control-rate-hz", type=decimal_option, default=DEFAULT_CONTROL_RATE_HZ,
                         help="env control rate of every multibody run, in "
                              f"[{low:g}, {high:g}]; the PD approximates the paper's continuous "
                              "law (default %(default)s)")
