@@ -234,7 +234,7 @@ def oracle_results(suite: Suite) -> tuple[dict[int, dict] | None, dict]:
     token = _token(suite)
     ad_hoc = is_ad_hoc(suite)
     # an ad-hoc suite reaches the oracle as the suite.json an evaluation writes of it
-    command = f"python -m eval.oracle --suite {'suite.json' if ad_hoc else token}"
+    command = f"python -m eval.oracle --suite {'suite.json' if ad_hoc else token} --shipped"
     records = None
     if not ad_hoc:  # an ad-hoc suite has no frozen identity
         records = oracle_metrics(suite)
@@ -246,7 +246,7 @@ def oracle_results(suite: Suite) -> tuple[dict[int, dict] | None, dict]:
         records = {i: r for i, r in records.items() if i < len(suite.episodes)}
     if not records:
         what = (f"a {suite.source.split(':')[0]}:NAME suite has no frozen identity; fly its "
-                "suite.json and give that file to python -m eval.oracle --suite FILE"
+                "suite.json and give that file to python -m eval.oracle --suite FILE --shipped"
                 if ad_hoc else f"compute them with `{command}`")
         return None, {"available": False, "command": command,
                       "note": f"No oracle results exist for this suite ({suite.name}, sha256 "

@@ -351,3 +351,13 @@ def test_an_incomplete_record_is_solved_again_and_never_read(tmp_path):
 def test_metrics_are_none_for_anything_but_a_results_file(tmp_path, paper, write):
     write(tmp_path / "paper.json")
     assert oracle_results.oracle_metrics(paper, tmp_path) is None
+
+
+def test_the_shipped_results_are_written_only_with_shipped(refused):
+    """A quick solve never replaces eval/oracle_results: its default is reports/oracle_results,
+    and naming the shipped folder needs --shipped."""
+    assert oracle_cli.DEFAULT_OUT != oracle_results.RESULTS_DIR
+    assert "--shipped" in refused(oracle_cli.main, ["--suite", "paper", "--out",
+                                                    str(oracle_results.RESULTS_DIR)])
+    assert "not both" in refused(oracle_cli.main, ["--suite", "paper", "--shipped", "--out",
+                                                   "elsewhere"])

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from chute_env.conditions import Conditions
 from eval.commandline import (
+    PROJECT_ROOT,
     UsageError,
     check_backend,
     check_not_project,
@@ -44,6 +45,7 @@ from eval.oracle.results import (
 from eval.oracle.solver import solve_episode
 
 LOCAL_WORKERS_PER_CPU = 1  # one solve is one core's work
+DEFAULT_OUT = PROJECT_ROOT / "reports" / "oracle_results"  # --shipped: eval/oracle_results
 
 
 
@@ -72,10 +74,14 @@ def build_parser() -> argparse.ArgumentParser:
     add_workers(parser, LOCAL_WORKERS_PER_CPU, default=1, note="one episode per worker at a "
                 "time")
     add_backend(parser)
-    parser.add_argument("--out", type=Path, default=RESULTS_DIR,
+    parser.add_argument("--out", type=Path, default=None,
                         help="folder of the results files (SUITE.json); a file there is "
                              "extended only when it is this command's own. Default: "
-                             "eval/oracle_results (the shipped results)")
+                             f"{DEFAULT_OUT.relative_to(PROJECT_ROOT)}")
+    parser.add_argument("--shipped", action="store_true",
+                        help="write the shipped results, eval/oracle_results/SUITE.json, the "
+                             "folder python -m eval reads the oracle's row from (the only way "
+                             "to write there)")
     add_progress(parser)
     return parser
 
@@ -94,9 +100,14 @@ def validate(args: argparse.Namespace):
         suite = load_suite(args.suite)
     except SuiteError as error:
         raise UsageError(f"--suite {args.suite}: {error}") from None
-    out = Path(args.out)
-    if out.resolve() != RESULTS_DIR.resolve():  # the shipped results live in the sources
-        check_not_project(out)
+    if args.shipped and args.out is not None:
+        raise UsageError("--shipped writes eval/oracle_results: give it or --out, not both")
+    out = RESULTS_DIR if args.shipped else Path(args.out or DEFAULT_OUT)
+    if not args.shipped:
+        if out.resolve() == RESULTS_DIR.resolve():
+            raise UsageError(f"--out {out} is the shipped results' folder: write it with "
+                             "--shipped")
+        check_not_project(out)  # the shipped results are the only output in the sources
     if out.is_symlink() or (out.exists() and not out.is_dir()):
         raise UsageError(f"--out {out} must be a folder (it is a file or a link)")
     path = results_path(suite.name, out)
