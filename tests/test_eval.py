@@ -703,7 +703,7 @@ def test_an_ad_hoc_suite_from_a_training_seed_is_flown_with_a_note(tmp_path, cap
                     "1", "--no-report", "--no-progress", "--out", str(tmp_path / "o")])
     assert "note: draw:ood is drawn from base seed 0; seeds below 2,000,000 may coincide with " \
         "training" in capsys.readouterr().err
-    assert summary["oracle"]["command"] == "python -m eval.oracle --suite suite.json"
+    assert summary["oracle"]["command"] == "python -m eval.oracle --suite suite.json --shipped"
     assert len(load_suite("draw:ood", np.int64(2), np.int64(10_000_000)).episodes) == 2
 
 

@@ -464,7 +464,7 @@ def test_end_to_end_without_oracle_results(monkeypatch, tmp_path):
     assert "oracle_relative" not in summary["policies"]["pd"]
     md = (out / "report.md").read_text()
     assert "No oracle results exist for this suite (paper" in md
-    assert "`python -m eval.oracle --suite paper`" in md
+    assert "`python -m eval.oracle --suite paper --shipped`" in md
     assert "### Against the oracle" not in md
     _tables(md)
 

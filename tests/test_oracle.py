@@ -294,7 +294,7 @@ def test_shipped_results_match_their_suites():
         assert sorted(oracle_results.oracle_metrics(paper)) == list(range(len(paper.episodes)))
     if stale:
         pytest.skip(f"stale oracle results (suite or env version changed): {stale}; rerun "
-                    "python -m eval.oracle --suite NAME")
+                    "python -m eval.oracle --suite NAME --shipped")
 
 
 @pytest.mark.slow
