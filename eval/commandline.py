@@ -295,6 +295,12 @@ def check_output(out: Path, kind: OutputKind | None, option: str = "--out") -> N
     docstring.  ``kind`` None: the folder must be missing or empty (never replaced)."""
     out = Path(out)
     where = f"{option} {out}"
+    walked = Path(out.anchor)
+    for part in out.parts[len(out.anchor and [out.anchor]):]:
+        if part == ".." and not walked.is_dir():  # "a/missing/../b": no folder to climb out of
+            raise UsageError(f"{where}: {walked} does not exist, so '..' after it leads nowhere; "
+                             "give the folder without it")
+        walked = walked / part
     check_not_project(out, option)
     if out.is_symlink():
         raise UsageError(f"{where} is a symbolic link; give the folder itself")

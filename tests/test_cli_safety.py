@@ -672,3 +672,13 @@ def test_the_shipped_benchmark_is_guarded_through_links_and_dots(tmp_path, capsy
         with pytest.raises(SystemExit) as exit_:
             benchmark_cli.main(["--suites", "paper", "--classical", "pd", "--episodes", "1", *argv])
         assert exit_.value.code == 2 and "--shipped" in capsys.readouterr().err
+
+
+def test_an_out_that_climbs_out_of_a_missing_folder_is_refused_first(tmp_path):
+    """--out a/missing/../b: nothing to climb out of, refused before any work, nothing made;
+    a '..' after folders that exist is taken."""
+    with pytest.raises(UsageError, match="does not exist, so '..' after it leads nowhere"):
+        check_output(tmp_path / "a" / "missing" / ".." / "b", None)
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "a").mkdir()
+    check_output(tmp_path / "a" / ".." / "b", None)
