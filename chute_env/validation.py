@@ -19,20 +19,16 @@ class UsageError(Exception):
 
 def check_range(name: str, value: float, low: float = -math.inf, high: float = math.inf,
                 low_open: bool = False) -> None:
-    """Refuse ``value`` outside ``[low, high]`` (``(low, high]`` with ``low_open``), and any
-    value that is not finite."""
-    above = value > low if low_open else value >= low
-    if math.isfinite(value) and above and value <= high:
-        return
-    sign = ">" if low_open else ">="
-    lo, hi = _bound(low), _bound(high)
-    if high == math.inf:
-        allowed = f"finite and {sign} {lo}" if isinstance(value, float) else f"{sign} {lo}"
-    elif low == -math.inf:
-        allowed = f"<= {hi}"
-    else:
-        allowed = f"in {'(' if low_open else '['}{lo}, {hi}]"
-    raise UsageError(f"{name} must be {allowed}, got {value!r}")
+    """A command-line value (already of its type) in ``[low, high]`` (``(low, high]`` with
+    ``low_open``) and finite, by :func:`check_number`; else :class:`UsageError` in the command
+    lines' words (``--episodes must be >= 1, got 0``)."""
+    try:
+        check_number(name, value, low, high, low_open=low_open)
+    except ValueError:
+        bounds = _allowed(None, low, high, low_open)
+        if high == math.inf and low != -math.inf and isinstance(value, float):
+            bounds = f"finite and {bounds}"
+        raise UsageError(f"{name} must be {bounds}, got {value!r}") from None
 
 
 def _bound(limit: float) -> str:
@@ -62,13 +58,21 @@ def check_number(name: str, value: object, low: float = -math.inf, high: float =
                 return number
             return int(value) if isinstance(value, numbers.Integral) else int(number)
     what = "an integer" if integer else "a whole number" if whole else "a number"
+    raise ValueError(f"{name} must be {_allowed(what, low, high, low_open, high_open)}, got "
+                     f"{value!r}"[:300])
+
+
+def _allowed(what: str | None, low: float, high: float, low_open: bool = False,
+             high_open: bool = False) -> str:
+    """What a range allows, in words: ``what`` ("a number", "a whole number", ...) and its
+    bounds; ``what`` None: the bounds alone (the command lines' form, e.g. ">= 1")."""
+    low_sign, high_sign = (">" if low_open else ">="), ("<" if high_open else "<=")
     if low == -math.inf and high == math.inf:
-        allowed = "a finite number" if what == "a number" else what
-    elif low == -math.inf or high == math.inf:
-        side = (f"{'<' if high_open else '<='} {_bound(high)}" if low == -math.inf
-                else f"{'>' if low_open else '>='} {_bound(low)}")
-        allowed = f"{'a finite number' if what == 'a number' else what} {side}"
-    else:
-        allowed = (f"{what} in {'(' if low_open else '['}{_bound(low)}, {_bound(high)}"
-                   f"{')' if high_open else ']'}")
-    raise ValueError(f"{name} must be {allowed}, got {value!r}"[:300])
+        return "finite" if what is None else "a finite number" if what == "a number" else what
+    noun = "" if what is None else ("a finite number " if what == "a number" else what + " ")
+    if high == math.inf:
+        return f"{noun}{low_sign} {_bound(low)}"
+    if low == -math.inf:
+        return f"{noun}{high_sign} {_bound(high)}"
+    return (f"{'' if what is None else what + ' '}in {'(' if low_open else '['}{_bound(low)}, "
+            f"{_bound(high)}{')' if high_open else ']'}")
