@@ -74,3 +74,12 @@ def test_figures_of_an_entry_by_hand():
     assert f["miss"].low <= 30.0 <= f["miss"].high
     assert publish.Cell(None).text() == "—"
     assert publish.Cell(0.5, 0.4, 0.6).text(100.0) == "50.0 [40.0, 60.0]"
+
+
+def test_the_readme_quick_start_runs(capsys):
+    """The README's first Python block, as a newcomer pastes it (from the checkout's root)."""
+    text = publish.README.read_text()
+    block = text.split("```python\n", 1)[1].split("```", 1)[0]
+    exec(compile(block, "README.md", "exec"), {})  # noqa: S102 (the project's own README)
+    success, miss = capsys.readouterr().out.split()
+    assert success in ("True", "False") and float(miss) >= 0.0
