@@ -26,6 +26,7 @@ was.
 from __future__ import annotations
 
 import argparse
+import errno
 import hashlib
 import json
 import math
@@ -145,7 +146,14 @@ def run_main(prog: str, body: Callable[[], T],
     try:
         return body()
     except UsageError as error:
-        print(f"{prog}: error: {error}", file=sys.stderr)
+        print(f"{prog}: error: {one_line(str(error))}", file=sys.stderr)
+        raise SystemExit(2) from None
+    except OSError as error:
+        if error.errno != errno.ENAMETOOLONG:
+            raise
+        # a path argument longer than the system takes, met by whichever check reads it first
+        print(f"{prog}: error: {one_line(f'a path is too long for this system: {error.filename}')}",
+              file=sys.stderr)
         raise SystemExit(2) from None
     except KeyboardInterrupt:
         print(f"{prog}: interrupted; {kept()}", file=sys.stderr)
@@ -158,6 +166,19 @@ def run_main(prog: str, body: Callable[[], T],
         sys.unraisablehook = hook
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+MESSAGE_LIMIT = 1000  # characters of a refusal; a 5,000-character value is cut in its middle
+
+
+def one_line(message: str, limit: int = MESSAGE_LIMIT) -> str:
+    """A refusal as one line of at most ``limit`` characters: an over-long one keeps its start
+    (the field and the value's beginning) and its end (what is allowed)."""
+    message = " ".join(message.split("\n"))
+    if len(message) <= limit:
+        return message
+    head, tail = limit * 7 // 10, limit * 3 // 10 - 5
+    return f"{message[:head]} ... {message[-tail:]}"
 
 
 def description(doc: str | None) -> str:

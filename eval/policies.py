@@ -117,6 +117,15 @@ def _described(description: str, env_kwargs: dict) -> str:
     return f"{description} (privileged: {', '.join(given)})" if given else description
 
 
+def _is_folder(token: str) -> bool:
+    """Whether ``token`` names a folder (a name too long for the system, or with a NUL, does
+    not)."""
+    try:
+        return Path(token).is_dir()
+    except (OSError, ValueError):
+        return False
+
+
 def resolve_policy(token: str) -> PolicySpec:
     """A policy by name (a classical law or a learned configuration of ``agents.catalogue``, an
     alias of a law), run folder, or ``module:attribute`` of a user's policy."""
@@ -128,14 +137,14 @@ def resolve_policy(token: str) -> PolicySpec:
         env_kwargs = dict(getattr(laws[key].law_class(), "env_kwargs", {}))
         return PolicySpec(key, "baseline", key, env_kwargs,
                           _described(laws[key].summary, env_kwargs))
-    if key in learned and not Path(token).exists():
+    if key in learned and not _is_folder(token):
         run_dir = learned[key].folder
         if not run_dir.is_dir():
             raise ValueError(f"policy {token!r}: no agent at {run_dir}; pass a run folder "
                              f"instead (python -m train ... --out DIR)")
         return _learned_spec(key, run_dir, f"agents/{learned[key].shipped}")
     path = Path(token)
-    if path.is_dir():
+    if _is_folder(token):
         return _learned_spec(path.resolve().name, path, str(path))
     if ":" in token:
         return _user_spec(token.strip())

@@ -682,3 +682,22 @@ def test_an_out_that_climbs_out_of_a_missing_folder_is_refused_first(tmp_path):
     assert list(tmp_path.iterdir()) == []
     (tmp_path / "a").mkdir()
     check_output(tmp_path / "a" / ".." / "b", None)
+
+
+LONG = "y" * 5000
+
+
+@pytest.mark.parametrize("module, argv", [
+    ("eval.cli", ["--suite", LONG]), ("eval.cli", ["--policies", LONG, "--suite", "paper"]),
+    ("eval.cli", ["--suite", "paper", "--policies", "pd", "--out", LONG]),
+    ("eval.oracle.cli", ["--suite", LONG]), ("eval.crossover", ["--suite", LONG]),
+    ("eval.reachable", ["--suite", LONG]), ("train.cli", ["--algo", "ppo", "--out", LONG]),
+    ("train.cli", ["--algo", "ppo", "--config", LONG, "--out", "x"])])
+def test_a_5000_character_value_is_one_short_line(module, argv, refused, tmp_path,
+                                                   monkeypatch):
+    """Never a traceback (a path too long for the system) nor a screenful of the value."""
+    import importlib
+
+    monkeypatch.chdir(tmp_path)
+    err = refused(importlib.import_module(module).main, argv)
+    assert err.count("\n") == 1 and len(err) <= 1100

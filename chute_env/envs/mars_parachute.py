@@ -145,7 +145,10 @@ class MarsParachuteEnv(gym.Env):
       `wide` randomization preset (the union of the drawn frozen suites' ranges); opt-in
       `reward="mission"` and `powered_descent` (`chute_env.mission`: the touchdown through the
       lander's divert); the `flight-delivery` preset and the `prior_error_m` episode condition
-      (the navigation prior's error drawn with the offset); the defaults' dynamics, rewards and
+      (the navigation prior's error drawn with the offset); every number of an argument, a
+      parameter or a condition is checked by one validator (a bool or a string is refused, a
+      numpy number taken; `chute_env.validation.check_number`); the observation's obs[4:7] are
+      documented as the unwrapped tilt they are; the defaults' dynamics, rewards and
       observations unchanged.
     - v0 (0.2.0): dynamics, rewards and observations of the defaults unchanged (bit-identical
       on every frozen suite).  Opt-in flight hardware (`thrusters`, `navigation`,

@@ -2,47 +2,14 @@
 
 from __future__ import annotations
 
-import argparse
-import hashlib
-import json
-import math
-import os
-import sys
-import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from pathlib import Path
-
-import numpy as np
-
-import chute_env
-from agents.catalogue import CATALOGUE_FILE, UNGUIDED
-from chute_env.mission import PoweredDescent
-from eval import api, metrics
-from eval.commandline import (
-    PROJECT_ROOT,
-    UsageError,
-    check_range,
-    claim_output,
-    command_main,
-    description,
-    parse_json,
-    write_atomic,
-)
-from eval.policies import PolicySpec, resolve_policy
+from agents.catalogue import UNGUIDED
+from eval.benchmark import MARKER
+from eval.benchmark.tables import FIGURES, ONE_SEED
+from eval.reports.render import markdown_row, markdown_separator
 from eval.stats import (
     BOOTSTRAP_RESAMPLES,
     BOOTSTRAP_SEED,
-    median_index,
-    seed_sd,
-    stratified_bootstrap_iqm,
-    t_interval,
 )
-from eval.suites import SUITE_NAMES, Suite, SuiteError, canonical_json, load_suite
-
-from eval.benchmark import CACHE_NAME, MARKER, MODEL_FILE, PRETRAINED_DIR, PROG
-from eval.benchmark.tables import FIGURES, ONE_SEED
-from eval.reports.render import markdown_row, markdown_separator
 
 
 def _cell(key: str, value) -> str:
@@ -65,7 +32,7 @@ def markdown(tables: dict) -> str:
              "Success % (mission success %) of each configuration's median seed (by success "
              "rate) and of each classical law, on every frozen suite; a configuration's every "
              "seed is in its section below.", "",
-             markdown_row(["configuration", *suites]), markdown_separator((1 + len(suites)))]
+             markdown_row(["configuration", *suites]), markdown_separator(1 + len(suites))]
     for c in tables["configurations"]:
         by_suite = {s["suite"]: s["median"] for s in c["suites"]}
         lines.append(markdown_row([f"`{c['name']}`", *(
@@ -133,7 +100,7 @@ def markdown(tables: dict) -> str:
                           "them reachable")
             lines += [f"### {c['name']} on {s['suite']} ({flown}){tag}", "",
                       markdown_row(["run", "seed", *(FIGURES[k][0] for k in FIGURES)]),
-                      markdown_separator((2 + len(FIGURES)))]
+                      markdown_separator(2 + len(FIGURES))]
             for r in s["rows"]:
                 lines.append(markdown_row([f"`{r['label']}`", str(r["seed"]),
                                    *(_cell(k, r[k]) for k in FIGURES)]))
@@ -148,9 +115,9 @@ def markdown(tables: dict) -> str:
             lines.append(markdown_row([f"median seed (`{m['label'].removesuffix(' (shipped)')}`)",
                                str(m["seed"]), *(_cell(k, m[k]) for k in FIGURES)]))
             b = s["best_classical"]
-            lines.append(markdown_row(["best classical: " + (f"`{b['label']}`" if b else "none flown"),
-                               "", *((_cell(k, b[k]) for k in FIGURES) if b else
-                                     ["—"] * len(FIGURES))]))
+            best = f"`{b['label']}`" if b else "none flown"
+            lines.append(markdown_row([f"best classical: {best}", "", *(
+                (_cell(k, b[k]) for k in FIGURES) if b else ["—"] * len(FIGURES))]))
             lines.append("")
     lines += ["## Aggregates over runs", "",
               "The interquartile mean (IQM: the mean of the middle 50 % of the pooled "
