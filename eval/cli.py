@@ -62,11 +62,13 @@ from eval.options import (
     add_episodes,
     add_out,
     add_policies,
+    add_policy_timeout,
     add_powered_descent,
     add_progress,
     add_seed,
     add_suite,
     add_workers,
+    check_policy_timeout,
     whole_number,
 )
 from eval.policies import resolve_policies
@@ -119,6 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="representative episodes to plot (spread over the reference's miss distances), "
              f"besides the worst episode of each policy; at most {MAX_TRAJECTORIES}. Default: 3")
     add_powered_descent(parser)
+    add_policy_timeout(parser)
     add_out(parser, Path("reports/eval"), "episodes.csv, summary.json, report.md, report.html")
     parser.add_argument("--no-report", action="store_true",
                         help="write episodes.csv, summary.json and suite.json only (no figures)")
@@ -160,16 +163,17 @@ def validate(args: argparse.Namespace) -> tuple:
     tokens = [t for t in args.policies.split(",") if t.strip()]
     if not tokens:
         raise UsageError("--policies is empty: give policy names, e.g. pd,ppo")
-    reference = _resolve("--reference", [args.reference])[0]
-    specs, _ = api.policy_specs(_resolve("--policies", tokens), reference, suite)
+    limit_s = check_policy_timeout(args)
+    reference = _resolve("--reference", [args.reference], limit_s)[0]
+    specs, _ = api.policy_specs(_resolve("--policies", tokens, limit_s), reference, suite)
     descent = powered_descent_option(args.powered_descent)
     claim_output(args.out)
     return suite, specs, reference, descent
 
 
-def _resolve(option: str, tokens: list[str]) -> list:
+def _resolve(option: str, tokens: list[str], predict_limit_s: float) -> list:
     try:
-        return resolve_policies(tokens)
+        return resolve_policies(tokens, predict_limit_s)
     except ValueError as error:
         raise UsageError(f"{option}: {error}") from None
 

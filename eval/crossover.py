@@ -56,11 +56,13 @@ from eval.options import (
     add_episodes,
     add_out,
     add_policies,
+    add_policy_timeout,
     add_powered_descent,
     add_progress,
     add_seed,
     add_suite,
     add_workers,
+    check_policy_timeout,
     decimal_number,
 )
 from eval.policies import resolve_policies
@@ -99,6 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "pinpoint_radius_m")
     add_workers(parser, LOCAL_WORKERS_PER_CPU)
     add_backend(parser)
+    add_policy_timeout(parser)
     add_out(parser, Path("reports/crossover"))
     add_progress(parser)
     return parser
@@ -138,7 +141,7 @@ def validate(args: argparse.Namespace) -> tuple:
     if not tokens:
         raise UsageError("--policies is empty: give policy names, e.g. pid,ppo_flight")
     try:
-        specs = resolve_policies(tokens)
+        specs = resolve_policies(tokens, check_policy_timeout(args))
     except ValueError as error:
         raise UsageError(f"--policies: {error}") from None
     claim_output(args.out)

@@ -53,10 +53,12 @@ from eval.options import (
     add_episodes,
     add_out,
     add_policies,
+    add_policy_timeout,
     add_progress,
     add_seed,
     add_suite,
     add_workers,
+    check_policy_timeout,
 )
 from eval.policies import resolve_policies
 from eval.reports.evaluation import fmt
@@ -127,6 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_seed(parser, note="also the seed of the bootstrap")
     add_workers(parser, LOCAL_WORKERS_PER_CPU)
     add_backend(parser)
+    add_policy_timeout(parser)
     add_out(parser, Path("reports/model_error"))
     add_progress(parser)
     return parser
@@ -158,7 +161,7 @@ def validate(args: argparse.Namespace) -> tuple:
     if not tokens:
         raise UsageError("--policies is empty: give policy names, e.g. pd,ppo")
     try:
-        specs = resolve_policies(tokens)
+        specs = resolve_policies(tokens, check_policy_timeout(args))
     except ValueError as error:
         raise UsageError(f"--policies: {error}") from None
     for name in names:

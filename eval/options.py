@@ -13,7 +13,7 @@ import os
 import re
 from pathlib import Path
 
-from eval.commandline import POWERED_DESCENT_HELP
+from eval.commandline import POWERED_DESCENT_HELP, check_range
 from eval.suites import MAX_AD_HOC_EPISODES, SUITE_NAMES
 from eval.workers import BACKENDS
 
@@ -125,6 +125,22 @@ def add_out(parser: argparse.ArgumentParser, default: Path | None, what: str = "
         f"output folder{': ' + what if what else ''}: created, or replaced when it holds an "
         "earlier output of this command and nothing else; any other folder or a file is "
         "refused", "", default_text or (None if default is None else str(default))))
+
+
+def add_policy_timeout(parser: argparse.ArgumentParser) -> None:
+    """``--policy-timeout-s``: the longest ``predict`` call of a user's policy."""
+    from eval.policies import PREDICT_LIMIT_S
+
+    parser.add_argument("--policy-timeout-s", type=decimal_option, default=PREDICT_LIMIT_S,
+                        help=_help("the longest one predict() call of a user's policy "
+                                   "(module:attribute) may take, in (0, 3600] s; one that runs "
+                                   "longer stops the run naming it", "", f"{PREDICT_LIMIT_S:g}"))
+
+
+def check_policy_timeout(args: argparse.Namespace) -> float:
+    """The checked ``--policy-timeout-s``."""
+    check_range("--policy-timeout-s", args.policy_timeout_s, 0.0, 3600.0, low_open=True)
+    return float(args.policy_timeout_s)
 
 
 def add_progress(parser: argparse.ArgumentParser) -> None:

@@ -19,7 +19,10 @@ policy itself is built inside the worker that flies it.
 
 from __future__ import annotations
 
+import signal
+import threading
 from collections.abc import Iterable
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -34,6 +37,7 @@ class PolicyFailed(UsageError):
 
 
 BATCH_WIDTH = 16  # vehicles flown side by side in one vector env (the probe's batch too)
+PREDICT_LIMIT_S = 60.0  # a user policy's longest predict() call (--policy-timeout-s)
 
 @dataclass(frozen=True)
 class PolicySpec:
@@ -57,6 +61,7 @@ class PolicySpec:
     description: str = ""
     trained_on: str | Randomization | None = None
     trained_env: dict | None = None
+    predict_limit_s: float = PREDICT_LIMIT_S  # a user policy's longest predict() call
 
     def build(self):
         if self.kind == "baseline":
@@ -64,7 +69,8 @@ class PolicySpec:
 
             return baseline_for(self.target, self.env_kwargs)
         if self.kind == "user":
-            return load_user_policy(self.target)[0]
+            return TimedPolicy(load_user_policy(self.target)[0], self.target,
+                               self.predict_limit_s)
         import torch
 
         from agents.learned import LearnedAgent
@@ -126,7 +132,7 @@ def _is_folder(token: str) -> bool:
         return False
 
 
-def resolve_policy(token: str) -> PolicySpec:
+def resolve_policy(token: str, predict_limit_s: float | None = None) -> PolicySpec:
     """A policy by name (a classical law or a learned configuration of ``agents.catalogue``, an
     alias of a law), run folder, or ``module:attribute`` of a user's policy."""
     from agents.catalogue import canonical, classical_laws, learned_configurations
@@ -147,7 +153,7 @@ def resolve_policy(token: str) -> PolicySpec:
     if _is_folder(token):
         return _learned_spec(path.resolve().name, path, str(path))
     if ":" in token:
-        return _user_spec(token.strip())
+        return _user_spec(token.strip(), predict_limit_s or PREDICT_LIMIT_S)
     raise ValueError(f"unknown policy {token!r}: use one of {sorted(laws)}, {list(learned)}, "
                      f"an alias of a law, a run folder or module:attribute")
 
@@ -198,7 +204,44 @@ def load_user_policy(target: str):
     return obj, env_kwargs
 
 
-def _probe(target: str, policy, env_kwargs: dict) -> None:
+class PredictTooLong(Exception):
+    """A user policy's ``predict`` ran past its time limit."""
+
+
+@contextmanager
+def time_limit(seconds: float, what: str):
+    """Raise :class:`PredictTooLong` in the block once ``seconds`` have passed (SIGALRM: in a
+    process's main thread, where every worker flies; elsewhere the block runs unlimited)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def expired(signum, frame):
+        raise PredictTooLong(f"{what} took more than {seconds:g} s (--policy-timeout-s)")
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+class TimedPolicy:
+    """A user's policy whose every ``predict`` call is held to ``limit_s`` (a policy that hangs
+    stops the run naming it, never the run itself)."""
+
+    def __init__(self, policy, target: str, limit_s: float):
+        self.policy, self.target, self.limit_s = policy, target, limit_s
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        with time_limit(self.limit_s, "one predict() call"):
+            return self.policy.predict(observation, state=state, episode_start=episode_start,
+                                       deterministic=deterministic)
+
+
+def _probe(target: str, policy, env_kwargs: dict, limit_s: float) -> None:
     """One ``predict`` on a batch of the env's first observations: (n, 1) finite actions."""
     from chute_env.envs.vector import MarsParachuteVectorEnv
 
@@ -210,8 +253,10 @@ def _probe(target: str, policy, env_kwargs: dict) -> None:
                          f"MarsParachute-v0: {error}") from None
     obs, _ = env.reset(seed=0)
     try:
-        out = policy.predict(obs, state=None, episode_start=np.ones(BATCH_WIDTH, dtype=bool),
-                             deterministic=True)
+        with time_limit(limit_s, "predict() on the first observations"):
+            out = policy.predict(obs, state=None,
+                                 episode_start=np.ones(BATCH_WIDTH, dtype=bool),
+                                 deterministic=True)
     except (Exception, SystemExit) as error:
         raise ValueError(f"policy {target!r}: predict() failed on a batch of "
                          f"{BATCH_WIDTH} observations of shape {obs.shape[1:]}: "
@@ -228,9 +273,9 @@ def _probe(target: str, policy, env_kwargs: dict) -> None:
         raise ValueError(f"policy {target!r}: predict() returned non-finite actions")
 
 
-def _user_spec(target: str) -> PolicySpec:
+def _user_spec(target: str, predict_limit_s: float) -> PolicySpec:
     policy, env_kwargs = load_user_policy(target)
-    _probe(target, policy, env_kwargs)
+    _probe(target, policy, env_kwargs, predict_limit_s)
     trained_on = getattr(policy, "trained_on", None)  # a declared training distribution
     if trained_on is not None:
         try:
@@ -240,10 +285,11 @@ def _user_spec(target: str) -> PolicySpec:
                              f"distribution: {error}") from None
     return PolicySpec(target, "user", target, env_kwargs,
                       _described(f"user policy {target}", env_kwargs), trained_on,
-                      dict(env_kwargs) if trained_on is not None else None)
+                      dict(env_kwargs) if trained_on is not None else None, predict_limit_s)
 
 
-def resolve_policies(tokens: Iterable[str]) -> list[PolicySpec]:
+def resolve_policies(tokens: Iterable[str], predict_limit_s: float | None = None
+                     ) -> list[PolicySpec]:
     """Specs for a list of names (``headline``: ``agents.catalogue.headline_policies()``);
     duplicate display names get a ``#2`` suffix."""
     from agents.catalogue import HEADLINE, headline_policies
@@ -253,7 +299,7 @@ def resolve_policies(tokens: Iterable[str]) -> list[PolicySpec]:
     expanded = [name for token in tokens for name in (
         headline_policies() if token.strip().lower() == HEADLINE else (token,))]
     for token in expanded:
-        spec = resolve_policy(token)
+        spec = resolve_policy(token, predict_limit_s)
         count = seen.get(spec.name, 0) + 1
         seen[spec.name] = count
         if count > 1:

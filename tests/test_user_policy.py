@@ -75,6 +75,31 @@ def fails_later():
     return FailsLater()
 
 
+class HangsLater(HoldStill):
+    """Passes the startup probe, then one predict() never returns (2 s here)."""
+
+    calls = 0
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        HangsLater.calls += 1
+        if HangsLater.calls > 3:
+            import time
+
+            time.sleep(2.0)
+        return super().predict(observation, state, episode_start, deterministic)
+
+
+class HangsAtOnce(HoldStill):
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        import time
+
+        time.sleep(2.0)
+        return super().predict(observation, state, episode_start, deterministic)
+
+
+hangs_later, hangs_at_once = HangsLater(), HangsAtOnce()
+
+
 wrong_shape, no_tuple, raises = WrongShape(), NoTuple(), Raises()
 bad_env_kwargs = HoldStill()
 bad_env_kwargs.env_kwargs = {"control_rate_hz": -1.0}
@@ -131,6 +156,20 @@ def test_a_policy_may_not_set_the_task(setting):
     the control rate and the observation options only."""
     with pytest.raises(ValueError, match=f"env_kwargs may set only .*'{setting}'"):
         policies.resolve_policy(f"{HERE}:sets_{setting}")
+
+
+@pytest.mark.parametrize("attribute, where", [
+    ("hangs_later", "failed while flying episodes 0 to 1: PredictTooLong: one predict() call"),
+    ("hangs_at_once", "predict() failed on a batch of 16 observations")])
+def test_a_policy_that_hangs_stops_the_run_naming_it(attribute, where, tmp_path, refused):
+    """--policy-timeout-s: a predict() past it ends the run in one line (exit 2), at the
+    probe or while flying; no output folder."""
+    out = tmp_path / "eval"
+    err = refused(main, ["--policies", f"{HERE}:{attribute}", "--suite", "paper",
+                         "--episodes", "2", "--workers", "1", "--no-report", "--no-progress",
+                         "--policy-timeout-s", "0.5", "--out", str(out)])
+    assert where in err and "took more than 0.5 s (--policy-timeout-s)" in err
+    assert not out.exists()
 
 
 def test_failed_import_is_refused_before_anything_flies(tmp_path, capsys):
