@@ -131,7 +131,9 @@ def test_declared_env_settings_and_privilege():
     assert spec.env_kwargs == {"observe_wind": True}
     assert "privileged" in spec.description
     assert pickle.loads(pickle.dumps(spec)) == spec  # workers receive the spec, not the object
-    assert isinstance(spec.build(), WindAware)
+    built = spec.build()  # held to the per-call time limit
+    assert isinstance(built, policies.TimedPolicy) and isinstance(built.policy, WindAware)
+    assert built.limit_s == spec.predict_limit_s == policies.PREDICT_LIMIT_S
 
 
 @pytest.mark.parametrize("attribute, message", [
