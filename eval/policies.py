@@ -79,11 +79,12 @@ class PolicySpec:
         return LearnedAgent(self.target)
 
     def flown_on(self, suite_env: dict) -> PolicySpec:
-        """This policy with a suite's env settings (e.g. the flight setting's thrusters and
-        navigation): the suite's settings win, so every policy flies the same episodes."""
-        if not suite_env:
-            return self
-        return replace(self, env_kwargs={**self.env_kwargs, **suite_env})
+        """This policy on a suite: its own control rate and observation options
+        (:data:`POLICY_SETTINGS`), everything else the suite's env settings (a learned agent
+        trained on the flight hardware flies an ideal suite's ideal thrusters), so every policy
+        flies the same task."""
+        own = {k: v for k, v in self.env_kwargs.items() if k in POLICY_SETTINGS}
+        return replace(self, env_kwargs={**own, **suite_env})
 
 
 def _learned_spec(name: str, run_dir: Path, description: str) -> PolicySpec:
@@ -111,6 +112,22 @@ PRIVILEGED_SETTINGS = {"observe_wind": "wind observation"}
 # what a user's policy may set of the env: its control rate and its observation options (the
 # vehicle, the hardware, the navigation, the success radius, the time limit ... are the task)
 POLICY_SETTINGS = ("control_rate_hz", "observe_wind", "observe_propellant")
+
+
+# settings that change the reward only, never an episode's flight or its figures
+REWARD_SETTINGS = ("reward", "reward_weights")
+
+
+def flies_alike(a: dict, b: dict) -> bool:
+    """Whether two sets of env settings fly every episode alike (the same resolved settings
+    but for the reward)."""
+    from chute_env.envs.core import env_settings
+
+    def flight(kwargs: dict):
+        given = {k: v for k, v in kwargs.items() if k not in (*REWARD_SETTINGS, "randomization")}
+        return env_settings(randomization="nominal", **given)
+
+    return flight(a) == flight(b)
 
 
 def privileged(env_kwargs: dict) -> list[str]:

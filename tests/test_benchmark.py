@@ -579,3 +579,21 @@ def test_a_user_table_reads_the_shipped_cache_without_writing_it(workspace, monk
     assert len(counting.flown) == flown  # everything came from the shipped cache
     assert (shipped / "benchmark.json").read_text() == before
     assert (other / "benchmark.json").is_file()
+
+
+def test_a_cached_entry_flown_with_other_settings_is_flown_again():
+    """An entry records the env settings it was flown with; one written before that record is
+    read as flown under chute-env 0.2.0's rule (the policy's own settings under the suite's):
+    ppo_flight's entries of the ideal suites, flown on its training hardware, are stale, the
+    others are not."""
+    from eval.benchmark.cache import flies_as_cached
+
+    ideal, flight = load_suite("paper"), load_suite("flight-heldout", 2)
+    agent, law = resolve_policy("ppo_flight"), resolve_policy("pid")
+    legacy: dict = {}
+    assert not flies_as_cached(legacy, agent, ideal)
+    assert flies_as_cached(legacy, agent, flight) and flies_as_cached(legacy, law, ideal)
+    assert flies_as_cached(legacy, resolve_policy("ppo"), ideal)  # its settings are the task's
+    now = {"flown_env": agent.flown_on(ideal.env).env_kwargs}
+    assert flies_as_cached(now, agent, ideal) and not flies_as_cached(now, agent, flight)
+    assert not flies_as_cached({"flown_env": {"control_rate_hz": -1}}, agent, ideal)

@@ -307,10 +307,13 @@ def test_env_settings_put_every_episode_out():
     # an agent trained on the flight setting flies this suite in distribution
     flight = _spec("flight", **FLIGHT_ENV)
     assert training_distribution(flight.flown_on(suite.env), suite)["in_distribution"] is True
-    # and the train episodes, flown with its pulsed thrusters, hold 1000 kg of propellant: out
+    # and on the ideal env's episodes it flies their task, the ideal thrusters and the true
+    # state, not its training hardware: out, by its env settings
     train_suite = _suite([BASE, SINE])
     d = training_distribution(flight.flown_on(train_suite.env), train_suite)
-    assert d["fields"] == {"thrusters.propellant_kg": 2} and d["env_settings"] == {}
+    assert d["in_distribution"] is False and d["episodes_outside"] == 2 and d["fields"] == {}
+    assert d["env_settings"] == {"thrusters": {"trained": "pulsed", "flown": "ideal"},
+                                 "navigation": {"trained": "flight", "flown": "truth"}}
     # the ideal thruster ignores the thruster conditions: not counted where it flies
     d = training_distribution(ideal, _suite([FLIGHT_BASE]))
     assert d["in_distribution"] is True

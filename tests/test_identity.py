@@ -6,7 +6,9 @@ chute-env 0.2.0 before the structure of its packages changed: ``nominal`` whole,
 episodes of ``train-heldout`` and of ``flight-heldout``.  Every value must come out the same, to
 the last digit, under the CSV's column names, but ``descent_time_s``: it is now the env's own
 figure (``info["descent_time_s"]``, the control periods summed step by step) where 0.2.0
-multiplied the steps by the period, which rounds differently in the last digits.
+multiplied the steps by the period, which rounds differently in the last digits.  ``ppo_flight``'s
+rows of ``nominal`` and ``train-heldout`` are those it flies since a policy no longer sets the
+task (it flies the suite's ideal thrusters and true state there, not its training hardware).
 """
 
 from __future__ import annotations

@@ -197,3 +197,18 @@ def test_a_policy_that_fails_while_flying_stops_the_run_naming_it(tmp_path, caps
            "late boom" in err and "Traceback" not in err
     assert not out.exists()
 
+
+
+def test_a_learned_agent_flies_the_suites_task_with_its_own_rate_and_observations():
+    """ppo_flight was trained on the pulsed thrusters and the navigation solution: on an ideal
+    suite it flies the suite's ideal thrusters and the true state, at its own 5 Hz; on the
+    flight suite, the suite's hardware."""
+    spec = policies.resolve_policy("ppo_flight")
+    assert spec.env_kwargs["thrusters"] == "pulsed"  # what it was trained with
+    ideal = spec.flown_on({}).env_kwargs
+    assert ideal == {k: spec.env_kwargs[k] for k in policies.POLICY_SETTINGS}
+    flight = {"thrusters": "pulsed", "navigation": "flight"}
+    assert spec.flown_on(flight).env_kwargs == {**ideal, **flight}
+    assert policies.flies_alike({"reward": "mission", "control_rate_hz": 5.0},
+                                {"control_rate_hz": 5.0})
+    assert not policies.flies_alike({"thrusters": "pulsed"}, {})

@@ -20,7 +20,7 @@ from eval.commandline import (
     write_atomic,
 )
 from eval.mission import has_handover
-from eval.policies import PolicySpec
+from eval.policies import PolicySpec, flies_alike
 from eval.suites import Suite, canonical_json
 
 CACHE_FORMAT = 1
@@ -84,6 +84,7 @@ def cache_entry(policy: str, spec: PolicySpec, suite: Suite, result: api.Evaluat
              "episodes": len(rows),
              "figures": {key: summary[key] for key in (*CACHED_FIGURES, "numerical_failures")},
              "privileged": summary["privileged"],
+             "flown_env": spec.flown_on(suite.env).env_kwargs,
              "timing": {"wall_s": round(result.timing["wall_s"], 2),
                         "workers": result.timing["workers"]},
              "per_episode": episodes}
@@ -92,6 +93,19 @@ def cache_entry(policy: str, spec: PolicySpec, suite: Suite, result: api.Evaluat
         entry["distribution"] = None if marking is None else {
             "in_distribution": marking["in_distribution"], "reason": marking["reason"]}
     return entry
+
+
+def flies_as_cached(entry: dict, spec: PolicySpec, suite: Suite) -> bool:
+    """Whether a cached entry was flown with the env settings the policy flies the suite with
+    now: those it records, or, for an entry written before it recorded them, the policy's own
+    settings under the suite's (the rule of chute-env 0.2.0)."""
+    then = entry.get("flown_env")
+    if not isinstance(then, dict):
+        then = {**spec.env_kwargs, **suite.env}
+    try:
+        return flies_alike(then, spec.flown_on(suite.env).env_kwargs)
+    except (TypeError, ValueError):  # a recorded setting the env refuses now: fly it again
+        return False
 
 
 def holds_cache_marker(record) -> bool:

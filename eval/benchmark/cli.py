@@ -16,6 +16,7 @@ from eval.benchmark import CACHE_NAME, MARKER, PRETRAINED_DIR, PROG
 from eval.benchmark.cache import (
     cache_entry,
     cache_key,
+    flies_as_cached,
     read_cache,
     shipped_entries,
     still_ours,
@@ -208,10 +209,10 @@ def run(plan: Plan, args: argparse.Namespace, command: str) -> dict:
         n = len(suite.episodes)
         key = cache_key(policy, suite, n)
         where = f"[{k}/{len(jobs)}] {spec.name} on {suite.name} ({n} episodes)"
-        if key in entries:
+        if key in entries and flies_as_cached(entries[key], spec, suite):
             print(f"{where}: cached", file=sys.stderr)
             continue
-        if key in borrowed:
+        if key in borrowed and flies_as_cached(borrowed[key], spec, suite):
             entries[key] = borrowed[key]
             print(f"{where}: from the shipped cache", file=sys.stderr)
             continue
