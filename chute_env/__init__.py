@@ -6,7 +6,12 @@ from gymnasium.envs.registration import register
 
 __version__ = "0.2.0"
 
-from chute_env.distributions import FLIGHT_SETTINGS, PRESETS, Randomization  # noqa: E402
+from chute_env.distributions import (  # noqa: E402
+    FLIGHT_SETTINGS,
+    FLIGHT_V2_SETTINGS,
+    PRESETS,
+    Randomization,
+)
 from chute_env.envs.core import TIME_LIMIT_S  # noqa: E402
 from chute_env.envs.spec import unscale_observation  # noqa: E402
 from chute_env.record import Conditions  # noqa: E402
@@ -32,5 +37,6 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'chute_env' has no attribute {name!r}")
 
 
-__all__ = ["Conditions", "Randomization", "PRESETS", "FLIGHT_SETTINGS", "TIME_LIMIT_S",
+__all__ = ["Conditions", "Randomization", "PRESETS", "FLIGHT_SETTINGS", "FLIGHT_V2_SETTINGS",
+           "TIME_LIMIT_S",
            "unscale_observation", "save_gif", "save_video"]

@@ -9,6 +9,8 @@ The record (:class:`Conditions`, its dict form and the suite-file schema) lives 
 from chute_env.distributions import (  # noqa: F401
     FLIGHT_HARDWARE,
     FLIGHT_SETTINGS,
+    FLIGHT_V2_SETTINGS,
+    FLIGHT_V2_VEHICLE,
     OUTSIDE_FIELDS,
     PRESETS,
     ROUND_OFF,
@@ -16,7 +18,9 @@ from chute_env.distributions import (  # noqa: F401
     Delivery,
     DispersionSpread,
     HardwareSpread,
+    NavigationSpread,
     Randomization,
+    VerticalWindSpread,
     draw_conditions,
     resolve_randomization,
 )
@@ -25,6 +29,7 @@ from chute_env.record import (  # noqa: F401
     DRYDEN_KEYS,
     GUST_KEYS,
     KEYS,
+    NAVIGATION_KEYS,
     NONE,
     NULLABLE,
     PRIOR_ERROR_LIMIT_M,
@@ -34,6 +39,7 @@ from chute_env.record import (  # noqa: F401
     SINE_KEYS,
     THRUSTER_KEYS,
     TURBULENCE_KINDS,
+    VERTICAL_WIND_KEYS,
     Conditions,
     json_schema,
 )

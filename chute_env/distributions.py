@@ -12,22 +12,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
-from chute_env.hardware import THRUSTER_SIDES, ThrusterConditions
+from chute_env.hardware import THRUSTER_SIDES, NavigationConditions, ThrusterConditions
 from chute_env.params import Dispersion, check_fields
 from chute_env.record import (
     DISPERSION_KEYS,
     DRYDEN_KEYS,
     GUST_KEYS,
+    NAVIGATION_KEYS,
     SHEAR_LIMIT_M_S_PER_KM,
     SINE_KEYS,
     THRUSTER_KEYS,
+    VERTICAL_WIND_KEYS,
     Conditions,
 )
 from chute_env.validation import check_number
-from chute_env.wind import SEED_LIMIT, Dryden, Gust, Sinusoid
+from chute_env.wind import SEED_LIMIT, Dryden, Gust, Sinusoid, VerticalWind
 
 
 def _range(name: str, pair: tuple[float, float], low: float, high: float) -> None:
@@ -65,9 +68,13 @@ class HardwareSpread:
     failure_altitude_m: tuple[float, float] = (1000.0, 6000.0)
     failure_fraction: tuple[float, float] = (0.0, 0.0)
     propellant_kg: tuple[float, float] = (1000.0, 1000.0)
+    # the minimum on-time, uniform (None: ThrusterConditions' default); drawn from the v2 stream
+    min_on_time_s: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         check_fields(self, "HardwareSpread", 0.0, 0.2, names=("scale", "misalignment_rad"))
+        if self.min_on_time_s is not None:
+            _range("hardware.min_on_time_s", self.min_on_time_s, 0, 0.5)
         check_number("Randomization.hardware.failure_probability", self.failure_probability, 0.0,
                      1.0)
         _range("hardware.failure_altitude_m", self.failure_altitude_m, 0, 20000)
@@ -107,6 +114,46 @@ class Delivery:
 
 
 @dataclass(frozen=True)
+class VerticalWindSpread:
+    """Distribution of the vertical wind band (chute_env.wind.VerticalWind): present with
+    ``probability``, its speed's magnitude uniform in ``speed_m_s`` (an updraft or a downdraft
+    with equal chance), its bottom, depth and ramp uniform in their ranges."""
+
+    probability: float = 0.0
+    speed_m_s: tuple[float, float] = (0.0, 0.0)
+    bottom_m: tuple[float, float] = (1000.0, 1000.0)
+    depth_m: tuple[float, float] = (1000.0, 1000.0)
+    ramp_m: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        check_number("Randomization.vertical_wind.probability", self.probability, 0.0, 1.0)
+        _range("vertical_wind.speed_m_s", self.speed_m_s, 0, 20)
+        _range("vertical_wind.bottom_m", self.bottom_m, 0, 20000)
+        _range("vertical_wind.depth_m", self.depth_m, 0, 20000)
+        _range("vertical_wind.ramp_m", self.ramp_m, 0, 5000)
+        if 2 * self.ramp_m[1] > self.depth_m[0]:
+            raise ValueError("Randomization.vertical_wind.ramp_m must be at most half of depth_m")
+        if self.bottom_m[1] + self.depth_m[1] > 20000:
+            raise ValueError("Randomization.vertical_wind: bottom_m + depth_m must be at most "
+                             "20000 m")
+
+
+@dataclass(frozen=True)
+class NavigationSpread:
+    """Distribution of the flight-v2 navigation conditions (chute_env.hardware.
+    NavigationConditions): the map-tie bias normal (truncated at 3 sigma), the first fix's
+    delay uniform; the other fields at the record's defaults."""
+
+    map_tie_sigma_m: float = 0.0
+    first_fix_delay_s: tuple[float, float] = (3.0, 3.0)
+
+    def __post_init__(self) -> None:
+        check_number("Randomization.navigation.map_tie_sigma_m", self.map_tie_sigma_m, 0.0,
+                     500.0 / 3.0)
+        _range("navigation.first_fix_delay_s", self.first_fix_delay_s, 0, 60)
+
+
+@dataclass(frozen=True)
 class Randomization:
     """Distributions of the per-episode conditions.  Magnitudes are uniform in the given range;
     the signs of offset, wind, shear and gust are random where ``random_signs`` is True."""
@@ -131,14 +178,20 @@ class Randomization:
     hardware: HardwareSpread | None = None  # thruster conditions drawn only when given
     # the offset and the navigation prior's error drawn together (Delivery) instead of offset_m
     delivery: Delivery | None = None
+    # the flight setting v2's conditions, drawn from their own stream (draw_conditions)
+    vertical_wind: VerticalWindSpread | None = None
+    navigation: NavigationSpread | None = None
 
     def __post_init__(self) -> None:
         if self.hardware is not None and not isinstance(self.hardware, HardwareSpread):
             raise ValueError(f"Randomization.hardware must be a HardwareSpread or None, got "
                              f"{self.hardware!r}")
-        if self.delivery is not None and not isinstance(self.delivery, Delivery):
-            raise ValueError(f"Randomization.delivery must be a Delivery or None, got "
-                             f"{self.delivery!r}")
+        for name, cls in (("delivery", Delivery), ("vertical_wind", VerticalWindSpread),
+                          ("navigation", NavigationSpread)):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, cls):
+                raise ValueError(f"Randomization.{name} must be a {cls.__name__} or None, got "
+                                 f"{value!r}")
         if self.delivery is not None and self.offset_m != (0.0, 0.0):
             raise ValueError(f"Randomization.offset_m must be (0, 0) with a delivery (the "
                              f"delivery draws the offset), got {self.offset_m!r}")
@@ -159,12 +212,22 @@ class Randomization:
             raise ValueError("Randomization.gust_ramp_m must be at most half of gust_width_m")
 
     def to_dict(self) -> dict:
-        """The fields as a dict (``delivery`` only when set: a frozen suite's generator record
-        stays as it was)."""
+        """The fields as a dict (``delivery``, ``vertical_wind``, ``navigation`` and the
+        hardware's ``min_on_time_s`` only when set: a frozen suite's generator record stays as
+        it was)."""
         out = asdict(self)
-        if self.delivery is None:
-            del out["delivery"]
+        for name in ("delivery", "vertical_wind", "navigation"):
+            if getattr(self, name) is None:
+                del out[name]
+        if self.hardware is not None and self.hardware.min_on_time_s is None:
+            del out["hardware"]["min_on_time_s"]
         return out
+
+    @property
+    def second_stream(self) -> bool:
+        """Whether the draw needs the flight setting v2's own stream."""
+        return (self.vertical_wind is not None or self.navigation is not None
+                or (self.hardware is not None and self.hardware.min_on_time_s is not None))
 
     def outside(self, conditions: Conditions) -> tuple[str, ...]:
         """The fields of ``conditions`` that :func:`draw_conditions` cannot produce with this
@@ -220,6 +283,8 @@ class Randomization:
         if not c.noise_seed < SEED_LIMIT:
             out.append("noise_seed")
         out += [f"thrusters.{name}" for name in _thrusters_outside(c.thrusters, self.hardware)]
+        out += _vertical_wind_outside(c.vertical_wind, self.vertical_wind)
+        out += _navigation_outside(c.navigation, self.navigation)
         return tuple(out)
 
     def _turbulence_outside(self, t: Sinusoid | Dryden | None) -> list[str]:
@@ -266,6 +331,51 @@ def _optional(value: float, probability: float, inside) -> bool:
             or (probability > 0.0 and inside(value)))
 
 
+CALM = VerticalWind(0.0, 0.0, 0.0, 0.0)  # no vertical wind, in a randomization that draws it
+
+
+def _vertical_wind_outside(v: VerticalWind | None, spread: VerticalWindSpread | None
+                           ) -> list[str]:
+    """``vertical_wind`` where the record's presence does not match the randomization's (its
+    field absent exactly when the randomization has none; a calm one has speed 0), else the
+    band's fields outside their ranges."""
+    if (v is None) != (spread is None):
+        return ["vertical_wind"]
+    if v is None or spread is None:
+        return []
+    if v == CALM:
+        return [] if spread.probability < 1.0 else ["vertical_wind"]
+    checks = (("speed_m_s", spread.probability > 0.0
+               and _within(abs(v.speed_m_s), *spread.speed_m_s)),
+              ("bottom_m", _within(v.bottom_m, *spread.bottom_m)),
+              ("top_m", _within(v.top_m - v.bottom_m, *spread.depth_m)),
+              ("ramp_m", _within(v.ramp_m, *spread.ramp_m)))
+    return [f"vertical_wind.{name}" for name, ok in checks if not ok]
+
+
+def _navigation_outside(n: NavigationConditions | None, spread: NavigationSpread | None
+                        ) -> list[str]:
+    """The navigation fields the randomization cannot draw (the record present exactly when
+    the randomization draws it; the undrawn fields at their defaults)."""
+    if (n is None) != (spread is None):
+        return ["navigation"]
+    if n is None or spread is None:
+        return []
+    nominal = NavigationConditions()
+    out = []
+    for name in NAVIGATION_KEYS:
+        value = getattr(n, name)
+        if name == "map_tie_bias_m":
+            ok = _within(abs(value), 0.0, 3.0 * spread.map_tie_sigma_m)
+        elif name == "first_fix_delay_s":
+            ok = _within(value, *spread.first_fix_delay_s)
+        else:
+            ok = _within(value, getattr(nominal, name), getattr(nominal, name))
+        if not ok:
+            out.append(f"navigation.{name}")
+    return out
+
+
 def _thrusters_outside(t: ThrusterConditions, h: HardwareSpread | None) -> list[str]:
     """The thruster fields :func:`_draw_thrusters` cannot produce (all at their defaults when
     ``h`` is None: :func:`draw_conditions` then draws none)."""
@@ -281,6 +391,8 @@ def _thrusters_outside(t: ThrusterConditions, h: HardwareSpread | None) -> list[
             "misalignment_minus_rad": _within(t.misalignment_minus_rad, -h.misalignment_rad,
                                               h.misalignment_rad),
             "propellant_kg": _within(t.propellant_kg, *h.propellant_kg),
+            **({} if h.min_on_time_s is None
+               else {"min_on_time_s": _within(t.min_on_time_s, *h.min_on_time_s)}),
             "failed_thruster": _present_allowed(failed, h.failure_probability),
             "failure_altitude_m": _within(t.failure_altitude_m, *h.failure_altitude_m)
             if failed else _within(t.failure_altitude_m, 0.0, 0.0),
@@ -350,6 +462,31 @@ PRESETS["flight"] = replace(PRESETS["train"], hardware=FLIGHT_HARDWARE)
 PRESETS["flight-delivery"] = replace(PRESETS["flight"], offset_m=(0.0, 0.0),
                                      delivery=Delivery())
 FLIGHT_SETTINGS = {"randomization": "flight", "thrusters": "pulsed", "navigation": "flight"}
+# The flight setting v2 (docs/flight.md; sources: shared/REFERENCES.md), the consistent delivery
+# of flight-delivery with:
+# * winds within the measured and mesoscale-modelled envelope: descent winds below 8 m/s at
+#   every site but Phoenix (> 20 m/s above 2 km; Paton et al., Icarus 2018), MER design winds
+#   16-21 m/s: a constant wind up to 10 m/s and a shear up to 2 m/s/km (up to 22 m/s at the
+#   top of the descent), the train preset's gusts and turbulence; the stronger shear of
+#   `train` and `stress` stays a labelled stress;
+# * vertical wind: half the episodes fly through a convective updraft or downdraft of up to
+#   10 m/s from the ground to 2-6 km (Rafkin & Michaels, JGR 2003: about 10 m/s up to 5 km);
+# * thrusters: minimum on-time 50-100 ms (400-600 N engines list 50-200 ms; above the 100 ms
+#   control period a 10 Hz pulse-width modulation has no room, so the draw stops there, and a
+#   suite may set up to 0.5 s as a stress), Isp 215-220 s (FLIGHT_V2_VEHICLE with a 3-sigma
+#   spread of 1.15 %; the 400 N class flown on ExoMars 2016: 212-220 s);
+# * navigation (navigation="flight-v2"): a map-tie bias of 15 m 1-sigma and a first fix 2-6 s
+#   after the TRN start altitude (chute_env.hardware.NavigationConditions).
+FLIGHT_V2_VEHICLE = {"thrusters": {"isp_s": 217.5}}
+PRESETS["flight-v2"] = replace(
+    PRESETS["flight-delivery"], wind_m_s=(0.0, 10.0), shear_m_s_per_km=(0.0, 2.0),
+    dispersion=replace(STANDARD_DISPERSION, isp=0.0115),
+    hardware=replace(FLIGHT_HARDWARE, min_on_time_s=(0.050, 0.100)),
+    vertical_wind=VerticalWindSpread(probability=0.5, speed_m_s=(0.0, 10.0), bottom_m=(0.0, 0.0),
+                                     depth_m=(2000.0, 6000.0), ramp_m=(200.0, 1000.0)),
+    navigation=NavigationSpread(map_tie_sigma_m=15.0, first_fix_delay_s=(2.0, 6.0)))
+FLIGHT_V2_SETTINGS: dict[str, Any] = {"randomization": "flight-v2", "thrusters": "pulsed",
+                                      "navigation": "flight-v2", "vehicle": FLIGHT_V2_VEHICLE}
 
 
 def resolve_randomization(randomization: str | Randomization | None) -> Randomization:
@@ -368,7 +505,9 @@ OUTSIDE_FIELDS = ("offset_m", "wind_m_s", "shear_m_s_per_km", "gust",
                   *(f"gust.{k}" for k in GUST_KEYS), "turbulence",
                   *(f"turbulence.{k}" for k in SINE_KEYS + DRYDEN_KEYS),
                   *(f"dispersion.{k}" for k in DISPERSION_KEYS), "noise_seed",
-                  *(f"thrusters.{k}" for k in THRUSTER_KEYS))
+                  *(f"thrusters.{k}" for k in THRUSTER_KEYS), "vertical_wind",
+                  *(f"vertical_wind.{k}" for k in VERTICAL_WIND_KEYS), "navigation",
+                  *(f"navigation.{k}" for k in NAVIGATION_KEYS))
 
 
 def draw_conditions(rng: np.random.Generator, r: Randomization) -> Conditions:
@@ -406,8 +545,41 @@ def draw_conditions(rng: np.random.Generator, r: Randomization) -> Conditions:
         knowledge, execution = (rng.standard_normal(2).clip(-3.0, 3.0)).tolist()
         prior_error = r.delivery.knowledge_sigma_m * knowledge
         offset = r.delivery.execution_sigma_m * execution - prior_error
-    return Conditions(offset, signs[1] * pick(r.wind_m_s, u[1]), shear, gust, turbulence,
-                      dispersion, int(seeds[1]), thrusters, prior_error)
+    conditions = Conditions(offset, signs[1] * pick(r.wind_m_s, u[1]), shear, gust, turbulence,
+                            dispersion, int(seeds[1]), thrusters, prior_error)
+    if r.second_stream:  # its own stream, seeded last: the fields above are those of v1
+        return _draw_second(np.random.default_rng(int(rng.integers(0, SEED_LIMIT))), r,
+                            conditions)
+    return conditions
+
+
+def _draw_second(rng: np.random.Generator, r: Randomization, c: Conditions) -> Conditions:
+    """The flight setting v2's conditions of one episode, from their own stream (every draw
+    made whether or not it is used)."""
+    u = rng.uniform(size=8).tolist()
+    bias = min(max(float(rng.standard_normal()), -3.0), 3.0)
+
+    def pick(pair: tuple[float, float], x: float) -> float:
+        return float(pair[0] + (pair[1] - pair[0]) * x)
+
+    changes: dict = {}
+    v = r.vertical_wind
+    if v is not None:
+        speed = 0.0
+        bottom, depth, ramp = pick(v.bottom_m, u[2]), pick(v.depth_m, u[3]), pick(v.ramp_m, u[4])
+        if u[0] < v.probability:
+            speed = (-1.0 if u[1] < 0.5 else 1.0) * pick(v.speed_m_s, u[5])
+        changes["vertical_wind"] = (VerticalWind(speed, bottom + depth, bottom, ramp) if speed
+                                    else CALM)
+    n = r.navigation
+    if n is not None:
+        changes["navigation"] = NavigationConditions(
+            map_tie_bias_m=n.map_tie_sigma_m * bias,
+            first_fix_delay_s=pick(n.first_fix_delay_s, u[6]))
+    h = r.hardware
+    if h is not None and h.min_on_time_s is not None:
+        changes["thrusters"] = replace(c.thrusters, min_on_time_s=pick(h.min_on_time_s, u[7]))
+    return replace(c, **changes)
 
 
 def _draw_thrusters(rng: np.random.Generator, h: HardwareSpread) -> ThrusterConditions:

@@ -38,7 +38,9 @@ They are rounded class values, not one data sheet: every one is a condition to o
 
 ``navigation="flight"`` (default ``"truth"``) observes a navigation solution instead of the
 truth: :class:`NavigationSensors`, fused by an error-state Kalman filter in the env (see
-``chute_env.physics.navigation``).
+``chute_env.physics.navigation``).  ``navigation="flight-v2"`` is the second navigation model
+(flight setting v2): the same IMU and filter, with the terrain-relative fixes and the radar of
+:class:`NavigationConditions`, an episode condition.
 """
 
 from __future__ import annotations
@@ -49,7 +51,8 @@ from chute_env.validation import check_number
 
 THRUSTER_SIDES = ("none", "plus", "minus")  # the failed thruster of ThrusterConditions
 THRUSTER_MODELS = ("ideal", "pulsed")
-NAVIGATION_MODELS = ("truth", "flight")
+NAVIGATION_MODELS = ("truth", "flight", "flight-v2")
+FLIGHT_NAVIGATION = ("flight", "flight-v2")  # the models that observe a navigation solution
 
 
 @dataclass(frozen=True)
@@ -127,3 +130,55 @@ class NavigationSensors:
                 check_number(f"navigation_sensors.{f.name}", getattr(self, f.name), 0.0, 1.0e5,
                              low_open=f.name == "fix_period_s")
         check_number("navigation_sensors.latency_steps", self.latency_steps, 0, 10, integer=True)
+
+
+@dataclass(frozen=True)
+class NavigationConditions:
+    """One episode's terrain-relative navigation and radar under ``navigation="flight-v2"``
+    (1-sigma figures, SI units; the IMU, the prior and the latency stay
+    :class:`NavigationSensors`').  Sources: shared/REFERENCES.md.
+
+    * A TRN fix measures the payload's lateral position with an error that is a map-tie bias
+      (``map_tie_bias_m``: the map's registration in the frame the target is defined in,
+      constant over the episode) plus a first-order Gauss-Markov error (``trn_sigma_m``,
+      correlation time ``trn_correlation_time_s``): the Lander Vision System's output is
+      itself an EKF solution, correlated in time (Johnson et al., AAS GN&C 2017; AIAA SciTech
+      2022-1214: TRN error budget 60 m, best pre-landing estimate 33 m, flown 5 m).  The env's
+      filter fuses the fixes as white noise of ``trn_sigma_m``: it knows neither the bias nor
+      the correlation.  The defaults put the 99th percentile of the hand-over knowledge error
+      in the 33-60 m band of the best estimate and the budget (docs/flight.md).
+    * Fixes start ``first_fix_delay_s`` after the payload crosses
+      ``NavigationSensors.fix_below_altitude_m`` (coarse landmark matching begins at 4200 m,
+      fine matching feeds the EKF a few seconds later), and a fix is valid only while the
+      camera's body, the payload (the descent stage carries the LVS camera), is within
+      ``fix_max_off_nadir_rad`` of nadir and turns slower than ``fix_max_rate_rad_s`` (the
+      LVS's about 45 deg and 50 deg/s); a fix due while the camera swings is skipped.
+    * Below ``radar_lock_altitude_m`` (Mars 2020: radar lock at about 6.6 km) the radar
+      measures the payload's ground-relative velocity each control step with
+      ``radar_velocity_m_s`` (MSL Terminal Descent Sensor class: decimetre per second; Pollard &
+      Chen 2009) and its altitude with ``altitude_fraction`` of the range (better than 2 %);
+      above the lock the altitude is the inertial solution's (``NavigationSensors.altitude_m``).
+    * The canopy's attitude and rate are not observed (obs[4] and obs[7] hold 0; no flight
+      sensor measures them) unless ``observe_canopy`` is True in the env's settings.
+    """
+
+    map_tie_bias_m: float = 0.0
+    trn_sigma_m: float = 12.0
+    trn_correlation_time_s: float = 30.0
+    first_fix_delay_s: float = 3.0
+    fix_max_off_nadir_rad: float = 0.785398163397448  # 45 deg
+    fix_max_rate_rad_s: float = 0.872664625997165  # 50 deg/s
+    radar_lock_altitude_m: float = 6600.0
+    radar_velocity_m_s: float = 0.1
+    altitude_fraction: float = 0.02
+
+    def __post_init__(self) -> None:
+        for name, low, high in (("map_tie_bias_m", -500.0, 500.0), ("trn_sigma_m", 0.0, 500.0),
+                                ("trn_correlation_time_s", 0.1, 1.0e4),
+                                ("first_fix_delay_s", 0.0, 60.0),
+                                ("fix_max_off_nadir_rad", 0.0, 3.15),
+                                ("fix_max_rate_rad_s", 0.0, 100.0),
+                                ("radar_lock_altitude_m", 0.0, 2.0e4),
+                                ("radar_velocity_m_s", 0.0, 10.0),
+                                ("altitude_fraction", 0.0, 0.5)):
+            check_number(f"navigation.{name}", getattr(self, name), low, high)

@@ -21,7 +21,16 @@ turbulence          {"kind": "none" | "sine" | "dryden", "amplitude_m_s", "omega
                     (stochastic Dryden-form field; the seed makes it replayable)}
 dispersion          {"density", "drag", "mass", "thrust", "isp"}: scale factors
 noise_seed          seed of the navigation-noise stream (used only when noise is on)
+thrusters           the pulsed thrusters' conditions (chute_env.hardware.ThrusterConditions)
+prior_error_m       optional: the navigation prior's error, drawn with the offset
+vertical_wind       optional: {"speed_m_s", "top_m", "bottom_m", "ramp_m"}, an updraft
+                    (positive) or downdraft band (chute_env.wind.VerticalWind)
+navigation          optional: the TRN fixes and the radar of ``navigation="flight-v2"``
+                    (chute_env.hardware.NavigationConditions)
 =================== ======================================================================
+
+The optional keys are present only in the records of a randomization that draws them (the
+flight setting v2), so a record of the earlier settings keeps its dict form and its suite's hash.
 
 :meth:`Conditions.from_dict` also reads the compact form of earlier suite files: ``null`` for
 no gust or turbulence, a turbulence dict without ``kind`` recognised by its keys, and a
@@ -35,10 +44,10 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
-from chute_env.hardware import THRUSTER_SIDES, ThrusterConditions
+from chute_env.hardware import THRUSTER_SIDES, NavigationConditions, ThrusterConditions
 from chute_env.params import Dispersion
 from chute_env.validation import check_number
-from chute_env.wind import SEED_LIMIT, Dryden, Gust, Sinusoid, WindField
+from chute_env.wind import SEED_LIMIT, Dryden, Gust, Sinusoid, VerticalWind, WindField
 
 SHEAR_DEPTH_M = 6000.0  # the shear layer spans the descent; the wind is constant above it
 SHEAR_LIMIT_M_S_PER_KM = 10.0  # 60 m/s across the layer, the WindField limit
@@ -52,7 +61,9 @@ SINE_KEYS = ("amplitude_m_s", "omega_rad_s", "phase_rad")
 DRYDEN_KEYS = ("intensity_m_s", "length_m", "seed")
 DISPERSION_KEYS = tuple(f.name for f in fields(Dispersion))
 THRUSTER_KEYS = tuple(f.name for f in fields(ThrusterConditions))
-NULLABLE = ("gust", "turbulence")
+VERTICAL_WIND_KEYS = tuple(f.name for f in fields(VerticalWind))
+NAVIGATION_KEYS = tuple(f.name for f in fields(NavigationConditions))
+NULLABLE = ("gust", "turbulence", "vertical_wind", "navigation")
 PRIOR_ERROR_LIMIT_M = 5000.0  # |Conditions.prior_error_m|, as the offset
 TURBULENCE_KINDS = {"sine": (Sinusoid, SINE_KEYS), "dryden": (Dryden, DRYDEN_KEYS)}
 NONE = "none"
@@ -81,6 +92,8 @@ class Conditions:
     # the navigation prior's error [m] (the estimate is truth + it) when the delivery drew it
     # with the offset (Randomization.delivery); None: the flight navigation draws its own
     prior_error_m: float | None = None
+    vertical_wind: VerticalWind | None = None  # None: no vertical wind, and not in the dict
+    navigation: NavigationConditions | None = None  # None: not in the dict (flight-v2: defaults)
 
     def __post_init__(self) -> None:
         for name, (low, high) in RANGES.items():
@@ -92,7 +105,9 @@ class Conditions:
                 "conditions.prior_error_m", self.prior_error_m, -PRIOR_ERROR_LIMIT_M,
                 PRIOR_ERROR_LIMIT_M))
         for name, allowed in (("gust", (Gust,)), ("turbulence", (Sinusoid, Dryden)),
-                              ("dispersion", (Dispersion,)), ("thrusters", (ThrusterConditions,))):
+                              ("dispersion", (Dispersion,)), ("thrusters", (ThrusterConditions,)),
+                              ("vertical_wind", (VerticalWind,)),
+                              ("navigation", (NavigationConditions,))):
             value = getattr(self, name)
             if not (isinstance(value, allowed) or (value is None and name in NULLABLE)):
                 raise ValueError(f"conditions.{name} must be one of "
@@ -114,7 +129,10 @@ class Conditions:
                 "shear_m_s_per_km": self.shear_m_s_per_km, "gust": gust,
                 "turbulence": turbulence, "dispersion": asdict(self.dispersion),
                 "noise_seed": self.noise_seed, "thrusters": asdict(self.thrusters),
-                **({} if self.prior_error_m is None else {"prior_error_m": self.prior_error_m})}
+                **({} if self.prior_error_m is None else {"prior_error_m": self.prior_error_m}),
+                **({} if self.vertical_wind is None
+                   else {"vertical_wind": asdict(self.vertical_wind)}),
+                **({} if self.navigation is None else {"navigation": asdict(self.navigation)})}
 
     @classmethod
     def from_dict(cls, data: dict, base: Conditions | None = None) -> Conditions:
@@ -146,6 +164,10 @@ class Conditions:
             changes["dispersion"] = _dispersion(data["dispersion"], base.dispersion)
         if "thrusters" in data:
             changes["thrusters"] = _thrusters(data["thrusters"], base.thrusters)
+        for key, record, keys in (("vertical_wind", VerticalWind, VERTICAL_WIND_KEYS),
+                                  ("navigation", NavigationConditions, NAVIGATION_KEYS)):
+            if key in data:
+                changes[key] = _optional_record(key, data[key], record, keys, getattr(base, key))
         return replace(base, **changes)
 
     # --- what the physics needs --------------------------------------------------------
@@ -157,7 +179,7 @@ class Conditions:
             profile = ((handover_altitude_m, 0.0),
                        (top, self.shear_m_s_per_km * SHEAR_DEPTH_M / 1000.0))
         return WindField(constant_m_s=self.wind_m_s, profile=profile, gust=self.gust,
-                         turbulence=self.turbulence)
+                         turbulence=self.turbulence, vertical=self.vertical_wind)
 
 
 KEYS = tuple(f.name for f in fields(Conditions))
@@ -247,6 +269,16 @@ def _thrusters(value, base: ThrusterConditions) -> ThrusterConditions:
     return _typed("thrusters", lambda: replace(base, **changes))
 
 
+def _optional_record(name: str, value, cls, keys: tuple[str, ...], base):
+    """An optional numeric record (vertical wind, navigation): null for none, or a dict whose
+    missing fields keep ``base``'s values (the record's defaults when base is None)."""
+    if value is None:
+        return None
+    value = _subdict(name, value, keys, ())
+    numbers = {k: check_number(f"conditions.{name}.{k}", v) for k, v in value.items()}
+    return _typed(name, lambda: replace(base or cls(), **numbers))
+
+
 # --- the suite-file schema -------------------------------------------------------------------
 def json_schema() -> dict:
     """JSON Schema (draft 2020-12) of one episode in the fixed-shape form of
@@ -288,7 +320,14 @@ def json_schema() -> dict:
                                  "failed_thruster": {"enum": list(THRUSTER_SIDES)}}),
         }),
     }
-    # optional: only a delivery's draws carry it (Randomization.delivery)
+    # optional: only a delivery's draws carry it (Randomization.delivery), and the flight
+    # setting v2's the vertical wind and the navigation conditions
     schema["properties"]["prior_error_m"] = number(-PRIOR_ERROR_LIMIT_M, PRIOR_ERROR_LIMIT_M,
                                                    "m, the navigation prior's error")
+    schema["properties"]["vertical_wind"] = record({
+        "speed_m_s": number(-20.0, 20.0, "m/s, positive up"),
+        **{k: number(0.0, 20000.0, "m") for k in VERTICAL_WIND_KEYS[1:]}})
+    schema["properties"]["navigation"] = record({
+        k: {"type": "number", "description": "flight-v2 navigation: chute_env.hardware"}
+        for k in NAVIGATION_KEYS})
     return schema

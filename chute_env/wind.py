@@ -1,4 +1,4 @@
-"""Horizontal wind inputs: constant, altitude profile (shear), gust, sinusoid, turbulence.
+"""Wind inputs: constant, altitude profile (shear), gust, sinusoid, turbulence, vertical wind.
 
 A :class:`WindField` describes the wind of one descent.  :meth:`WindField.build` turns it into the
 kernel's inputs: a small parameter vector (gust, Eq. 10 sinusoid) and a table of wind against
@@ -81,8 +81,28 @@ class Dryden:
 
 
 @dataclass(frozen=True)
+class VerticalWind:
+    """An updraft (``speed_m_s`` > 0) or downdraft band: the vertical wind is ``speed_m_s``
+    inside [bottom_m, top_m], with linear ramps of ``ramp_m`` inside the edges, 0 outside.
+    Convective updrafts of about 10 m/s reach 5 km over some Mars landing sites (Rafkin &
+    Michaels, JGR 2003); the limit allows twice that."""
+
+    speed_m_s: float = 0.0
+    top_m: float = 4000.0
+    bottom_m: float = 1000.0
+    ramp_m: float = 500.0
+
+    def __post_init__(self) -> None:
+        check_number("vertical_wind.speed_m_s", self.speed_m_s, -20.0, 20.0)
+        check_number("vertical_wind.bottom_m", self.bottom_m, 0.0, 20000.0)
+        check_number("vertical_wind.top_m", self.top_m, self.bottom_m, 20000.0)
+        check_number("vertical_wind.ramp_m", self.ramp_m, 0.0, 0.5 * (self.top_m - self.bottom_m))
+
+
+@dataclass(frozen=True)
 class WindField:
-    """Horizontal wind of one descent (positive toward +y), sampled at the canopy force point.
+    """The wind of one descent, sampled at the canopy force point: horizontal (positive toward
+    +y) and an optional ``vertical`` band (positive up).
 
     ``profile``: optional (altitude_m, speed_m_s) knots, linearly interpolated (held constant
     outside) and added to ``constant_m_s``: shear layers, jets, any measured profile.
@@ -92,6 +112,7 @@ class WindField:
     profile: tuple[tuple[float, float], ...] | None = None
     gust: Gust | None = None
     turbulence: Sinusoid | Dryden | None = None
+    vertical: VerticalWind | None = None
 
     def __post_init__(self) -> None:
         check_number("wind_m_s", self.constant_m_s, -60.0, 60.0)
@@ -124,5 +145,9 @@ class WindField:
         if self.gust is not None:
             w[L.GUST_SPEED], w[L.GUST_TOP] = self.gust.speed_m_s, self.gust.top_m
             w[L.GUST_BOTTOM], w[L.GUST_RAMP] = self.gust.bottom_m, self.gust.ramp_m
+        if self.vertical is not None:
+            v = self.vertical
+            w[L.UPDRAFT_SPEED], w[L.UPDRAFT_TOP] = v.speed_m_s, v.top_m
+            w[L.UPDRAFT_BOTTOM], w[L.UPDRAFT_RAMP] = v.bottom_m, v.ramp_m
         w[L.TABLE_Z0], w[L.TABLE_DZ] = z_min_m, spacing_m
         return w, table

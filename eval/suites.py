@@ -63,6 +63,7 @@ import numpy as np
 
 from chute_env.conditions import (
     FLIGHT_SETTINGS,
+    FLIGHT_V2_SETTINGS,
     KEYS,
     PRESETS,
     Conditions,
@@ -71,14 +72,16 @@ from chute_env.conditions import (
     json_schema,
 )
 from chute_env.envs.core import env_settings
+from chute_env.hardware import FLIGHT_NAVIGATION
 from chute_env.wind import Gust
 from eval.commandline import parse_json
 
 SUITES_DIR = Path(__file__).parent / "suites"
 # The env settings of the flight setting (its randomization is the suite's own)
 FLIGHT_ENV = {k: v for k, v in FLIGHT_SETTINGS.items() if k != "randomization"}
+FLIGHT_V2_ENV = {k: v for k, v in FLIGHT_V2_SETTINGS.items() if k != "randomization"}
 # a preset:NAME suite is flown with these settings
-PRESET_ENV = {"flight": FLIGHT_ENV, "flight-delivery": FLIGHT_ENV}
+PRESET_ENV = {"flight": FLIGHT_ENV, "flight-delivery": FLIGHT_ENV, "flight-v2": FLIGHT_V2_ENV}
 AD_HOC_PREFIXES = ("preset:", "draw:")  # --suite tokens of suites drawn on demand
 MAX_AD_HOC_EPISODES = 1_000_000  # an ad-hoc suite is drawn in memory before it flies
 FIRST_SUITE_SEED = 2_000_000  # below: training (0, 1, ...) and training-evaluation streams
@@ -167,6 +170,12 @@ DRAWN_SUITES: dict[str, DrawnSuite] = {
         "flight preset (train distribution + pulsed-thruster dispersions and failures), flown "
         "with pulsed thrusters and the flight navigation solution",
         (("flight", PRESETS["flight"]),), base_seed=6_000_000, count=1000, env=FLIGHT_ENV),
+    "flight-heldout-v2": DrawnSuite(
+        "flight setting v2 (chute_env.FLIGHT_V2_SETTINGS): the consistent delivery, winds "
+        "within the measured envelope with vertical wind, 50-100 ms minimum on-time and Isp "
+        "215-220 s, correlated terrain-relative fixes with a map-tie bias, fix validity, radar",
+        (("flight-v2", PRESETS["flight-v2"]),), base_seed=7_000_000, count=1000,
+        env=FLIGHT_V2_ENV),
 }
 PAPER_DESCRIPTION = ("the paper's cases (Sec. V-B): offsets 100-900 m in still air, 26 m/s wind "
                      "with 500 m offset, 20 m/s gust at 3900-4000 m; otherwise nominal")
@@ -192,6 +201,10 @@ def _label(c: Conditions, prefix: str = "") -> str:
     if t is not None:
         parts.append(f"Dryden {t.intensity_m_s:.1f} m/s" if hasattr(t, "intensity_m_s")
                      else f"sine {t.amplitude_m_s:.1f} m/s")
+    v = c.vertical_wind
+    if v is not None and v.speed_m_s:
+        parts.append(f"{'updraft' if v.speed_m_s > 0 else 'downdraft'} {abs(v.speed_m_s):.1f} "
+                     f"m/s")
     return (prefix + ": " if prefix else "") + ", ".join(parts)
 
 
@@ -369,10 +382,15 @@ def parse_suite(data, name: str, source: str) -> Suite:
     except (TypeError, ValueError) as error:
         raise SuiteError(f"{source}: 'env' must hold MarsParachute-v0 settings: {error}") from None
     with_prior = [i for i, c in enumerate(episodes) if c.prior_error_m is not None]
-    if with_prior and settings.navigation != "flight":
+    if with_prior and settings.navigation not in FLIGHT_NAVIGATION:
         raise SuiteError(f"{source}: episode {with_prior[0]}: key 'prior_error_m' is the "
-                         "navigation prior's error: the suite's 'env' needs navigation 'flight'",
-                         with_prior[0], "prior_error_m")
+                         "navigation prior's error: the suite's 'env' needs navigation in "
+                         f"{list(FLIGHT_NAVIGATION)}", with_prior[0], "prior_error_m")
+    with_navigation = [i for i, c in enumerate(episodes) if c.navigation is not None]
+    if with_navigation and settings.navigation != "flight-v2":
+        raise SuiteError(f"{source}: episode {with_navigation[0]}: key 'navigation' holds "
+                         "flight-v2's navigation conditions: the suite's 'env' needs navigation "
+                         "'flight-v2'", with_navigation[0], "navigation")
     given = meta.get("name", name)
     if not (isinstance(given, str) and SUITE_NAME_PATTERN.fullmatch(given)):
         raise SuiteError(f"{source}: 'name' must be 1-100 letters, digits or ._+-@% (starting "

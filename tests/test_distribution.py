@@ -29,7 +29,18 @@ from eval.reports.render import render_markdown
 from eval.suites import FLIGHT_ENV, Suite, load_suite
 
 HERE = __name__
-TRAIN, FLIGHT, PAPER, STRESS = (PRESETS[k] for k in ("train", "flight", "paper", "stress"))
+TRAIN, FLIGHT, PAPER, STRESS, V2 = (PRESETS[k] for k in ("train", "flight", "paper", "stress",
+                                                          "flight-v2"))
+# a flight-v2 draw with an updraft (seed 3: -3.75 m/s from the ground to 4.9 km)
+V2_BASE = draw_conditions(np.random.default_rng(3), V2)
+
+
+def _vertical(**changes) -> Conditions:
+    return replace(V2_BASE, vertical_wind=replace(V2_BASE.vertical_wind, **changes))
+
+
+def _navigation(**changes) -> Conditions:
+    return replace(V2_BASE, navigation=replace(V2_BASE.navigation, **changes))
 DRAWS = 300
 
 
@@ -180,6 +191,25 @@ JUST_OUTSIDE = [
      "thrusters.rise_time_constant_s"),
     (FLIGHT, _thrusters(FLIGHT_BASE, tail_time_constant_s=0.029),
      "thrusters.tail_time_constant_s"),
+    # flight v2: the minimum on-time's range, the vertical wind band, the navigation conditions
+    (V2, replace(V2_BASE, thrusters=replace(V2_BASE.thrusters, min_on_time_s=0.0499)),
+     "thrusters.min_on_time_s"),
+    (V2, replace(V2_BASE, vertical_wind=None), "vertical_wind"),
+    (FLIGHT, replace(FLIGHT_BASE, vertical_wind=V2_BASE.vertical_wind), "vertical_wind"),
+    (V2, _vertical(speed_m_s=10.001), "vertical_wind.speed_m_s"),
+    (V2, _vertical(bottom_m=1.0), "vertical_wind.bottom_m"),
+    (V2, _vertical(top_m=1999.0), "vertical_wind.top_m"),
+    (V2, _vertical(ramp_m=199.0), "vertical_wind.ramp_m"),
+    (V2, replace(V2_BASE, navigation=None), "navigation"),
+    (V2, _navigation(map_tie_bias_m=45.001), "navigation.map_tie_bias_m"),
+    (V2, _navigation(first_fix_delay_s=6.001), "navigation.first_fix_delay_s"),
+    (V2, _navigation(trn_sigma_m=12.1), "navigation.trn_sigma_m"),
+    (V2, _navigation(trn_correlation_time_s=31.0), "navigation.trn_correlation_time_s"),
+    (V2, _navigation(fix_max_off_nadir_rad=0.8), "navigation.fix_max_off_nadir_rad"),
+    (V2, _navigation(fix_max_rate_rad_s=0.9), "navigation.fix_max_rate_rad_s"),
+    (V2, _navigation(radar_lock_altitude_m=6000.0), "navigation.radar_lock_altitude_m"),
+    (V2, _navigation(radar_velocity_m_s=0.2), "navigation.radar_velocity_m_s"),
+    (V2, _navigation(altitude_fraction=0.03), "navigation.altitude_fraction"),
 ]
 
 

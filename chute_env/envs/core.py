@@ -29,9 +29,11 @@ from chute_env.envs.spec import (
     observation_offset,
 )
 from chute_env.hardware import (
+    FLIGHT_NAVIGATION,
     NAVIGATION_MODELS,
     THRUSTER_MODELS,
     THRUSTER_SIDES,
+    NavigationConditions,
     NavigationSensors,
     ThrusterConditions,
 )
@@ -86,6 +88,7 @@ class EnvSettings:
     observe_propellant: bool = False
     reward: str = "paper"
     powered_descent: PoweredDescent = PoweredDescent()
+    observe_canopy: bool = False
 
     @property
     def max_steps(self) -> int:
@@ -108,7 +111,8 @@ def env_settings(randomization: str | Randomization | None = "train",
                  navigation: str = "truth",
                  navigation_sensors: NavigationSensors | dict | None = None,
                  observe_propellant: bool = False, reward: str = "paper",
-                 powered_descent: PoweredDescent | dict | None = None) -> EnvSettings:
+                 powered_descent: PoweredDescent | dict | None = None,
+                 observe_canopy: bool = False) -> EnvSettings:
     """Validate the env's arguments (each error names the argument, its value and the range)."""
     randomization = resolve_randomization(randomization)
     rate = check_number("control_rate_hz", control_rate_hz, 0.1, 1000.0)
@@ -116,7 +120,8 @@ def env_settings(randomization: str | Randomization | None = "train",
     speed = check_number("descent_speed_m_s", descent_speed_m_s, 0.0, 1000.0)
     handover = check_number("handover_altitude_m", handover_altitude_m, 0.0, canopy - 100.0)
     radius = check_number("success_radius_m", success_radius_m, 0.0, 10000.0)
-    for name, flag in (("observe_wind", observe_wind), ("observe_propellant", observe_propellant)):
+    for name, flag in (("observe_wind", observe_wind), ("observe_propellant", observe_propellant),
+                       ("observe_canopy", observe_canopy)):
         if not isinstance(flag, bool):
             raise ValueError(f"{name} must be True or False, got {flag!r}")
     for name, value, allowed in (("thrusters", thrusters, THRUSTER_MODELS),
@@ -124,10 +129,18 @@ def env_settings(randomization: str | Randomization | None = "train",
                                  ("reward", reward, REWARDS)):
         if value not in allowed:
             raise ValueError(f"{name} must be one of {list(allowed)}, got {value!r}")
-    if randomization.delivery is not None and navigation != "flight":
+    if randomization.delivery is not None and navigation not in FLIGHT_NAVIGATION:
         raise ValueError("randomization with a delivery (e.g. 'flight-delivery') draws the "
-                         "navigation prior's error: it needs navigation='flight' (e.g. "
-                         f"**chute_env.FLIGHT_SETTINGS), got navigation={navigation!r}")
+                         f"navigation prior's error: it needs navigation in "
+                         f"{list(FLIGHT_NAVIGATION)} (e.g. **chute_env.FLIGHT_SETTINGS), got "
+                         f"navigation={navigation!r}")
+    if randomization.navigation is not None and navigation != "flight-v2":
+        raise ValueError("randomization with navigation conditions (e.g. 'flight-v2') needs "
+                         "navigation='flight-v2' (e.g. **chute_env.FLIGHT_V2_SETTINGS), got "
+                         f"navigation={navigation!r}")
+    if observe_canopy and navigation != "flight-v2":
+        raise ValueError(f"observe_canopy applies to navigation='flight-v2' (the others observe "
+                         f"the canopy), got navigation={navigation!r}")
     if observe_propellant and thrusters != "pulsed":
         raise ValueError("observe_propellant needs thrusters='pulsed' (the ideal thruster has "
                          "no tank)")
@@ -156,7 +169,8 @@ def env_settings(randomization: str | Randomization | None = "train",
                        coerce(RewardWeights, reward_weights, "reward_weights"), limit,
                        thrusters, navigation,
                        coerce(NavigationSensors, navigation_sensors, "navigation_sensors"),
-                       observe_propellant, reward, mission.powered_descent(powered_descent))
+                       observe_propellant, reward, mission.powered_descent(powered_descent),
+                       observe_canopy)
 
 
 def settings_vector(s: EnvSettings) -> np.ndarray:
@@ -220,12 +234,14 @@ class Descents:
         self._noise_rngs: list[np.random.Generator | None] = [None] * n
         # navigation="flight": the filter's rows, its draws, the solution's error and the
         # observations of the last `latency_steps` steps (the policy sees the oldest)
-        self._flight_nav = settings.navigation == "flight"
+        self._flight_nav = settings.navigation in FLIGHT_NAVIGATION
+        self._v2 = settings.navigation == "flight-v2"
+        self._step_draws = N.N_STEP_DRAWS_V2 if self._v2 else N.N_STEP_DRAWS
         sensors = settings.navigation_sensors
         self._sensors = np.array([float(getattr(sensors, f.name)) for f in fields(sensors)
                                   if f.name != "latency_steps"])
         self.nav = np.zeros((n, N.N_NAV))
-        self._nav_draws = np.zeros((n, N.N_STEP_DRAWS))
+        self._nav_draws = np.zeros((n, self._step_draws))
         self.navigation_error = np.zeros((n, len(OBSERVATION_TABLE)))
         self._history = np.zeros((n, sensors.latency_steps + 1, settings.observation_size),
                                  dtype=np.float32)
@@ -242,6 +258,9 @@ class Descents:
                              f"navigation prior's error: it needs navigation='flight' with "
                              f"navigation_sensors.prior_position_m > 0 (got navigation="
                              f"{s.navigation!r}, prior {self._sensors[N.N_PRIOR_M]:g} m)")
+        if conditions.navigation is not None and not self._v2:
+            raise ValueError(f"conditions.navigation is flight-v2's: it needs "
+                             f"navigation='flight-v2', got navigation={s.navigation!r}")
         dispersion = conditions.dispersion
         check_step_s("physics_dt_s", s.physics_dt_s, stable_step_limit_s(s.vehicle),
                      f"conditions.dispersion.mass = {dispersion.mass}", dispersion.mass)
@@ -284,10 +303,18 @@ class Descents:
             start_draws = rng.standard_normal(N.N_START_DRAWS)
             if conditions.prior_error_m is not None:  # drawn with the offset (a Delivery)
                 start_draws[0] = conditions.prior_error_m / self._sensors[N.N_PRIOR_M]
-            self._nav_draws[i] = rng.standard_normal(N.N_STEP_DRAWS)
-            N.start_slot(i, self.nav, self._sensors, start_draws, self._nav_draws[i],
-                         self.states, self._obs_index, self._obs_offset, self._inv_scale,
-                         OBS_LIMIT, self.obs, self.navigation_error)
+            self._nav_draws[i] = rng.standard_normal(self._step_draws)
+            if self._v2:
+                navigation = conditions.navigation or NavigationConditions()
+                N.start_slot_v2(i, self.nav, self._sensors, np.array(
+                    [float(getattr(navigation, f.name)) for f in fields(navigation)]),
+                    start_draws, self._nav_draws[i], self.states, self._obs_index,
+                    self._obs_offset, self._inv_scale, OBS_LIMIT, self.obs,
+                    self.navigation_error, s.observe_canopy)
+            else:
+                N.start_slot(i, self.nav, self._sensors, start_draws, self._nav_draws[i],
+                             self.states, self._obs_index, self._obs_offset, self._inv_scale,
+                             OBS_LIMIT, self.obs, self.navigation_error)
             self._history[i] = self.obs[i]
 
     def _draw_noise(self, i: int) -> None:
@@ -342,10 +369,14 @@ class Descents:
     def _navigate(self) -> None:
         """The navigation solution in place of the truth, seen ``latency_steps`` late."""
         for i in range(self.num_slots):
-            self._nav_draws[i] = self._noise_rngs[i].standard_normal(N.N_STEP_DRAWS)
-        N.step_batch(self.nav, self._sensors, self._nav_draws, self.states, self.book[:, E.T_S],
+            self._nav_draws[i] = self._noise_rngs[i].standard_normal(self._step_draws)
+        arguments = (self.nav, self._sensors, self._nav_draws, self.states, self.book[:, E.T_S],
                      self.settings.control_period_s, self._obs_index, self._obs_offset,
                      self._inv_scale, OBS_LIMIT, self.obs, self.navigation_error, self._history)
+        if self._v2:
+            N.step_batch_v2(*arguments, self.settings.observe_canopy)
+        else:
+            N.step_batch(*arguments)
 
     @property
     def rewards(self) -> np.ndarray:

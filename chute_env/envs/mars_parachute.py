@@ -18,6 +18,7 @@ from chute_env.envs.core import (
     env_settings,
 )
 from chute_env.envs.spec import OBS_LIMIT, real_actions
+from chute_env.hardware import FLIGHT_NAVIGATION
 from chute_env.physics import episode as E
 from chute_env.physics import layout as L
 from chute_env.physics.episode import TERM_NAMES
@@ -228,7 +229,7 @@ class MarsParachuteEnv(gym.Env):
         core.step(self._action)
         terminated, truncated = core.outcome[0, :2].tolist()
         info = self._step_info()
-        if self.settings.navigation == "flight":
+        if self.settings.navigation in FLIGHT_NAVIGATION:
             info["navigation_error"] = core.navigation_error[0].copy()
         terms = core.terms[0].tolist()
         info["reward_terms"] = dict(zip(TERM_NAMES, terms))

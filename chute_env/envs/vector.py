@@ -23,6 +23,7 @@ from gymnasium.vector.utils import batch_space
 from chute_env.distributions import draw_conditions
 from chute_env.envs.core import Descents, env_settings
 from chute_env.envs.spec import OBS_LIMIT, real_actions
+from chute_env.hardware import FLIGHT_NAVIGATION
 from chute_env.physics import episode as E
 from chute_env.record import Conditions
 from chute_env.validation import check_number
@@ -127,7 +128,7 @@ class MarsParachuteVectorEnv(VectorEnv):
         infos = core.step_info()
         infos["reward_terms"] = {name: core.terms[:, k].copy()
                                  for k, name in enumerate(E.TERM_NAMES)}
-        if self.settings.navigation == "flight":
+        if self.settings.navigation in FLIGHT_NAVIGATION:
             infos["navigation_error"] = core.navigation_error.copy()
         obs = core.obs.copy()
         done = terminated | truncated

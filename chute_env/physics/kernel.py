@@ -72,6 +72,17 @@ def wind_speed(w, table, z, t):
     return base + gust
 
 
+@jit_inline
+def vertical_wind_speed(w, z):
+    """Vertical wind [m/s] (positive up) at altitude z [m]: the updraft or downdraft band of
+    ``chute_env.wind.VerticalWind``, linear ramps inside its edges (0 outside it)."""
+    top, bottom, ramp = w[L.UPDRAFT_TOP], w[L.UPDRAFT_BOTTOM], w[L.UPDRAFT_RAMP]
+    if w[L.UPDRAFT_SPEED] == 0.0 or not bottom <= z <= top:
+        return 0.0
+    edge = min(top - z, z - bottom)
+    return w[L.UPDRAFT_SPEED] * (min(edge / ramp, 1.0) if ramp > 0.0 else 1.0)
+
+
 @jit
 def wind_speed_batch(w, tables, z, t, out):
     """wind_speed for N vehicles: row i of w and tables, altitude z[i], time t[i]."""
@@ -80,15 +91,16 @@ def wind_speed_batch(w, tables, z, t, out):
 
 
 @jit_inline
-def canopy_force(p, aero, z, vy, vz, wind, sin_t, cos_t):
+def canopy_force(p, aero, z, vy, vz, wind, wind_z, sin_t, cos_t):
     """Aerodynamic force and moment on the canopy (Sec. II-A, Eq. 6).
 
-    (vy, vz): velocity of the point where the airspeed is taken; (sin_t, cos_t): canopy axis.
+    (vy, vz): velocity of the point where the airspeed is taken; (wind, wind_z): the air's
+    horizontal and vertical velocity there; (sin_t, cos_t): canopy axis.
     Drag along -V_air, lift perpendicular to it, M = q S D0 C_m.  Returns (F_y, F_z, M, rho).
     """
     rho = density(p, z)
     vay = vy - wind
-    vaz = vz
+    vaz = vz - wind_z
     speed = math.sqrt(vay * vay + vaz * vaz)
     if p[L.AERO_ON] == 0.0 or speed < 1e-9:
         return 0.0, 0.0, 0.0, rho
@@ -168,7 +180,8 @@ def multibody_rhs(s, p, aero, w, table, thrust, axial, t, out):
     if p[L.AIRSPEED_AT_POINT] != 0.0:
         vp_y, vp_z = vy1 - w1 * rc_z, vz1 + w1 * rc_y
     wind = wind_speed(w, table, z1 + rc_z, t)
-    fy, fz, moment, rho = canopy_force(p, aero, z1 + rc_z, vp_y, vp_z, wind, s1, c1)
+    fy, fz, moment, rho = canopy_force(p, aero, z1 + rc_z, vp_y, vp_z, wind,
+                                       vertical_wind_speed(w, z1 + rc_z), s1, c1)
     added_mass = p[L.AERO_ON] * p[L.ADDED_VOLUME] * rho  # Eq. 1
     added_inertia = added_mass * p[L.ADDED_RADIUS2]  # Eq. 3 about the canopy COM
 
@@ -205,7 +218,8 @@ def rigid_rhs(s, p, aero, w, table, thrust, axial, t, out):
     vp_y, vp_z = vy - om * rc_z, vz + om * rc_y
     z_chute = s[1] + rc_z
     wind = wind_speed(w, table, z_chute, t)
-    fy, fz, moment, rho = canopy_force(p, aero, z_chute, vp_y, vp_z, wind, sn, c)
+    fy, fz, moment, rho = canopy_force(p, aero, z_chute, vp_y, vp_z, wind,
+                                       vertical_wind_speed(w, z_chute), sn, c)
     added_mass = p[L.AERO_ON] * p[L.ADDED_VOLUME] * rho  # Eq. 1
     added_inertia = added_mass * (p[L.ADDED_RADIUS2] + arm_pc * arm_pc)  # Eq. 3
     tb_y, tb_z = -arm_bs * c, -arm_bs * sn
@@ -283,10 +297,10 @@ def _params(p):
 
 @jit_inline
 def _wind(w):
-    return (w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8])
+    return (w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7], w[8], w[9], w[10], w[11], w[12])
 
 
-assert L.N_PARAMS == 39 and L.N_WIND == 9, "_params and _wind list every entry"
+assert L.N_PARAMS == 39 and L.N_WIND == 13, "_params and _wind list every entry"
 
 
 @jit

@@ -21,10 +21,11 @@ N_RIGID = BODY
  RB_MASS, RB_INERTIA, RB_ARM_PC, RB_ARM_BS) = range(39)
 N_PARAMS = 39
 
-# Wind parameter vector (filled by chute_env.wind.WindField.pack)
+# Wind parameter vector (filled by chute_env.wind.WindField.build)
 (GUST_SPEED, GUST_TOP, GUST_BOTTOM, GUST_RAMP,
- SINE_AMPLITUDE, SINE_OMEGA, SINE_PHASE, TABLE_Z0, TABLE_DZ) = range(9)
-N_WIND = 9
+ SINE_AMPLITUDE, SINE_OMEGA, SINE_PHASE, TABLE_Z0, TABLE_DZ,
+ UPDRAFT_SPEED, UPDRAFT_TOP, UPDRAFT_BOTTOM, UPDRAFT_RAMP) = range(13)
+N_WIND = 13
 
 # Aerodynamic table rows (chute_env.aerodynamics.coefficient_table), on a uniform grid of the
 # angle of attack from -pi to pi inclusive
