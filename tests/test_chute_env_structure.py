@@ -289,3 +289,20 @@ def test_drawn_conditions_pickle_and_come_back_from_their_dict():
         assert Conditions.from_dict(drawn.to_dict()) == drawn
         assert PRESETS[name].outside(drawn) == ()
     assert pickle.loads(pickle.dumps(PRESETS["flight"])) == PRESETS["flight"]
+
+
+def test_kernels_are_cached_under_a_hash_of_every_physics_source():
+    """numba checks only a function's own file; the episode step inlines the dynamics, the
+    thrusters and the navigation, so the cache folder is named by all of them."""
+    import hashlib
+    from pathlib import Path
+
+    from chute_env.physics import episode, jit, kernel, navigation
+
+    sources = sorted(Path(jit.__file__).parent.glob("*.py"))
+    assert {p.name for p in sources} >= {"kernel.py", "episode.py", "navigation.py",
+                                         "thrusters.py"}
+    digest = hashlib.sha256(b"".join(p.name.encode() + p.read_bytes() for p in sources))
+    assert jit.CACHE_DIR.name == f"numba-{digest.hexdigest()[:16]}"
+    for dispatcher in (episode.step_batch, kernel.integrate, navigation.step_batch_v2):
+        assert Path(dispatcher.stats.cache_path).parent == jit.CACHE_DIR

@@ -1,7 +1,16 @@
-"""Compile options in one place.  ``NUMBA_DISABLE_JIT=1`` turns every kernel into plain Python."""
+"""Compile options in one place.  ``NUMBA_DISABLE_JIT=1`` turns every kernel into plain Python.
 
+The compiled kernels are cached on disk in a folder named by a hash of every source file of
+this package: numba's own cache checks only the file that defines a function, so a kernel that
+inlines a function of another file (the episode step inlines the dynamics, the thrusters and the
+navigation) would otherwise keep running the old code of that file after it changed.
+"""
+
+import hashlib
 import math
+import os
 from fractions import Fraction
+from pathlib import Path
 
 import numba
 from llvmlite import ir
@@ -9,21 +18,38 @@ from numba.core import cgutils, types
 from numba.extending import intrinsic, overload
 
 JIT_OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+_PACKAGE = Path(__file__).parent
+SOURCE_HASH = hashlib.sha256(b"".join(
+    path.name.encode() + path.read_bytes() for path in sorted(_PACKAGE.glob("*.py")))).hexdigest()
+_CACHE_ROOT = (_PACKAGE / "__pycache__" if os.access(_PACKAGE, os.W_OK)
+               else Path.home() / ".cache" / "chute_env")  # an installed, read-only package
+CACHE_DIR = _CACHE_ROOT / f"numba-{SOURCE_HASH[:16]}"
+
+
+def _njit(function, **options):
+    """numba.njit with the cache in CACHE_DIR (numba reads its cache folder when a function is
+    decorated; the setting is restored at once, so other numba code keeps its own)."""
+    saved = numba.config.CACHE_DIR
+    numba.config.CACHE_DIR = str(CACHE_DIR)
+    try:
+        return numba.njit(**options, **JIT_OPTIONS)(function)
+    finally:
+        numba.config.CACHE_DIR = saved
 
 
 def jit(function):
-    return numba.njit(**JIT_OPTIONS)(function)
+    return _njit(function)
 
 
 def jit_inline(function):
     """For the right-hand sides: inlined at Numba IR level into the integrator, so that the
     model dispatch does not block LLVM's optimisation (measured: +50 % substeps/s)."""
-    return numba.njit(inline="always", **JIT_OPTIONS)(function)
+    return _njit(function, inline="always")
 
 
 def jit_parallel(function):
     """Loops over vehicles with ``numba.prange`` run on all threads (numba.set_num_threads)."""
-    return numba.njit(parallel=True, **JIT_OPTIONS)(function)
+    return _njit(function, parallel=True)
 
 
 def fma(a, b, c):
