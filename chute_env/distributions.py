@@ -540,6 +540,9 @@ def draw_conditions(rng: np.random.Generator, r: Randomization) -> Conditions:
     dispersion = Dispersion(**{name: float(1.0 + getattr(d, name) * x)
                                for name, x in zip(DISPERSION_KEYS, spread)})
     thrusters = ThrusterConditions() if r.hardware is None else _draw_thrusters(rng, r.hardware)
+    # the flight setting v2's own stream, seeded before the delivery's draws: an episode's v2
+    # fields are the same with and without a delivery, and a preset without them keeps its stream
+    second = np.random.default_rng(int(rng.integers(0, SEED_LIMIT))) if r.second_stream else None
     offset, prior_error = signs[0] * pick(r.offset_m, u[0]), None
     if r.delivery is not None:  # drawn last, and only here: the other presets' streams stay
         knowledge, execution = (rng.standard_normal(2).clip(-3.0, 3.0)).tolist()
@@ -547,9 +550,8 @@ def draw_conditions(rng: np.random.Generator, r: Randomization) -> Conditions:
         offset = r.delivery.execution_sigma_m * execution - prior_error
     conditions = Conditions(offset, signs[1] * pick(r.wind_m_s, u[1]), shear, gust, turbulence,
                             dispersion, int(seeds[1]), thrusters, prior_error)
-    if r.second_stream:  # its own stream, seeded last: the fields above are those of v1
-        return _draw_second(np.random.default_rng(int(rng.integers(0, SEED_LIMIT))), r,
-                            conditions)
+    if second is not None:
+        return _draw_second(second, r, conditions)
     return conditions
 
 

@@ -31,7 +31,7 @@ from eval.suites import FLIGHT_ENV, Suite, load_suite
 HERE = __name__
 TRAIN, FLIGHT, PAPER, STRESS, V2 = (PRESETS[k] for k in ("train", "flight", "paper", "stress",
                                                           "flight-v2"))
-# a flight-v2 draw with an updraft (seed 3: -3.75 m/s from the ground to 4.9 km)
+# a flight-v2 draw with a vertical wind (seed 3: a 4.7 m/s downdraft from the ground to 4.0 km)
 V2_BASE = draw_conditions(np.random.default_rng(3), V2)
 
 

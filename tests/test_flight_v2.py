@@ -59,6 +59,17 @@ def test_v2_fields_come_from_their_own_stream():
         assert replace(v2, navigation=None) == v1
 
 
+def test_v2_fields_are_the_same_with_and_without_the_delivery():
+    """The ladder's last rung (the consistent delivery) changes only the offset and the prior."""
+    independent = replace(V2, delivery=None, offset_m=(0.0, 900.0))
+    for seed in range(20):
+        a = draw_conditions(np.random.default_rng(seed), V2)
+        b = draw_conditions(np.random.default_rng(seed), independent)
+        assert (a.vertical_wind, a.navigation, a.thrusters) == (b.vertical_wind, b.navigation,
+                                                                b.thrusters)
+        assert replace(a, offset_m=0.0, prior_error_m=None) == replace(b, offset_m=0.0)
+
+
 def test_same_seed_same_episode():
     first, info_a = fly(seed=11)
     second, info_b = fly(seed=11)
