@@ -121,7 +121,8 @@ class MarsParachuteEnv(gym.Env):
     vehicle=None, canopy_altitude_m=6000.0, descent_speed_m_s=100.0, handover_altitude_m=1000.0,
     success_radius_m=100.0, observe_wind=False, navigation_noise=None, reward_weights=None,
     time_limit_s=200.0, thrusters="ideal", navigation="truth", navigation_sensors=None,
-    observe_propellant=False, reward="paper", powered_descent=None, render_mode=None)`.  Every
+    observe_propellant=False, reward="paper", powered_descent=None, observe_canopy=False,
+    render_mode=None)`.  Every
     argument is validated at construction
     (`chute_env.envs.core.env_settings`); `env.unwrapped.settings` holds them.  `vehicle` is
     a `chute_env.params.Vehicle` or its JSON form, a dict of overrides of the MPF vehicle's
@@ -139,10 +140,18 @@ class MarsParachuteEnv(gym.Env):
     1 km off before the first fix, a latency), `navigation_sensors` its figures;
     `info["navigation_error"]` is the solution minus the truth [SI], `info["state"]` stays the
     truth.  The flight setting is `gym.make("MarsParachute-v0", **chute_env.FLIGHT_SETTINGS)`
-    (the `flight` randomization, pulsed thrusters, flight navigation).
+    (the `flight` randomization, pulsed thrusters, flight navigation); its second version
+    `**chute_env.FLIGHT_V2_SETTINGS` (`navigation="flight-v2"`: correlated fixes with a map-tie
+    bias, fix validity, radar; the canopy's attitude and rate observed as 0 unless
+    `observe_canopy=True`; vertical wind; docs/flight.md).
 
     ## Version History
-    - v0 (unreleased): `vehicle` also takes a dict of overrides (the JSON form above); the
+    - v0 (unreleased): the flight setting v2 (`chute_env.FLIGHT_V2_SETTINGS`):
+      `navigation="flight-v2"` (correlated terrain-relative fixes with a map-tie bias, a
+      first-fix delay, fix validity on the payload camera's attitude and rate, radar velocity
+      and range-proportional altitude noise, the canopy observed as 0 unless
+      `observe_canopy=True`), the `vertical_wind` episode condition, the `flight-v2` preset;
+      `vehicle` also takes a dict of overrides (the JSON form above); the
       `wide` randomization preset (the union of the drawn frozen suites' ranges); opt-in
       `reward="mission"` and `powered_descent` (`chute_env.mission`: the touchdown through the
       lander's divert); the `flight-delivery` preset and the `prior_error_m` episode condition
