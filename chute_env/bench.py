@@ -2,7 +2,8 @@
 
     python -m chute_env.bench [--seconds S] [--skip-env]
 
-Prints figures; asserts nothing.  Every ratio is against a baseline measured in the same run.
+Prints figures; asserts nothing.  Every ratio is against a baseline measured in the same run;
+the vector env's 2 threads against 1 also beside two busy processes that the bench starts.
 """
 
 from __future__ import annotations
@@ -11,15 +12,17 @@ import argparse
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
-import numba
 import numpy as np
 
 from chute_env.distributions import FLIGHT_SETTINGS, draw_conditions
 from chute_env.envs.core import Descents, env_settings
 from chute_env.params import Vehicle
 from chute_env.physics import kernel
+from chute_env.physics.jit import set_num_threads
 from chute_env.simulator import Simulator, initial_state
 from chute_env.wind import Dryden, Gust, WindField
 
@@ -34,7 +37,7 @@ def _rate(run, units_per_call: int, seconds: float) -> float:
 
 
 def kernel_figures(seconds: float) -> dict[str, float]:
-    numba.set_num_threads(1)  # per-vehicle figures on one thread, as the default envs step
+    set_num_threads(1)  # per-vehicle figures on one thread, as the default envs step
     vehicle = Vehicle()
     sim = Simulator(vehicle)
     wind = WindField(constant_m_s=5.0, gust=Gust(), turbulence=Dryden())
@@ -99,6 +102,50 @@ def _vector_steps_per_s(env, actions: np.ndarray, seconds: float) -> float:
     return steps / (time.perf_counter() - start)
 
 
+# A busy loop that ends by itself once its parent has gone (killed or not).
+BUSY = """
+import os
+parent = os.getppid()
+while os.getppid() == parent:
+    for _ in range(100_000):
+        pass
+"""
+
+
+@contextmanager
+def busy_processes(count: int) -> Iterator[None]:
+    """``count`` busy-loop child processes while the block runs, killed after it (Ctrl-C too)."""
+    children: list[subprocess.Popen] = []
+    try:
+        for _ in range(count):
+            children.append(subprocess.Popen([sys.executable, "-c", BUSY],
+                                             stderr=subprocess.DEVNULL))
+        yield
+    finally:
+        for child in children:
+            child.kill()
+            child.wait()
+
+
+def loaded_thread_figures(seconds: float) -> None:
+    """The 64-env vector env on 2 threads against 1 beside two busy processes (which hold both
+    cores of a 2-core machine): agent-steps/s in 5 alternating pairs, the median ratio."""
+    import gymnasium as gym
+
+    envs = [gym.make_vec("MarsParachute-v0", num_envs=64, threads=t) for t in (1, 2)]
+    actions = np.random.default_rng(1).uniform(-1, 1, (20, 64, 1)).astype(np.float32)
+    for env in envs:
+        _vector_steps_per_s(env, actions[:5], 0.0)  # warm
+    with busy_processes(2):
+        pairs = [[_vector_steps_per_s(env, actions, seconds / 5) for env in envs]
+                 for _ in range(5)]
+    one, two = (float(np.median(rates)) for rates in zip(*pairs))
+    ratios = sorted(b / a for a, b in pairs)
+    print(f"vector env, 64 envs, beside 2 busy processes, agent-steps/s: 1 thread {one:,.0f}, "
+          f"2 threads {two:,.0f}; 2 threads / 1 thread: {float(np.median(ratios)):.2f} x "
+          f"(median of 5 alternating pairs, range {ratios[0]:.2f}-{ratios[-1]:.2f})")
+
+
 def import_and_first_step_s() -> float:
     """Wall time of `import chute_env; gym.make; reset; step` in a fresh interpreter."""
     code = ("import time; t = time.perf_counter(); import gymnasium as gym, chute_env; "
@@ -147,6 +194,7 @@ def env_figures(seconds: float) -> None:
         rate = _vector_steps_per_s(vec, actions, seconds)
         print(f"vector env, 64 envs, {threads} thread(s), agent-steps/s: {rate:12,.0f}  "
               f"({rate / single:.2f} x single)")
+    loaded_thread_figures(seconds)
     print(f"import + first step (warm numba cache): {import_and_first_step_s():.2f} s")
 
 

@@ -4,6 +4,7 @@ the single env, and the Stable-Baselines3 adapters (DummyVecEnv fallback, Native
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 
@@ -242,11 +243,46 @@ except ValueError:
 
 @pytest.mark.parametrize("threads, started", [(1, False), pytest.param(2, True, marks=TWO_THREADS)])
 def test_one_thread_starts_no_thread_pool(threads, started):
-    """A pool's idle thread spins between steps and took the second core from a second
-    training on 2 cores (5 x slower each); one thread steps on the calling thread."""
+    """A pool's idle thread, spinning, took the second core from a second training on 2 cores
+    (5 x slower each); one thread steps on the calling thread."""
     out = subprocess.run([sys.executable, "-c", POOL_CHECK.format(threads=threads)],
                          capture_output=True, text=True, timeout=300, check=True).stdout
     assert (out.strip() != "no pool") == started, out
+
+
+# The process's CPU time per second asleep between steps on 2 threads, the wait policy left in
+# its environment and numba's threading layer.
+IDLE_CPU = """
+import os, time, numba, numpy as np, gymnasium as gym, chute_env
+venv = gym.make_vec("MarsParachute-v0", num_envs=8, threads=2)
+venv.reset(seed=0)
+asleep = 0.0
+for _ in range(20):
+    venv.step(np.zeros((8, 1), np.float32))
+    start = time.process_time()
+    time.sleep(0.02)
+    asleep += time.process_time() - start
+print(asleep / 0.4, os.environ.get("OMP_WAIT_POLICY"), numba.threading_layer())
+"""
+
+
+@TWO_THREADS
+@pytest.mark.skipif(numba.config.DISABLE_JIT, reason="no parallel loop without the JIT")
+@pytest.mark.parametrize("policy", [None, "ACTIVE"])
+def test_idle_threads_do_not_spin(policy):
+    """numba's pool starts with OpenMP's passive wait policy: its threads sleep between steps
+    (GNU OpenMP's spinning threads took 0.28 s of CPU per second asleep, and 2 threads beside
+    two busy processes on 2 cores ran at 0.2 x one thread).  A policy the user set is kept."""
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    if policy is not None:
+        env["OMP_WAIT_POLICY"] = policy
+    out = subprocess.run([sys.executable, "-c", IDLE_CPU], env=env, capture_output=True,
+                         text=True, timeout=300, check=True).stdout.split()
+    cpu_per_s_asleep, left, layer = float(out[0]), out[1], out[2]
+    if layer != "omp":
+        pytest.skip(f"numba's threading layer here is {layer}, not OpenMP")
+    assert left == str(policy)
+    assert (cpu_per_s_asleep < 0.05) == (policy is None), cpu_per_s_asleep
 
 
 def test_seed_list_matches_single_envs():

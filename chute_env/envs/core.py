@@ -12,7 +12,6 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-import numba
 import numpy as np
 
 from chute_env import mission
@@ -44,6 +43,7 @@ from chute_env.physics import kernel
 from chute_env.physics import layout as L
 from chute_env.physics import navigation as N
 from chute_env.physics import thrusters as T
+from chute_env.physics.jit import set_num_threads
 from chute_env.record import Conditions
 from chute_env.simulator import (
     check_step_s,
@@ -195,9 +195,9 @@ class Descents:
     """N descents' state, parameters, wind and episode record, stepped in one compiled call.
 
     ``load(i, conditions)`` starts an episode in slot i; ``step(actions)`` advances every slot
-    one control step: on the calling thread for ``threads`` = 1 (no thread pool: a pool's idle
-    thread spins between steps and takes a core from whatever runs beside), else as numba's
-    parallel loop over ``threads``.
+    one control step: on the calling thread for ``threads`` = 1 (no thread pool), else as numba's
+    parallel loop over ``threads`` (its pool's idle threads wait without spinning:
+    ``chute_env.physics.jit.set_num_threads``).
     After a step, ``obs``, ``rewards``, ``terms`` and ``outcome`` hold its results;
     ``final_metrics(i)`` the metrics of slot i's episode so far.
     """
@@ -330,8 +330,7 @@ class Descents:
         step = E.step_batch
         if self.threads > 1:
             step = E.step_batch_parallel
-            if numba.get_num_threads() != self.threads:
-                numba.set_num_threads(self.threads)
+            set_num_threads(self.threads)
         step(kernel.MULTIBODY, self.states, self.params, self._aero, self.wind_params,
              self.tables, self.compression, self.status, actions, self.book, self.outcome,
              self.terms, self._settings, self._obs_index, self._obs_offset, self._inv_scale,

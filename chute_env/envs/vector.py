@@ -36,7 +36,8 @@ class MarsParachuteVectorEnv(VectorEnv):
     ``max_episode_steps``: a time limit in control steps instead of ``time_limit_s``.
     ``threads``: numba threads the vehicles are spread over (``Descents``).  The default 1 starts
     no thread pool (two trainings side by side on 2 cores ran 5 x slower each with one); 2 or
-    more run numba's parallel loop (the same episodes bit for bit), faster on idle cores.
+    more run numba's parallel loop (the same episodes bit for bit), whose threads sleep between
+    steps: faster on idle cores, about as fast as 1 thread beside busy processes.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.SAME_STEP}

@@ -48,8 +48,28 @@ def jit_inline(function):
 
 
 def jit_parallel(function):
-    """Loops over vehicles with ``numba.prange`` run on all threads (numba.set_num_threads)."""
+    """Loops over vehicles with ``numba.prange`` run on all threads (:func:`set_num_threads`)."""
     return _njit(function, parallel=True)
+
+
+def set_num_threads(count: int) -> None:
+    """numba.set_num_threads(count), the first call in a process starting numba's thread pool
+    with OpenMP's passive wait policy (unless ``OMP_WAIT_POLICY`` is set): GNU OpenMP's threads
+    otherwise spin for milliseconds after each parallel loop, and 64 envs on 2 threads beside
+    two busy processes on 2 cores ran at 0.2 x one thread.  A pool started before (by other
+    numba code) keeps its policy."""
+    try:
+        numba.threading_layer()
+    except ValueError:  # no pool yet: OpenMP reads its policy once, as it loads
+        policy = os.environ.get("OMP_WAIT_POLICY")
+        os.environ["OMP_WAIT_POLICY"] = "PASSIVE" if policy is None else policy
+        try:
+            numba.get_num_threads()  # starts the pool
+        finally:
+            if policy is None:  # nothing left in the environment of child processes
+                del os.environ["OMP_WAIT_POLICY"]
+    if numba.get_num_threads() != count:
+        numba.set_num_threads(count)
 
 
 def fma(a, b, c):
