@@ -29,12 +29,12 @@ test-fast: $(STAMP)
 	$(PY) -m pytest -q -n auto -m "not slow"
 
 # The main job: the headline comparison (zero, the classical laws, the shipped agents: the
-# catalogue's "headline" policies) on the first 300 episodes of the flight setting's and the ideal
+# catalogue's "headline" policies) on the first 300 episodes of the flight setting v2's and the ideal
 # env's held-out suites, with the oracle row where it was solved.  Every episode and every seed:
 # make benchmark.
 report: $(STAMP)
-	@echo "make report: the headline comparison on the first 300 episodes of flight-heldout and train-heldout, the two flown side by side (every episode, every seed: make benchmark)"
-	$(PY) -m eval --policies headline --suite flight-heldout --episodes 300 --trajectories 1 --workers 1 --no-progress --out reports/flight & flight=$$!; \
+	@echo "make report: the headline comparison on the first 300 episodes of flight-heldout-v2 and train-heldout, the two flown side by side (every episode, every seed: make benchmark)"
+	$(PY) -m eval --policies headline --suite flight-heldout-v2 --episodes 300 --trajectories 1 --workers 1 --no-progress --out reports/flight & flight=$$!; \
 	$(PY) -m eval --policies headline --suite train-heldout --episodes 300 --trajectories 1 --workers 1 --no-progress --out reports/eval & ideal=$$!; \
 	wait $$flight; flight_rc=$$?; wait $$ideal; ideal_rc=$$?; [ $$flight_rc -eq 0 ] && [ $$ideal_rc -eq 0 ]
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from chute_env.distributions import FLIGHT_SETTINGS, draw_conditions
+from chute_env.distributions import FLIGHT_SETTINGS, FLIGHT_V2_SETTINGS, draw_conditions
 from chute_env.envs.core import Descents, env_settings
 from chute_env.params import Vehicle
 from chute_env.physics import kernel
@@ -175,6 +175,11 @@ def env_figures(seconds: float) -> None:
                                         seconds)
         print(f"LunarLanderContinuous-v3 steps/s     : {baseline:12,.0f}  "
               f"(MarsParachute-v0 is {single / baseline:.2f} x)")
+        v2 = gym.make("MarsParachute-v0", **dict[str, Any](FLIGHT_V2_SETTINGS))
+        v2_rate = _episode_steps_per_s(v2, rng.uniform(-1, 1, (2000, 1)).astype(np.float32),
+                                       seconds)
+        print(f"flight setting v2 steps/s (single env): {v2_rate:12,.0f}  "
+              f"({v2_rate / baseline:.2f} x LunarLanderContinuous-v3)")
     # the flight hardware's cost: the same randomisation, ideal vs pulsed thrusters + navigation,
     # measured in alternating short bursts (the median ratio of the pairs: a load that comes and
     # goes meets both alike)
