@@ -501,7 +501,7 @@ def resolve_randomization(randomization: str | Randomization | None) -> Randomiz
 
 
 # Every name Randomization.outside can return, in the record's (and its answer's) order
-OUTSIDE_FIELDS = ("offset_m", "wind_m_s", "shear_m_s_per_km", "gust",
+OUTSIDE_FIELDS = ("offset_m", "wind_m_s", "prior_error_m", "shear_m_s_per_km", "gust",
                   *(f"gust.{k}" for k in GUST_KEYS), "turbulence",
                   *(f"turbulence.{k}" for k in SINE_KEYS + DRYDEN_KEYS),
                   *(f"dispersion.{k}" for k in DISPERSION_KEYS), "noise_seed",

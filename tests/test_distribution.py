@@ -194,6 +194,9 @@ JUST_OUTSIDE = [
     # flight v2: the minimum on-time's range, the vertical wind band, the navigation conditions
     (V2, replace(V2_BASE, thrusters=replace(V2_BASE.thrusters, min_on_time_s=0.0499)),
      "thrusters.min_on_time_s"),
+    (V2, replace(V2_BASE, prior_error_m=None), "prior_error_m"),
+    (V2, replace(V2_BASE, prior_error_m=3000.001), "prior_error_m"),
+    (FLIGHT, replace(FLIGHT_BASE, prior_error_m=10.0), "prior_error_m"),
     (V2, replace(V2_BASE, vertical_wind=None), "vertical_wind"),
     (FLIGHT, replace(FLIGHT_BASE, vertical_wind=V2_BASE.vertical_wind), "vertical_wind"),
     (V2, _vertical(speed_m_s=10.001), "vertical_wind.speed_m_s"),

@@ -196,3 +196,16 @@ def test_handover_knowledge_error_lies_in_the_published_band():
             errors += list(np.abs(info["navigation_error"][ended, 0]))
             done |= terminated | truncated
     assert 33.0 <= np.percentile(errors, 99) <= 60.0
+
+
+def test_a_v1_agent_is_marked_out_of_distribution_on_the_v2_suite():
+    """The training-distribution marking names v2's fields (the prior, the vertical wind, the
+    navigation) for an agent trained on the v1 flight preset."""
+    from eval.api import training_distribution
+    from eval.policies import resolve_policy
+    from eval.suites import load_suite
+
+    suite = load_suite("flight-heldout-v2", 20)
+    marked = training_distribution(resolve_policy("ppo_flight").flown_on(suite.env), suite)
+    assert marked is not None and marked["in_distribution"] is False
+    assert {"prior_error_m", "navigation"} <= set(marked["fields"])
