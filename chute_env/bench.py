@@ -24,7 +24,11 @@ from chute_env.params import Vehicle
 from chute_env.physics import kernel
 from chute_env.physics.jit import set_num_threads
 from chute_env.simulator import Simulator, initial_state
+from chute_env.validation import UsageError, check_range
 from chute_env.wind import Dryden, Gust, WindField
+
+PROG = "python -m chute_env.bench"
+MAX_SECONDS = 600.0  # measuring time per figure (the bench measures about 20)
 
 
 def _rate(run, units_per_call: int, seconds: float) -> float:
@@ -220,10 +224,16 @@ def _batch_rate(sim: Simulator, start: np.ndarray, n: int, steps: int, seconds: 
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=2.0, help="measuring time per figure")
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=2.0,
+                        help=f"measuring time per figure, in (0, {MAX_SECONDS:g}]")
     parser.add_argument("--skip-env", action="store_true", help="kernel figures only")
     args = parser.parse_args(argv)
+    try:
+        check_range("--seconds", args.seconds, 0.0, MAX_SECONDS, low_open=True)
+    except UsageError as error:
+        print(f"{PROG}: error: {error}", file=sys.stderr)
+        raise SystemExit(2) from None
     k = kernel_figures(args.seconds)
     print(f"RK4 substeps/s, single vehicle      : {k['single']:12,.0f}")
     for n in (1, 64, 256):

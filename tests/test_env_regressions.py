@@ -128,3 +128,24 @@ def test_native_vec_env_honours_reset_options():
     venv.set_options({"nominal": True, "offset_m": 300.0})
     obs = venv.reset()
     assert np.allclose(obs[:, 0], 0.3)
+
+
+def test_a_refused_first_reset_leaves_gym_make_env_usable():
+    """gymnasium's PassiveEnvChecker marks its first reset done before making it: after a
+    refused first reset, every step raised TypeError (even after a good reset)."""
+    env = gym.make("MarsParachute-v0")
+    with pytest.raises(ValueError, match="wind_speed_m_s"):
+        env.reset(options={"wind_speed_m_s": 3.0})
+    env.reset(seed=1)
+    _, reward, *_ = env.step(np.zeros(1, np.float32))
+    assert np.isfinite(reward)
+    env.step(np.zeros(1, np.float32))
+
+
+@pytest.mark.parametrize("seconds", ["-1", "0", "nan", "inf", "1e9"])
+def test_bench_refuses_a_measuring_time_out_of_range(seconds, refused):
+    from chute_env import bench
+
+    err = refused(bench.main, ["--seconds", seconds, "--skip-env"])
+    assert err.startswith("python -m chute_env.bench: error: --seconds must be in (0, 600]")
+    assert len(err.strip().splitlines()) == 1
