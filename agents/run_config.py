@@ -20,13 +20,18 @@ from __future__ import annotations
 import copy
 import inspect
 import math
-import os
 from dataclasses import asdict, dataclass, field, fields
 from types import NoneType
 from typing import Any
 
 from chute_env.extras import requires_extra
-from chute_env.validation import UsageError, check_range
+from chute_env.validation import (
+    ENV_BYTES,
+    MEMORY_SHARE,
+    UsageError,
+    check_range,
+    memory_budget_bytes,
+)
 
 with requires_extra("train"):
     import yaml
@@ -306,13 +311,11 @@ def _check_env(config: Config) -> None:
                           f"{config.training.action_bound}")
 
 
-# memory a training run needs (an estimate, to refuse what cannot fit before it starts): each
-# env of the vector env holds about 67 kB (measured: MarsParachuteVectorEnv(num_envs=2000)), an
-# on-policy rollout 4-byte floats of its observations (twice: observation and the next one's
-# normalisation copy) and about 8 more per step and env (action, reward, value, log-prob, ...)
-ENV_BYTES = 70_000
+# memory a training run needs (an estimate, to refuse what cannot fit before it starts): its
+# envs (chute_env.validation.ENV_BYTES each), an on-policy rollout 4-byte floats of its
+# observations (twice: observation and the next one's normalisation copy) and about 8 more per
+# step and env (action, reward, value, log-prob, ...)
 ROLLOUT_FLOATS_PER_STEP = 8
-MEMORY_SHARE = 0.5  # of this machine's physical memory
 
 
 def memory_estimate_bytes(config: Config) -> int:
@@ -326,13 +329,9 @@ def memory_estimate_bytes(config: Config) -> int:
     return int(total)
 
 
-def _physical_memory_bytes() -> int:
-    return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-
-
 def _check_together(config: Config) -> None:
     """The values that are only wrong together."""
-    need, have = memory_estimate_bytes(config), MEMORY_SHARE * _physical_memory_bytes()
+    need, have = memory_estimate_bytes(config), memory_budget_bytes()
     if need > have:
         raise ConfigError(f"env.num_envs = {config.env.num_envs} needs about {need / 2**30:.1f} "
                           f"GiB for its envs and rollouts, more than {MEMORY_SHARE:.0%} of this "

@@ -4,13 +4,24 @@
 the command lines print it in one line and exit with status 2 (``eval.commandline.run_main``);
 :func:`check_range` is its check of a parsed number.  :func:`check_number` is the one check of
 every number chute_env is given (a setting, a parameter, an episode condition): it raises
-ValueError.
+ValueError.  :func:`memory_budget_bytes` is what a run's envs may take of this machine's memory.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+import os
+
+# each env of the vector env holds about 67 kB (measured: MarsParachuteVectorEnv(num_envs=2000))
+ENV_BYTES = 70_000
+MEMORY_SHARE = 0.5  # of this machine's physical memory
+
+
+def memory_budget_bytes() -> float:
+    """:data:`MEMORY_SHARE` of this machine's physical memory: the most a run's envs (and a
+    training's rollouts) may take, to refuse what cannot fit before it starts."""
+    return MEMORY_SHARE * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
 
 
 class UsageError(Exception):

@@ -436,3 +436,13 @@ def test_actions_that_are_not_real_numbers_raise(bad):
     with pytest.raises(ValueError, match="real numbers"):
         venv.step(bad)
     venv.step(np.zeros((4, 1), np.float32))
+
+
+def test_more_envs_than_fit_in_memory_are_refused_naming_the_maximum():
+    from chute_env.validation import ENV_BYTES, memory_budget_bytes
+
+    most = int(memory_budget_bytes() // ENV_BYTES)
+    with pytest.raises(ValueError, match=rf"num_envs must be in \[1, {most}\], got 1000000000"):
+        gym.make_vec("MarsParachute-v0", num_envs=10**9)
+    with pytest.raises(ValueError, match=rf"\[1, {most}\], got {most + 1}"):
+        MarsParachuteVectorEnv(num_envs=most + 1)

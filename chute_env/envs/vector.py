@@ -26,13 +26,15 @@ from chute_env.envs.spec import OBS_LIMIT, real_actions
 from chute_env.hardware import FLIGHT_NAVIGATION
 from chute_env.physics import episode as E
 from chute_env.record import Conditions
-from chute_env.validation import check_number
+from chute_env.validation import ENV_BYTES, MEMORY_SHARE, check_number, memory_budget_bytes
 
 
 class MarsParachuteVectorEnv(VectorEnv):
     """N MarsParachute-v0 descents stepped together (keyword arguments as for the single env,
     plus ``max_episode_steps`` and ``threads``; rendering is available on the single env only).
 
+    ``num_envs``: at most what fits in ``MEMORY_SHARE`` of this machine's memory
+    (``chute_env.validation.ENV_BYTES`` each), else ValueError naming that maximum.
     ``max_episode_steps``: a time limit in control steps instead of ``time_limit_s``.
     ``threads``: numba threads the vehicles are spread over (``Descents``).  The default 1 starts
     no thread pool (two trainings side by side on 2 cores ran 5 x slower each with one); 2 or
@@ -45,6 +47,11 @@ class MarsParachuteVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 8, max_episode_steps: int | None = None, threads: int = 1,
                  **kwargs) -> None:
         num_envs = check_number("num_envs", num_envs, 1, integer=True)
+        most = int(memory_budget_bytes() // ENV_BYTES)
+        if num_envs > most:
+            raise ValueError(f"num_envs must be in [1, {most}], got {num_envs}: each env holds "
+                             f"about {ENV_BYTES // 1000} kB, and {most} fill {MEMORY_SHARE:.0%} "
+                             "of this machine's memory")
         threads = check_number("threads", threads, 1, numba.config.NUMBA_NUM_THREADS,
                                integer=True)
         if kwargs.pop("render_mode", None) is not None:
