@@ -111,7 +111,7 @@ class ModelPolicy:
                           "with state=None it starts afresh at every call", stacklevel=3)
 
 
-def _check_unedited(run_dir: Path, config_text: str) -> None:
+def check_unedited(run_dir: Path, config_text: str) -> None:
     """A run folder's config.yaml as it was trained: the sha256 its run.json records (runs
     trained before the record have none, and are read as they are).  The run record itself
     must be there and readable: without it an edited config.yaml could not be told."""
@@ -149,7 +149,7 @@ class LearnedAgent(ModelPolicy):
             raise RunFolderError(f"{run_dir} is not a run folder (no config.yaml)")
         try:
             text = config_path.read_text()
-            _check_unedited(run_dir, text)
+            check_unedited(run_dir, text)
             raw = load_yaml(text, str(config_path))
         except ConfigError as error:
             raise RunFolderError(str(error)) from None

@@ -19,6 +19,7 @@ from agents.run_config import ConfigError, parse_config
 from chute_env.envs.mars_parachute import BODY_NAMES
 from chute_env.envs.sb3 import NativeVecEnv, WideActionVecEnv
 from chute_env.envs.vector import MarsParachuteVectorEnv
+from eval.commandline import write_checksums
 from eval.runner import fly
 from train import run as train_run
 from train.checkpoints import find_checkpoints, save_checkpoint
@@ -154,6 +155,7 @@ def _fake_checkpoint(out: Path, name: str, files=("model.zip", "vecnormalize.pkl
     folder.mkdir(parents=True)
     for file in files:
         (folder / file).write_bytes(b"x")
+    write_checksums(folder)
 
 
 def test_interrupted_save_never_becomes_a_checkpoint(tmp_path):
@@ -835,3 +837,108 @@ def test_a_config_that_cannot_fit_in_memory_is_refused(tmp_path, capsys):
         main(["--algo", "sac", "--out", str(out), "--set", "env.num_envs=10000000"])
     assert exit_.value.code == 2 and "env.num_envs" in capsys.readouterr().err
     assert not out.exists()
+
+
+# --- adversarial pass: what --resume refuses or passes over -------------------------------------
+RESUME = ["--algo", "ppo", "--timesteps", "512", "--resume", "--no-progress"]
+
+
+def test_resume_refuses_a_config_edited_since_training(tmp_path, refused):
+    out = tiny_run(tmp_path, "ppo", timesteps=256)
+    record = (out / "run.json").read_text()
+    config = out / "config.yaml"
+    config.write_text(config.read_text().replace("gamma: 0.995", "gamma: 0.9"))
+    err = refused(main, [*RESUME, "--out", str(out)])
+    assert f"{config} changed since the run was trained" in err and "restore it" in err
+    assert (out / "run.json").read_text() == record  # still tells the edit
+
+
+def _fake_run(tmp_path: Path, **record) -> Path:
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "config.yaml").write_text(yaml.safe_dump(load_config("ppo.yaml").to_dict()))
+    (out / "run.json").write_text(json.dumps({"command": "python -m train --algo ppo",
+                                              "seed": 4, **record}))
+    return out
+
+
+@pytest.mark.parametrize("record, message", [
+    ({"seed": "zero"}, "seed must be an integer in [0, 4294967295], got 'zero'"),
+    ({"seed": None}, "seed must be an integer"),
+    ({"seed": 2**40}, "seed must be an integer in [0, 4294967295]"),
+    ({"wall_s": float("nan")}, "wall_s must be a finite number >= 0, got nan"),
+    ({"resumed_from": "256"}, "resumed_from must be a list"),
+    ({"resumed_from": [256, -1]}, "resumed_from must be an integer"),
+    ({"config_sha256": 7}, "config_sha256 must be 64 hexadecimal digits, got 7")])
+def test_resume_refuses_a_run_record_not_as_written(tmp_path, refused, record, message):
+    out = _fake_run(tmp_path, **record)
+    _fake_checkpoint(out, "model_256_steps")
+    err = refused(main, [*RESUME, "--out", str(out)])
+    assert f"{out / 'run.json'} is not a run record as python -m train writes it" in err
+    assert message in err
+
+
+def _planted_pickle(marker: Path) -> bytes:
+    import pickle
+
+    class Planted:
+        def __reduce__(self):
+            return (Path.touch, (marker,))
+
+    return pickle.dumps(Planted())
+
+
+@pytest.mark.parametrize("damage", ["truncated model", "garbage statistics", "foreign pickle",
+                                    "planted pickle"])
+def test_resume_passes_over_a_checkpoint_not_as_written(tmp_path, monkeypatch, capsys, damage):
+    import pickle
+
+    out = _fake_run(tmp_path)
+    for steps in (256, 512):
+        _fake_checkpoint(out, f"model_{steps}_steps")
+    newest = out / "checkpoints" / "model_512_steps"
+    marker = tmp_path / "executed"
+    if damage == "truncated model":
+        (newest / "model.zip").write_bytes(b"PK\x03")
+    else:
+        (newest / "vecnormalize.pkl").write_bytes({
+            "garbage statistics": b"garbage\n", "foreign pickle": pickle.dumps(7),
+            "planted pickle": _planted_pickle(marker)}[damage])
+    chosen = {}
+    monkeypatch.setattr(train_run, "train", lambda config, seed, out, checkpoint, **_:
+                        chosen.update(checkpoint=checkpoint))
+    main([*RESUME, "--out", str(out)])
+    assert chosen["checkpoint"].steps == 256 and not marker.exists()  # never unpickled
+    file = "model.zip" if damage == "truncated model" else "vecnormalize.pkl"
+    assert "resuming from model_256_steps, the newest complete checkpoint; passed over files " \
+        f"changed since they were written: model_512_steps ({file})" in capsys.readouterr().err
+
+
+def test_resume_refuses_a_checkpoint_it_cannot_read_or_of_another_step(tmp_path, refused):
+    out = tiny_run(tmp_path, "ppo", timesteps=256)
+    checkpoint = out / "checkpoints" / "model_256_steps"
+    copy = out / "checkpoints" / "model_512_steps"  # as written, but of the 256th step
+    shutil.copytree(checkpoint, copy)
+    err = refused(main, [*RESUME, "--timesteps", "768", "--out", str(out)])
+    assert f"checkpoint {copy} holds a model of 256 steps, not the 512 its name says" in err
+    shutil.rmtree(copy)
+    (checkpoint / "model.zip").write_bytes(b"not a zip file")
+    write_checksums(checkpoint)  # the record rewritten too: read, and refused in one line
+    err = refused(main, [*RESUME, "--out", str(out)])
+    assert f"checkpoint {checkpoint} cannot be read (ValueError" in err
+
+
+def test_resume_refuses_a_symbolic_link_among_the_checkpoints(tmp_path, refused):
+    out = _fake_run(tmp_path)
+    _fake_checkpoint(out, "model_512_steps")
+    link = out / "checkpoints" / "model_2048_steps"
+    link.symlink_to(out / "checkpoints" / "model_512_steps")
+    err = refused(main, [*RESUME, "--timesteps", "3072", "--out", str(out)])
+    assert f"{link} is a symbolic link" in err and "left as it is" in err
+    assert link.is_symlink() and (out / "checkpoints" / "model_512_steps" / "model.zip").is_file()
+    link.unlink()
+    inside = out / "checkpoints" / "model_512_steps" / "model.zip"
+    inside.unlink()
+    inside.symlink_to(tmp_path / "elsewhere.zip")
+    err = refused(main, [*RESUME, "--out", str(out)])
+    assert f"{inside} is a symbolic link" in err and inside.is_symlink()

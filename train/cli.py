@@ -3,22 +3,27 @@
 Everything is checked before the run folder is touched (``eval.commandline``: a refusal exits
 with status 2 and one line): the arguments, the config (``train.config``, then one trial build of
 the algorithm) and the run folder.  A new run needs a missing or empty ``--out``; ``--resume``
-needs a run folder with a complete checkpoint (the newest complete one is taken, and the command
-says which it passed over), continues with the run's own config and seed, and refuses a
-``--config`` / ``--set`` / ``--seed`` that would change the run, except the budget and the
-evaluation and checkpoint frequencies (:data:`RESUMABLE`), which apply to the rest of the run.
+needs a run folder with its run.json as written (:func:`run_record`), its config.yaml as trained
+(the sha256 run.json records) and a complete checkpoint as written (the newest such is taken,
+and the command says which it passed over; a symbolic link among the checkpoints is refused),
+continues with the run's own config and seed, and refuses a ``--config`` / ``--set`` /
+``--seed`` that would change the run, except the budget and the evaluation and checkpoint
+frequencies (:data:`RESUMABLE`), which apply to the rest of the run.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 
 from agents.run_config import ALGORITHMS, MAX_TIMESTEPS, Config
+from chute_env.validation import check_number
 from eval.commandline import (
     OutputKind,
     UsageError,
+    changed_files,
     check_output,
     check_range,
     claim_output,
@@ -129,33 +134,77 @@ def _train(args: argparse.Namespace, argv: list[str]) -> Path:
 
 def _resumable(args: argparse.Namespace, overrides: list[str]) -> tuple:
     """(config, seed, checkpoint) of the run in ``--out`` to continue (see the module doc)."""
-    from train.checkpoints import find_checkpoints
+    from agents.learned import RunFolderError, check_unedited
+    from train.checkpoints import find_checkpoints, symbolic_links
 
     out = args.out
     if not holds_marker(out, RUN):
         raise UsageError(f"--resume: --out {out} is not a run folder of {PROG} (no run.json)")
+    run_seed = run_record(out)["seed"]
     saved = load_config(out / "config.yaml")
+    try:
+        check_unedited(out, (out / "config.yaml").read_text())
+    except RunFolderError as error:
+        raise UsageError(f"--resume: {error}") from None
     config = load_config(out / "config.yaml" if args.config is None else args.config, overrides)
     changed = _differences(saved, config)
     if changed:
         raise UsageError("--resume cannot change " + "; ".join(changed) + ": the checkpoints "
                          "were trained with the run's values; start a new run instead (only "
                          + ", ".join(RESUMABLE) + " may change)")
-    run_seed = parse_json((out / "run.json").read_text()).get("seed")
     if args.seed is not None and args.seed != run_seed:
         raise UsageError(f"--resume cannot change the seed: the run has --seed {run_seed}, "
                          f"got {args.seed}")
+    links = symbolic_links(out)
+    if links:
+        raise UsageError(f"--resume: {links[0]} is a symbolic link ({PROG} writes none among "
+                         "its checkpoints, and follows or removes none); it is left as it is: "
+                         "remove it to resume, or start a new run")
     complete, incomplete = find_checkpoints(out, saved.algo)
+    edited = []  # complete checkpoints newer than the one taken, whose files changed
+    while complete and (files := changed_files(complete[0].path)):
+        edited.append(f"{complete.pop(0).path.name} ({', '.join(files)})")
     newest = complete[0].steps if complete else -1
-    passed_over = ", ".join(c.path.name for c in incomplete if c.steps >= newest)
+    unfinished = ", ".join(c.path.name for c in incomplete if c.steps >= newest)
+    passed_over = "; ".join(
+        ([f"the incomplete {unfinished}"] if unfinished else [])
+        + ([f"files changed since they were written: {', '.join(edited)}"] if edited else []))
     if not complete:
-        raise UsageError(f"--resume: no complete checkpoint in {out / 'checkpoints'}"
-                         + (f" (incomplete: {passed_over})" if passed_over else "")
+        raise UsageError(f"--resume: no complete checkpoint as written in {out / 'checkpoints'}"
+                         + (f" (passed over {passed_over})" if passed_over else "")
                          + "; nothing to resume")
     if passed_over:
         print(f"{PROG}: resuming from {complete[0].path.name}, the newest complete checkpoint; "
-              f"passed over the incomplete {passed_over}", file=sys.stderr)
+              f"passed over {passed_over}", file=sys.stderr)
     return config, run_seed, complete[0]
+
+
+SHA256 = re.compile(r"[0-9a-f]{64}")
+
+
+def run_record(out: Path) -> dict:
+    """The run.json of the run in ``out``, with the fields a resumed session reads checked as
+    :mod:`train.run` writes them; :class:`UsageError` otherwise."""
+    path = Path(out) / "run.json"
+    try:
+        record = parse_json(path.read_text())
+        if not isinstance(record, dict):
+            raise ValueError("not a JSON object")
+        check_number("seed", record.get("seed"), *SEED_RANGE, integer=True)
+        for key in ("wall_s", "env_s"):
+            check_number(key, record.get(key, 0.0), 0.0)
+        steps = record.get("resumed_from", [])
+        if not isinstance(steps, list):
+            raise ValueError(f"resumed_from must be a list of checkpoint steps, got {steps!r}")
+        for step in steps:
+            check_number("resumed_from", step, 0, MAX_TIMESTEPS, integer=True)
+        digest = record.get("config_sha256")
+        if digest is not None and not (isinstance(digest, str) and SHA256.fullmatch(digest)):
+            raise ValueError(f"config_sha256 must be 64 hexadecimal digits, got {digest!r}"[:300])
+    except (OSError, ValueError, RecursionError) as error:  # UnicodeDecodeError is a ValueError
+        raise UsageError(f"--resume: {path} is not a run record as {PROG} writes it "
+                         f"({error})") from None
+    return record
 
 
 def _differences(saved: Config, config: Config) -> list[str]:

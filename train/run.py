@@ -44,9 +44,10 @@ from chute_env.envs.sb3 import MONITOR_KEYWORDS, NativeVecEnv, WideActionVecEnv
 from chute_env.envs.vector import MarsParachuteVectorEnv
 from eval import metrics
 from eval.api import provenance
-from eval.commandline import parse_json, write_atomic
+from eval.commandline import UsageError, write_atomic
 from eval.runner import fly
 from train.checkpoints import Checkpoint, CheckpointCallback
+from train.cli import run_record
 
 # the versions run.json records besides chute-env's
 TRAIN_PACKAGES = ("gymnasium", "stable-baselines3", "torch", "numpy", "scipy", "numba")
@@ -248,6 +249,26 @@ def new_model(config: Config, env, seed: int, tensorboard_log: str | None = None
                                    **copy.deepcopy(config.algorithm))
 
 
+def resumed_model(config: Config, checkpoint: Checkpoint, env, tensorboard_log: str):
+    """The model of ``checkpoint`` (checked as written, ``train.cli``) on ``env`` under its
+    VecNormalize; :class:`UsageError` for one that cannot be read or that holds another step."""
+    try:
+        env = VecNormalize.load(str(checkpoint.path / "vecnormalize.pkl"), env)
+        model = ALGORITHMS[config.algo].load(checkpoint.path / "model.zip", env=env,
+                                             device="cpu", tensorboard_log=tensorboard_log)
+        if config.algo in OFF_POLICY:
+            model.load_replay_buffer(checkpoint.path / "replay_buffer.pkl")
+    except Exception as error:  # pickle, zipfile, torch and SB3 refuse with many types
+        raise UsageError(f"--resume: checkpoint {checkpoint.path} cannot be read "
+                         f"({type(error).__name__}: {error}); move it away to resume from an "
+                         "earlier one") from None
+    if model.num_timesteps != checkpoint.steps:
+        raise UsageError(f"--resume: checkpoint {checkpoint.path} holds a model of "
+                         f"{model.num_timesteps} steps, not the {checkpoint.steps} its name says; "
+                         "move it away to resume from an earlier one")
+    return model
+
+
 def describe_run(out: Path, config: Config, seed: int, argv: list[str]) -> dict:
     """Write config.yaml; run.json's description: command line, seed, the config's sha256 (a
     later edit of config.yaml is refused when the run is flown, ``agents.learned``) and
@@ -266,27 +287,22 @@ def train(config: Config, seed: int, out: Path, checkpoint: Checkpoint | None = 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     run_path = out / "run.json"
-    previous = parse_json(run_path.read_text()) if checkpoint else {}
-    description = describe_run(out, config, seed, list(argv))
+    previous = run_record(out) if checkpoint else {}
     # the checkpoint steps each resumed session started from
-    description["resumed_from"] = previous.get("resumed_from", []) + (
-        [checkpoint.steps] if checkpoint else [])
+    resumed_from = previous.get("resumed_from", []) + ([checkpoint.steps] if checkpoint else [])
     set_random_seed(seed)
     torch.set_num_threads(config.training.torch_threads)
 
     env_kwargs = config.env_kwargs()
     base = TimedVecEnv(config.env.num_envs, seed=seed, **env_kwargs)
-    monitor_name = f"monitor_resume{len(description['resumed_from'])}" if checkpoint else "monitor"
+    monitor_name = f"monitor_resume{len(resumed_from)}" if checkpoint else "monitor"
     env = training_env(base, config, str(out / monitor_name))
     if checkpoint is not None:
-        env = VecNormalize.load(str(checkpoint.path / "vecnormalize.pkl"), env)
-        model = ALGORITHMS[config.algo].load(checkpoint.path / "model.zip", env=env,
-                                             device="cpu",
-                                             tensorboard_log=str(out / "tensorboard"))
-        if config.algo in OFF_POLICY:
-            model.load_replay_buffer(checkpoint.path / "replay_buffer.pkl")
+        model = resumed_model(config, checkpoint, env, str(out / "tensorboard"))
     else:
         model = new_model(config, env, seed, str(out / "tensorboard"))
+    description = describe_run(out, config, seed, list(argv))
+    description["resumed_from"] = resumed_from
     # the budget as configured and what it trains (whole collections, trained_steps)
     description["timesteps_configured"] = config.training.total_timesteps
     description["timesteps_planned"] = trained_steps(config.training.total_timesteps,
