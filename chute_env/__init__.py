@@ -21,10 +21,14 @@ if TYPE_CHECKING:
 
 # The time limit is the env's own (time_limit_s, 200 s at any control rate), not a step count:
 # no TimeLimit wrapper is registered (gym.make(..., max_episode_steps=N) still adds one).
+# gymnasium's passive env checker is off: it records the first reset before making it, so after
+# a refused first reset (bad conditions) every step raised TypeError; tests/test_env.py runs
+# gymnasium's and SB3's full env checks instead.
 register(
     id="MarsParachute-v0",
     entry_point="chute_env.envs.mars_parachute:MarsParachuteEnv",
     vector_entry_point="chute_env.envs.vector:MarsParachuteVectorEnv",
+    disable_env_checker=True,
 )
 
 

@@ -131,8 +131,8 @@ def test_native_vec_env_honours_reset_options():
 
 
 def test_a_refused_first_reset_leaves_gym_make_env_usable():
-    """gymnasium's PassiveEnvChecker marks its first reset done before making it: after a
-    refused first reset, every step raised TypeError (even after a good reset)."""
+    """gymnasium's passive env checker (off for MarsParachute-v0) marked its first reset done
+    before making it: after a refused first reset every step raised TypeError."""
     env = gym.make("MarsParachute-v0")
     with pytest.raises(ValueError, match="wind_speed_m_s"):
         env.reset(options={"wind_speed_m_s": 3.0})

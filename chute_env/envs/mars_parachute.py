@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import math
-import sys
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
-from gymnasium.wrappers import PassiveEnvChecker
 
 from chute_env.distributions import draw_conditions
 from chute_env.envs.core import (
@@ -26,21 +24,6 @@ from chute_env.physics import layout as L
 from chute_env.physics.episode import TERM_NAMES
 from chute_env.record import Conditions
 from chute_env.simulator import STABILITY_MARGIN
-
-
-def _rearm_passive_checker(env: gym.Env) -> None:
-    """gymnasium's PassiveEnvChecker (``gym.make`` wraps the env in it) marks its first reset
-    done before making it, and its first step then reads that reset's result: after a refused
-    first reset every step raised TypeError.  The checker calling ``env`` is re-armed, so the
-    next reset is its first."""
-    frame = sys._getframe(1)
-    while frame is not None:
-        checker = frame.f_locals.get("self")
-        if isinstance(checker, PassiveEnvChecker) and checker.env is env:
-            if not checker.checked_step and checker._previous_data is None:
-                checker.checked_reset = False
-            return
-        frame = frame.f_back
 
 
 class MarsParachuteEnv(gym.Env):
@@ -234,15 +217,11 @@ class MarsParachuteEnv(gym.Env):
 
     # --- episode ----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | Conditions | None = None):
+        super().reset(seed=seed)
         self._running = False  # a refused reset leaves no episode to step
-        try:
-            super().reset(seed=seed)
-            drawn = draw_conditions(self.np_random, self.randomization)
-            conditions = drawn if options is None else Conditions.from_dict(options, drawn)
-            self.core.load(0, conditions)
-        except Exception:
-            _rearm_passive_checker(self)
-            raise
+        drawn = draw_conditions(self.np_random, self.randomization)
+        conditions = drawn if options is None else Conditions.from_dict(options, drawn)
+        self.core.load(0, conditions)
         self._running = True
         info = self._step_info()
         info["conditions"] = conditions.to_dict()
