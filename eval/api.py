@@ -33,9 +33,9 @@ from chute_env.envs.core import env_settings as resolve_env_settings
 from chute_env.hardware import ThrusterConditions
 from chute_env.mission import PoweredDescent, powered_descent
 from eval import metrics, mission
-from eval.policies import PolicySpec, privileged, resolve_policies
+from eval.policies import PolicySpec, check_catalogue_name, privileged, resolve_policies
 from eval.runner import run_policies
-from eval.suites import Suite, is_ad_hoc, load_suite
+from eval.suites import Suite, check_frozen_name, check_suite, is_ad_hoc, load_suite
 from eval.workers import BACKENDS
 
 DEFAULT_SUITE = "train-heldout"
@@ -84,7 +84,12 @@ def evaluate(policies: Sequence[str | PolicySpec], suite: str | Suite = DEFAULT_
     ``unguided``: add ``zero`` (the unguided descent, the row to beat) when missing.  Refusals
     are ValueErrors."""
     check_arguments(suite, episodes, seed, workers, backend)
-    suite = load_suite(suite, episodes, seed) if isinstance(suite, str) else suite.head(episodes)
+    if isinstance(suite, Suite):
+        check_suite(suite, "suite")
+        check_frozen_name(suite, "the Suite")
+        suite = suite.first(episodes)
+    else:
+        suite = load_suite(suite, episodes, seed)
     # the lander: the one given, else the suite's own (its env's powered_descent), else the default
     descent = powered_descent(descent if descent is not None
                               else suite.env.get("powered_descent"))
@@ -141,6 +146,12 @@ def policy_specs(policies: Sequence[str | PolicySpec], reference: str | PolicySp
                  suite: Suite, unguided: bool = True) -> tuple[list[PolicySpec], str]:
     """The specs flown, with the suite's env settings (the reference first when it is not among
     them, ``zero`` last when ``unguided`` and it is not), and the reference's name."""
+    for what, value in (*(("policies", p) for p in policies), ("reference", reference)):
+        if not isinstance(value, (str, PolicySpec)):
+            raise ValueError(f"{what} must be policy names or eval.policies.PolicySpec, got "
+                             f"{type(value).__name__}")
+        if isinstance(value, PolicySpec):
+            check_catalogue_name(value)
     resolved = iter(resolve_policies([p for p in policies if not isinstance(p, PolicySpec)]))
     specs = [p if isinstance(p, PolicySpec) else next(resolved) for p in policies]
     if not specs:

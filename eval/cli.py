@@ -157,9 +157,6 @@ def validate(args: argparse.Namespace) -> tuple:
               f"below {FIRST_SUITE_SEED:,} may coincide with training (0, 1, ...) or "
               f"training-evaluation (1,000,000 + i) episodes; validation episodes start at "
               f"--seed {VALIDATION_SEED}", file=sys.stderr)
-    if args.episodes is not None and len(suite.episodes) < args.episodes:
-        raise UsageError(f"--episodes must be <= {len(suite.episodes)} (the size of suite "
-                         f"{suite.name}), got {args.episodes}")
     tokens = [t for t in args.policies.split(",") if t.strip()]
     if not tokens:
         raise UsageError("--policies is empty: give policy names, e.g. pd,ppo")

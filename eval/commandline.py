@@ -84,10 +84,10 @@ def claim_output(path: Path, option: str = "--out") -> None:
     lock = _lock_path(path)
     if lock in _CLAIMED:
         return
-    lock.parent.mkdir(parents=True, exist_ok=True)
     record = json.dumps({"pid": os.getpid(), "command": shlex.join(sys.orig_argv)})
     for _ in range(3):
-        try:
+        try:  # the lock is also the check that the output's folder can be written
+            lock.parent.mkdir(parents=True, exist_ok=True)
             handle = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
         except FileExistsError:
             try:
@@ -107,6 +107,11 @@ def claim_output(path: Path, option: str = "--out") -> None:
                                  f"choose another {option}") from None
             lock.unlink(missing_ok=True)  # stale: its process has ended
             continue
+        except OSError as error:
+            if error.errno == errno.ENAMETOOLONG:
+                raise
+            raise UsageError(f"{option} {path} cannot be written: {error.strerror} "
+                             f"({error.filename})") from None
         with os.fdopen(handle, "w") as out:
             out.write(record + "\n")
         _CLAIMED.append(lock)

@@ -153,10 +153,6 @@ def validate(args: argparse.Namespace) -> tuple:
         suite = load_suite(args.suite, args.episodes, args.seed)
     except SuiteError as error:
         raise UsageError(f"--suite {args.suite}: {error}") from None
-    if len(suite.episodes) < args.episodes:
-        raise UsageError(f"--episodes must be <= {len(suite.episodes)} (the size of suite "
-                         f"{suite.name}), got {args.episodes}")
-    suite = suite.head(args.episodes)
     tokens = [t for t in args.policies.split(",") if t.strip()]
     if not tokens:
         raise UsageError("--policies is empty: give policy names, e.g. pd,ppo")

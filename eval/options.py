@@ -132,9 +132,11 @@ def add_policy_timeout(parser: argparse.ArgumentParser) -> None:
     from eval.policies import PREDICT_LIMIT_S
 
     parser.add_argument("--policy-timeout-s", type=decimal_option, default=PREDICT_LIMIT_S,
-                        help=_help("the longest one predict() call of a user's policy "
-                                   "(module:attribute) may take, in (0, 3600] s; one that runs "
-                                   "longer stops the run naming it", "", f"{PREDICT_LIMIT_S:g}"))
+                        help=_help("the longest building (import, factory) or one predict() "
+                                   "call of a user's policy (module:attribute) may take, in "
+                                   "(0, 3600] s; one that runs longer stops the run naming it "
+                                   "(timed by SIGALRM: a policy that handles that signal itself "
+                                   "is not held to it)", "", f"{PREDICT_LIMIT_S:g}"))
 
 
 def check_policy_timeout(args: argparse.Namespace) -> float:

@@ -29,11 +29,24 @@ from pathlib import Path
 import numpy as np
 
 from chute_env.conditions import Randomization, resolve_randomization
-from eval.commandline import UsageError
+from eval.commandline import Terminated, UsageError
 
 
 class PolicyFailed(UsageError):
     """A user's policy raised while flying (its ``predict``): the run stops naming it."""
+
+
+@contextmanager
+def user_code(message: str, error_type: type[Exception] = ValueError):
+    """Run a user's code: anything it raises (a BaseException subclass, GeneratorExit,
+    SystemExit...) becomes ``error_type("MESSAGE: TYPE: ERROR")``; Ctrl-C and SIGTERM keep their
+    meaning."""
+    try:
+        yield
+    except (KeyboardInterrupt, Terminated):
+        raise
+    except BaseException as error:
+        raise error_type(f"{message}: {type(error).__name__}: {error}") from None
 
 
 BATCH_WIDTH = 16  # vehicles flown side by side in one vector env (the probe's batch too)
@@ -69,8 +82,8 @@ class PolicySpec:
 
             return baseline_for(self.target, self.env_kwargs)
         if self.kind == "user":
-            return TimedPolicy(load_user_policy(self.target)[0], self.target,
-                               self.predict_limit_s)
+            return TimedPolicy(load_user_policy(self.target, self.predict_limit_s)[0],
+                               self.target, self.predict_limit_s)
         import torch
 
         from agents.learned import LearnedAgent
@@ -168,47 +181,76 @@ def resolve_policy(token: str, predict_limit_s: float | None = None) -> PolicySp
         return _learned_spec(key, run_dir, f"agents/{learned[key].shipped}")
     path = Path(token)
     if _is_folder(token):
-        return _learned_spec(path.resolve().name, path, str(path))
+        spec = _learned_spec(path.resolve().name, path, str(path))
+        check_catalogue_name(spec)
+        return spec
     if ":" in token:
         return _user_spec(token.strip(), predict_limit_s or PREDICT_LIMIT_S)
     raise ValueError(f"unknown policy {token!r}: use one of {sorted(laws)}, {list(learned)}, "
                      f"an alias of a law, a run folder or module:attribute")
 
 
-def load_user_policy(target: str):
+def check_catalogue_name(spec: PolicySpec) -> None:
+    """A policy may carry a name of ``agents.catalogue`` (a law's, an alias, a learned
+    configuration's) only as that policy: the unguided row (``zero``) and the reference are
+    found by name.  ValueError otherwise."""
+    from agents.catalogue import canonical, classical_laws, learned_configurations
+
+    key = canonical(spec.name)
+    laws, learned = classical_laws(), learned_configurations()
+    if key in laws:
+        genuine = spec.kind == "baseline" and spec.target == key
+    elif key in learned:
+        genuine = spec.kind == "learned" and Path(spec.target) == learned[key].folder.resolve()
+    else:
+        return
+    if not genuine:
+        raise ValueError(f"policy {spec.target!r} would be named {spec.name!r}, the catalogue's "
+                         f"policy {key!r}, which it is not (rows are told apart by name: "
+                         f"{key!r} would be replaced); rename it (a run folder: rename the "
+                         f"folder)")
+
+
+def load_user_policy(target: str, limit_s: float = PREDICT_LIMIT_S):
     """A user's policy from ``module:attribute`` (an object with SB3's ``predict``, or a
     zero-argument factory returning one) and the env settings it declares (its ``env_kwargs``
-    attribute, a dict; default none).  Errors are ValueErrors naming the policy."""
+    attribute, a dict; default none), built within ``limit_s`` (the import and the factory).
+    Errors are ValueErrors naming the policy."""
+    try:
+        with time_limit(limit_s, "building the policy (its import and factory)"):
+            return _load_user_policy(target)
+    except PredictTooLong as error:
+        raise ValueError(f"policy {target!r}: {error}") from None
+
+
+def _load_user_policy(target: str):
     import importlib
 
     module_name, _, attribute = target.partition(":")
     if not module_name or not attribute:
         raise ValueError(f"policy {target!r}: a user policy is 'module:attribute'")
-    try:
+    with user_code(f"policy {target!r}: cannot import {module_name!r}"):
         module = importlib.import_module(module_name)
-    except (Exception, SystemExit) as error:  # any import-time failure of the user's module
-        raise ValueError(f"policy {target!r}: cannot import {module_name!r}: "
-                         f"{type(error).__name__}: {error}") from None
-    obj = module
+    obj: object = module
     for part in attribute.split("."):
-        if not hasattr(obj, part):
+        with user_code(f"policy {target!r}: {module_name!r}.{attribute} failed"):
+            found = hasattr(obj, part)
+            obj = getattr(obj, part) if found else None
+        if not found:
             raise ValueError(f"policy {target!r}: {module_name!r} has no attribute "
                              f"{attribute!r}")
-        obj = getattr(obj, part)
     if not callable(getattr(obj, "predict", None)):
         if not callable(obj):
             raise ValueError(f"policy {target!r}: {attribute!r} has no predict() and is not "
                              f"a factory")
-        try:
+        with user_code(f"policy {target!r}: the factory {attribute}() failed"):
             obj = obj()
-        except (Exception, SystemExit) as error:
-            raise ValueError(f"policy {target!r}: the factory {attribute}() failed: "
-                             f"{type(error).__name__}: {error}") from None
         if not callable(getattr(obj, "predict", None)):
             raise ValueError(f"policy {target!r}: {attribute}() returned {type(obj).__name__}, "
                              f"which has no predict(observation, state, episode_start, "
                              f"deterministic)")
-    env_kwargs = getattr(obj, "env_kwargs", None) or {}
+    with user_code(f"policy {target!r}: reading its env_kwargs failed"):
+        env_kwargs = getattr(obj, "env_kwargs", None) or {}
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"policy {target!r}: env_kwargs must be a dict, got "
                          f"{type(env_kwargs).__name__}")
@@ -269,15 +311,12 @@ def _probe(target: str, policy, env_kwargs: dict, limit_s: float) -> None:
         raise ValueError(f"policy {target!r}: its env_kwargs {env_kwargs!r} are refused by "
                          f"MarsParachute-v0: {error}") from None
     obs, _ = env.reset(seed=0)
-    try:
+    with user_code(f"policy {target!r}: predict() failed on a batch of {BATCH_WIDTH} "
+                   f"observations of shape {obs.shape[1:]}"):
         with time_limit(limit_s, "predict() on the first observations"):
             out = policy.predict(obs, state=None,
                                  episode_start=np.ones(BATCH_WIDTH, dtype=bool),
                                  deterministic=True)
-    except (Exception, SystemExit) as error:
-        raise ValueError(f"policy {target!r}: predict() failed on a batch of "
-                         f"{BATCH_WIDTH} observations of shape {obs.shape[1:]}: "
-                         f"{type(error).__name__}: {error}") from None
     if not (isinstance(out, tuple) and len(out) == 2):
         raise ValueError(f"policy {target!r}: predict() must return (actions, state) like "
                          f"SB3, got {type(out).__name__}")
@@ -291,15 +330,19 @@ def _probe(target: str, policy, env_kwargs: dict, limit_s: float) -> None:
 
 
 def _user_spec(target: str, predict_limit_s: float) -> PolicySpec:
-    policy, env_kwargs = load_user_policy(target)
+    policy, env_kwargs = load_user_policy(target, predict_limit_s)
     _probe(target, policy, env_kwargs, predict_limit_s)
-    trained_on = getattr(policy, "trained_on", None)  # a declared training distribution
+    message = f"policy {target!r}: trained_on must name its training distribution"
+    with user_code(message):
+        trained_on = getattr(policy, "trained_on", None)  # a declared training distribution
     if trained_on is not None:
+        if not isinstance(trained_on, (str, Randomization)):
+            raise ValueError(f"{message}: a preset name or a Randomization, got "
+                             f"{type(trained_on).__name__}")
         try:
             resolve_randomization(trained_on)
         except ValueError as error:
-            raise ValueError(f"policy {target!r}: trained_on must name its training "
-                             f"distribution: {error}") from None
+            raise ValueError(f"{message}: {error}") from None
     return PolicySpec(target, "user", target, env_kwargs,
                       _described(f"user policy {target}", env_kwargs), trained_on,
                       dict(env_kwargs) if trained_on is not None else None, predict_limit_s)

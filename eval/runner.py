@@ -41,8 +41,8 @@ from chute_env.envs.core import STATE_KEYS
 from chute_env.envs.mars_parachute import BODY_NAMES
 from chute_env.physics import layout as L
 from chute_env.physics.episode import attitude_from_vertical
-from eval.policies import BATCH_WIDTH, PolicyFailed, PolicySpec
-from eval.workers import BACKENDS, run_tasks
+from eval.policies import BATCH_WIDTH, PolicyFailed, PolicySpec, user_code
+from eval.workers import BACKENDS, WorkerDied, run_tasks
 
 CHUNK_EPISODES = 32  # episodes per work unit (fixed: it is part of the determinism contract)
 
@@ -73,14 +73,12 @@ def run_chunk(spec: PolicySpec, chunk: list[tuple[int, Conditions | dict]],
     """Fly the chunk's ``(index, conditions)`` episodes in the process's vector env of ``spec``
     (:func:`fly`); one metrics dict per episode, in index order."""
     policy, env, obs = _policy_and_env(spec)
-    try:
+    if spec.kind == "user":
+        with user_code(f"policy {spec.target!r} failed while flying episodes {chunk[0][0]} to "
+                       f"{chunk[-1][0]}", PolicyFailed):
+            results, obs = fly(policy, env, obs, chunk, record)
+    else:  # our own code: a bug, with its traceback
         results, obs = fly(policy, env, obs, chunk, record)
-    except (Exception, SystemExit) as error:
-        if spec.kind != "user":  # our own code: a bug, with its traceback
-            raise
-        raise PolicyFailed(f"policy {spec.target!r} failed while flying episodes "
-                           f"{chunk[0][0]} to {chunk[-1][0]}: {type(error).__name__}: "
-                           f"{error}") from None
     _CACHE[_key(spec)] = (policy, env, obs)
     return results
 
@@ -244,7 +242,14 @@ def run_policies(specs: list[PolicySpec], episodes: list[Conditions], workers: i
         if progress is not None:
             progress(len(rows))
 
-    run_tasks(_run_task, tasks, workers, collect, backend, ray_address)
+    try:
+        run_tasks(_run_task, tasks, workers, collect, backend, ray_address)
+    except WorkerDied as error:  # the user's code is the suspect: ours does not end processes
+        users = [spec.target for spec in specs if spec.kind == "user"]
+        if not users:
+            raise
+        raise PolicyFailed(f"{error}, flying user policy {' or '.join(map(repr, users))}"
+                           ) from None
     for rows in results:
         rows.sort(key=lambda r: r["episode"])
     return results

@@ -124,6 +124,14 @@ class Suite:
             raise ValueError(f"episodes must be >= 1, got {n}")
         return replace(self, episodes=self.episodes[:n], labels=self.labels[:n])
 
+    def first(self, n: int | None, option: str = "episodes") -> Suite:
+        """The first ``n`` episodes (all when None); more than the suite holds is a
+        :class:`SuiteError` naming ``option``."""
+        if n is not None and n > len(self.episodes):
+            raise SuiteError(f"{option} must be <= {len(self.episodes)} (the size of suite "
+                             f"{self.name}), got {n}")
+        return self.head(n)
+
     def to_json(self) -> dict:
         return {"name": self.name, "version": self.version, "description": self.description,
                 "generator": self.generator, "env": self.env, "sha256": self.sha256,
@@ -352,7 +360,7 @@ SUITE_NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+@%-]{0,99}")
 def parse_suite(data, name: str, source: str) -> Suite:
     """A suite from parsed JSON (a list of condition dicts or an object with ``episodes``).  Its
     ``name`` must match :data:`SUITE_NAME_PATTERN`; a frozen suite's name only where the
-    episodes are that suite's first ones (:func:`_check_frozen_name`)."""
+    episodes are that suite's first ones (:func:`check_frozen_name`)."""
     meta: dict = {}
     if isinstance(data, dict):
         if "episodes" not in data:
@@ -367,9 +375,6 @@ def parse_suite(data, name: str, source: str) -> Suite:
         except SuiteError as error:
             raise SuiteError(f"{source}: {error}", error.index, error.key) from None
     labels = meta.get("labels") or [_label(c) for c in episodes]
-    if not (isinstance(labels, list) and len(labels) == len(episodes)
-            and all(isinstance(s, str) for s in labels)):
-        raise SuiteError(f"{source}: 'labels' must be a list of {len(episodes)} strings")
     version = meta.get("version", 1)
     if isinstance(version, bool) or not isinstance(version, int):
         raise SuiteError(f"{source}: 'version' must be an integer, got {version!r}")
@@ -391,17 +396,30 @@ def parse_suite(data, name: str, source: str) -> Suite:
         raise SuiteError(f"{source}: episode {with_navigation[0]}: key 'navigation' holds "
                          "flight-v2's navigation conditions: the suite's 'env' needs navigation "
                          "'flight-v2'", with_navigation[0], "navigation")
-    given = meta.get("name", name)
-    if not (isinstance(given, str) and SUITE_NAME_PATTERN.fullmatch(given)):
-        raise SuiteError(f"{source}: 'name' must be 1-100 letters, digits or ._+-@% (starting "
-                         f"with a letter or digit: it names files), got {given!r}")
-    suite = Suite(given, episodes, labels, version,
+    suite = Suite(meta.get("name", name), episodes, labels, version,
                   str(meta.get("description", "")), meta.get("generator") or {}, source, env)
+    check_suite(suite, source)
     stated = meta.get("sha256")
     if stated is not None and stated != suite.sha256:
         raise SuiteError(f"{source}: sha256 {stated} does not match the episodes "
                          f"({suite.sha256}); the file was edited without updating its hash")
     return suite
+
+
+def check_suite(suite: Suite, where: str) -> None:
+    """A suite's ``name`` (:data:`SUITE_NAME_PATTERN`) and its ``labels`` (one string per
+    episode); :class:`SuiteError` prefixed with ``where``.  An ad-hoc suite is named by its
+    token, preset:NAME or draw:NAME."""
+    name = suite.name
+    if is_ad_hoc(suite) and name == suite.source:
+        name = name.split(":", 1)[1]
+    if not (isinstance(name, str) and SUITE_NAME_PATTERN.fullmatch(name)):
+        raise SuiteError(f"{where}: 'name' must be 1-100 letters, digits or ._+-@% (starting "
+                         f"with a letter or digit: it names files), got {suite.name!r}")
+    labels = suite.labels
+    if not (isinstance(labels, list) and len(labels) == len(suite.episodes)
+            and all(isinstance(s, str) for s in labels)):
+        raise SuiteError(f"{where}: 'labels' must be a list of {len(suite.episodes)} strings")
 
 
 def load_suite_file(path: str | Path) -> Suite:
@@ -439,26 +457,32 @@ def load_suite(name_or_file: str, episodes: int | None = None, seed: int = 0) ->
         suite = replace(load_suite_file(path), source="named")
     elif Path(name_or_file).is_file():
         suite = load_suite_file(name_or_file)
-        _check_frozen_name(suite)
+        check_frozen_name(suite)
     else:
         raise SuiteError(f"--suite {name_or_file!r} is neither a named suite "
                          f"{list(SUITE_NAMES)}, 'preset:NAME', 'draw:NAME', nor an existing "
                          "JSON file")
-    return suite.head(episodes)
+    return suite.first(episodes, "--episodes")
 
 
-def _check_frozen_name(suite: Suite) -> None:
-    """A suite file may carry a frozen suite's name only as (the first episodes of) that suite,
-    as an evaluation's ``suite.json`` does; anything else would be reported, and its oracle
-    results filed, as the frozen suite."""
-    if suite.name not in SUITE_NAMES:
+def check_frozen_name(suite: Suite, what: str = "the file") -> None:
+    """A suite (a file, a Suite object) may carry a frozen suite's name, in any case, only as
+    (the first episodes of) that suite, so spelt, as an evaluation's ``suite.json`` does;
+    anything else would be reported, and its oracle results filed, as the frozen suite."""
+    frozen_name = next((n for n in SUITE_NAMES if n == suite.name.lower()), None)
+    if frozen_name is None:
+        if suite.source == "named":
+            raise SuiteError(f"suite {suite.name!r}: source 'named' is a frozen suite's "
+                             f"{list(SUITE_NAMES)}; give another source (e.g. its file)")
         return
-    frozen = load_suite(suite.name)
+    frozen = load_suite(frozen_name)
     n = len(suite.episodes)
-    if n > len(frozen.episodes) or suite.episodes != frozen.episodes[:n] or (
-            suite.env != frozen.env):
-        raise SuiteError(f"{suite.source}: its name {suite.name!r} is a frozen suite's, but its "
-                         f"episodes or env are not that suite's; give the file another 'name'")
+    if suite.name != frozen_name or n > len(frozen.episodes) or (
+            suite.episodes != frozen.episodes[:n]) or (suite.env, suite.version) != (
+            frozen.env, frozen.version):
+        raise SuiteError(f"{suite.source or 'suite'}: its name {suite.name!r} is a frozen "
+                         f"suite's ({frozen_name}), but its episodes, env, version or spelling "
+                         f"are not that suite's; give {what} another 'name'")
 
 
 def command_suite(token: str, episodes: int | None, seed: int, default: int) -> Suite:
@@ -468,11 +492,9 @@ def command_suite(token: str, episodes: int | None, seed: int, default: int) -> 
     ad_hoc = token.startswith(AD_HOC_PREFIXES)
     suite = load_suite(token, (default if episodes is None else episodes) if ad_hoc else None,
                        seed)
-    size = len(suite.episodes)
-    if episodes is not None and episodes > size:
-        raise SuiteError(f"--episodes must be <= {size} (the size of suite {suite.name}), got "
-                         f"{episodes}")
-    return suite.head(min(default, size) if episodes is None else episodes)
+    if episodes is None:
+        return suite.head(default)
+    return suite.first(episodes, "--episodes")
 
 
 def main(argv: list[str] | None = None) -> None:

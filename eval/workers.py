@@ -22,21 +22,31 @@ def _threads_env() -> None:
         os.environ.setdefault(var, "1")
 
 
-def spawn_pool(workers: int):
-    """A spawn-context pool of ``workers`` single-threaded workers that ignore Ctrl-C.
+class WorkerDied(UsageError):
+    """A worker process ended without returning its result (killed, out of memory, or code
+    it ran that ended the process, os._exit)."""
 
-    The workers are started inside this call with one thread per library in their environment
-    and SIGINT ignored, which a spawned interpreter inherits from its first instruction (Ctrl-C
-    is the parent's: it terminates the pool, with no traceback from a worker still importing);
-    the parent's environment and handler are restored at once (numba refuses a changed
-    NUMBA_NUM_THREADS once its own threads run, at its next compilation)."""
+
+def spawn_pool(function, tasks: list[tuple], workers: int):
+    """A spawn-context pool of ``workers`` single-threaded workers that ignore Ctrl-C, with
+    ``function(task)`` submitted for every task: the pool and the futures, in task order.
+
+    The workers are started inside this call (the pool spawns them as tasks are submitted) with
+    one thread per library in their environment and SIGINT ignored, which a spawned interpreter
+    inherits from its first instruction (Ctrl-C is the parent's: it terminates the pool, with no
+    traceback from a worker still importing); the parent's environment and handler are
+    restored at once (numba refuses a changed NUMBA_NUM_THREADS once its own threads run, at its
+    next compilation)."""
     import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
 
     saved = {var: os.environ.get(var) for var in THREAD_VARIABLES}
     handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
     _threads_env()
     try:
-        return multiprocessing.get_context("spawn").Pool(workers, initializer=_threads_env)
+        pool = ProcessPoolExecutor(workers, multiprocessing.get_context("spawn"),
+                                   initializer=_threads_env)
+        return pool, [pool.submit(function, task) for task in tasks]
     finally:
         signal.signal(signal.SIGINT, handler)
         for var, value in saved.items():
@@ -51,19 +61,41 @@ def run_tasks(function, tasks: list[tuple], workers: int, collect, backend: str 
     """``collect(*function(task))`` for every task, as each finishes: in this process (one
     worker or one task), in a pool of ``workers`` spawned processes, or as Ray tasks
     (``backend="ray"``, :func:`run_ray`).  ``function`` must be importable (a module-level
-    function) for the pool and Ray."""
+    function) for the pool and Ray.  A pool's worker that dies raises :class:`WorkerDied`."""
     if backend == "ray":
         run_ray(function, tasks, workers, collect, ray_address)
     elif workers == 1 or len(tasks) <= 1:
         for task in tasks:
             collect(*function(task))
     else:
-        # spawn: fresh interpreters (no inherited numba/torch thread pools); the numba kernels
-        # come from the on-disk cache.  Leaving the block terminates the workers: Ctrl-C or an
-        # error stops at once, without running the queued tasks.
-        with spawn_pool(min(workers, len(tasks))) as pool:
-            for result in pool.imap_unordered(function, tasks):
-                collect(*result)
+        run_pool(function, tasks, min(workers, len(tasks)), collect)
+
+
+def run_pool(function, tasks: list[tuple], workers: int, collect) -> None:
+    """:func:`run_tasks` in a pool of spawned processes (fresh interpreters: no inherited
+    numba/torch thread pools; the numba kernels come from the on-disk cache).  Leaving it
+    terminates the workers: Ctrl-C or an error stops at once, without running the queued
+    tasks."""
+    from concurrent.futures import as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    pool, futures = spawn_pool(function, tasks, workers)
+    processes = list(pool._processes.values())  # no public handle on the workers
+    done = False
+    try:
+        for future in as_completed(futures):
+            collect(*future.result())
+        done = True
+    except BrokenProcessPool:
+        codes = sorted({p.exitcode for p in processes if p.exitcode not in (None, 0)})
+        raise WorkerDied(f"a worker process ended without its result (exit code "
+                         f"{', '.join(map(str, codes)) or '?'}: killed, out of memory, or "
+                         "code it ran ended the process)") from None
+    finally:
+        pool.shutdown(wait=done, cancel_futures=True)
+        if not done:
+            for process in processes:
+                process.terminate()
 
 
 def run_ray(function, tasks: list[tuple], workers: int, collect,

@@ -137,6 +137,8 @@ def validate(args: argparse.Namespace) -> Plan:
     _check_file(out, "--out", _holds_marker)
     _check_file(cache, "--cache", lambda p: True)  # its content is checked by read_cache
     read_cache(cache)
+    claim_output(out)
+    claim_output(cache, "--cache")
     try:
         configurations = load_manifest(args.manifest)
     except ManifestError as error:
@@ -174,8 +176,6 @@ def validate(args: argparse.Namespace) -> Plan:
             raise UsageError(f"--suites {name}: {error}") from None
         sizes[name] = len(whole.episodes)
         suites.append(whole.head(args.episodes))
-    claim_output(out)
-    claim_output(cache, "--cache")
     return Plan(configurations, suites, sizes, classical, specs, out, cache,
                 Path(args.manifest))
 
