@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.catalogue import UNGUIDED
 from chute_env.conditions import (
     FLIGHT_SETTINGS,
     FLIGHT_V2_SETTINGS,
@@ -194,7 +195,8 @@ def run(specs, args: argparse.Namespace, command: str) -> dict:
     try:
         for rung in ladder:
             suite = rung_suite(rung, args.episodes, args.base_seed)
-            result = api.evaluate(specs, suite, reference=specs[0], seed=args.seed,
+            reference = next((s for s in specs if s.name != UNGUIDED), specs[0])
+            result = api.evaluate(specs, suite, reference=reference, seed=args.seed,
                                   workers=args.workers, backend=args.backend,
                                   ray_address=args.ray_address,
                                   progress=bar.update if bar else None)
