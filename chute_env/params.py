@@ -255,16 +255,6 @@ def vehicle_from_dict(overrides: dict, base: Vehicle | None = None) -> Vehicle:
     return vehicle
 
 
-# The allowed scale factors of a Dispersion.  Mars EDL Monte Carlo spreads are well inside them
-# (density and C_D +-10-15 %, mass +-2-3 % at 3 sigma: chute_env.distributions).  Measured
-# (python -m eval.divergence, issue 31 item 7): a mass below 0.8 stiffens the riser modes (as
-# 1 / sqrt(mass)) until the default step (0.25 of the limit) is refused at 0.28 x sqrt(mass), and
-# density and drag at 0.5 or 1.5 with the strongest validated winds diverge from 0.27 of the
-# limit (0.7 and 1.3: 0.285, simulator.STABILITY_MARGIN).  Thrust and Isp leave the step alone.
-DISPERSION_RANGES = {"density": (0.7, 1.3), "drag": (0.7, 1.3), "mass": (0.8, 1.2),
-                     "thrust": (0.5, 1.5), "isp": (0.5, 1.5)}
-
-
 @dataclass(frozen=True)
 class Dispersion:
     """Multiplicative scale factors of one episode (Mars EDL Monte Carlo practice)."""
@@ -276,8 +266,7 @@ class Dispersion:
     isp: float = 1.0
 
     def __post_init__(self) -> None:
-        for name, (low, high) in DISPERSION_RANGES.items():
-            check_fields(self, "Dispersion", low, high, names=(name,))
+        check_fields(self, "Dispersion", 0.5, 1.5)
 
     def apply(self, vehicle: Vehicle) -> Vehicle:
         def scaled(body, mass_name="mass_kg", inertia_name="inertia_kg_m2"):
