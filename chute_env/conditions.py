@@ -7,6 +7,7 @@ The record (:class:`Conditions`, its dict form and the suite-file schema) lives 
 
 # The public place of both: users, agents, eval and the tests import these names from here.
 from chute_env.distributions import (  # noqa: F401
+    CALM,
     FLIGHT_HARDWARE,
     FLIGHT_SETTINGS,
     FLIGHT_V2_SETTINGS,
