@@ -690,7 +690,7 @@ def test_a_suites_own_lander_scores_its_missions(tmp_path):
 def test_a_delivery_needs_the_flight_navigation(tmp_path):
     from eval.suites import SuiteError, load_suite
 
-    with pytest.raises(ValueError, match="needs navigation='flight'"):
+    with pytest.raises(ValueError, match="needs navigation in \\['flight', 'flight-v2'\\]"):
         gym.make("MarsParachute-v0", randomization="flight-delivery")
     path = tmp_path / "s.json"
     path.write_text(json.dumps({"name": "mine", "episodes": [{"prior_error_m": 100.0}]}))

@@ -3,7 +3,7 @@
 Everything is checked before the run folder is touched (``eval.commandline``: a refusal exits
 with status 2 and one line): the arguments, the config (``train.config``, then one trial build of
 the algorithm) and the run folder.  A new run needs a missing or empty ``--out``; ``--resume``
-needs a run folder with its run.json as written (:func:`run_record`), its config.yaml as trained
+needs a run folder with its run.json as written (``train.run_record``), its config.yaml as trained
 (the sha256 run.json records) and a complete checkpoint as written (the newest such is taken,
 and the command says which it passed over; a symbolic link among the checkpoints is refused),
 continues with the run's own config and seed, and refuses a ``--config`` / ``--set`` /
@@ -14,12 +14,10 @@ frequencies (:data:`RESUMABLE`), which apply to the rest of the run.
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 from pathlib import Path
 
 from agents.run_config import ALGORITHMS, MAX_TIMESTEPS, Config
-from chute_env.validation import check_number
 from eval.commandline import (
     OutputKind,
     UsageError,
@@ -28,15 +26,14 @@ from eval.commandline import (
     check_range,
     claim_output,
     holds_marker,
-    parse_json,
     run_main,
 )
 from eval.options import whole_number
 from train.config import CONFIG_DIR, load_config
+from train.run_record import SEED_RANGE, run_record
 
 PROG = "python -m train"
 RUN = OutputKind(PROG, "run.json", ())  # the marker of a run folder (never replaced)
-SEED_RANGE = (0, 2**32 - 1)  # numpy's seeds
 # what --resume may change: read afresh by every session
 RESUMABLE = ("training.total_timesteps", "training.eval_freq", "training.checkpoint_freq")
 
@@ -177,34 +174,6 @@ def _resumable(args: argparse.Namespace, overrides: list[str]) -> tuple:
         print(f"{PROG}: resuming from {complete[0].path.name}, the newest complete checkpoint; "
               f"passed over {passed_over}", file=sys.stderr)
     return config, run_seed, complete[0]
-
-
-SHA256 = re.compile(r"[0-9a-f]{64}")
-
-
-def run_record(out: Path) -> dict:
-    """The run.json of the run in ``out``, with the fields a resumed session reads checked as
-    :mod:`train.run` writes them; :class:`UsageError` otherwise."""
-    path = Path(out) / "run.json"
-    try:
-        record = parse_json(path.read_text())
-        if not isinstance(record, dict):
-            raise ValueError("not a JSON object")
-        check_number("seed", record.get("seed"), *SEED_RANGE, integer=True)
-        for key in ("wall_s", "env_s"):
-            check_number(key, record.get(key, 0.0), 0.0)
-        steps = record.get("resumed_from", [])
-        if not isinstance(steps, list):
-            raise ValueError(f"resumed_from must be a list of checkpoint steps, got {steps!r}")
-        for step in steps:
-            check_number("resumed_from", step, 0, MAX_TIMESTEPS, integer=True)
-        digest = record.get("config_sha256")
-        if digest is not None and not (isinstance(digest, str) and SHA256.fullmatch(digest)):
-            raise ValueError(f"config_sha256 must be 64 hexadecimal digits, got {digest!r}"[:300])
-    except (OSError, ValueError, RecursionError) as error:  # UnicodeDecodeError is a ValueError
-        raise UsageError(f"--resume: {path} is not a run record as {PROG} writes it "
-                         f"({error})") from None
-    return record
 
 
 def _differences(saved: Config, config: Config) -> list[str]:

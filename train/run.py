@@ -47,7 +47,7 @@ from eval.api import provenance
 from eval.commandline import UsageError, write_atomic
 from eval.runner import fly
 from train.checkpoints import Checkpoint, CheckpointCallback
-from train.cli import run_record
+from train.run_record import run_record
 
 # the versions run.json records besides chute-env's
 TRAIN_PACKAGES = ("gymnasium", "stable-baselines3", "torch", "numpy", "scipy", "numba")
