@@ -45,6 +45,24 @@ def gravity(p, z):
 
 
 @jit_inline
+def band_speed(speed, top, bottom, ramp, z):
+    """``speed`` inside the altitude band [bottom, top] with linear ramps of ``ramp`` inside its
+    edges, 0 outside it (the Sec. II-D gust; the vertical wind's band)."""
+    if speed == 0.0 or not bottom <= z <= top:
+        return 0.0
+    edge = min(top - z, z - bottom)
+    return speed * (min(edge / ramp, 1.0) if ramp > 0.0 else 1.0)
+
+
+@jit_inline
+def vertical_wind_speed(w, z):
+    """Vertical wind [m/s] (positive up) at altitude z [m]: the updraft or downdraft band of
+    ``chute_env.wind.VerticalWind``."""
+    return band_speed(w[L.UPDRAFT_SPEED], w[L.UPDRAFT_TOP], w[L.UPDRAFT_BOTTOM],
+                      w[L.UPDRAFT_RAMP], z)
+
+
+@jit_inline
 def wind_speed(w, table, z, t):
     """Horizontal wind [m/s] at altitude z [m] and time t [s].
 
@@ -62,25 +80,10 @@ def wind_speed(w, table, z, t):
         i = int(x)
         frac = x - i
         base = table[i] + frac * (table[i + 1] - table[i])
-    gust = 0.0
-    top, bottom, ramp = w[L.GUST_TOP], w[L.GUST_BOTTOM], w[L.GUST_RAMP]
-    if w[L.GUST_SPEED] != 0.0 and bottom <= z <= top:
-        edge = min(top - z, z - bottom)
-        gust = w[L.GUST_SPEED] * (min(edge / ramp, 1.0) if ramp > 0.0 else 1.0)
+    gust = band_speed(w[L.GUST_SPEED], w[L.GUST_TOP], w[L.GUST_BOTTOM], w[L.GUST_RAMP], z)
     if w[L.SINE_AMPLITUDE] != 0.0:
         gust += w[L.SINE_AMPLITUDE] * math.sin(w[L.SINE_OMEGA] * t + w[L.SINE_PHASE])
     return base + gust
-
-
-@jit_inline
-def vertical_wind_speed(w, z):
-    """Vertical wind [m/s] (positive up) at altitude z [m]: the updraft or downdraft band of
-    ``chute_env.wind.VerticalWind``, linear ramps inside its edges (0 outside it)."""
-    top, bottom, ramp = w[L.UPDRAFT_TOP], w[L.UPDRAFT_BOTTOM], w[L.UPDRAFT_RAMP]
-    if w[L.UPDRAFT_SPEED] == 0.0 or not bottom <= z <= top:
-        return 0.0
-    edge = min(top - z, z - bottom)
-    return w[L.UPDRAFT_SPEED] * (min(edge / ramp, 1.0) if ramp > 0.0 else 1.0)
 
 
 @jit
