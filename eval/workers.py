@@ -87,7 +87,9 @@ def run_pool(function, tasks: list[tuple], workers: int, collect) -> None:
             collect(*future.result())
         done = True
     except BrokenProcessPool:
-        codes = sorted({p.exitcode for p in processes if p.exitcode not in (None, 0)})
+        processes += [p for p in pool._processes.values() if p not in processes]
+        codes = sorted({p.exitcode for p in processes  # is_alive() reaps an ended one
+                        if not p.is_alive() and p.exitcode not in (None, 0)})
         raise WorkerDied(f"a worker process ended without its result (exit code "
                          f"{', '.join(map(str, codes)) or '?'}: killed, out of memory, or "
                          "code it ran ended the process)") from None

@@ -204,7 +204,8 @@ policy = Policy()
 
 
 @pytest.mark.parametrize("action, message", [
-    ("os._exit(3)", r"a worker process ended without its result \(exit code 3"),
+    # the exit code when the pool still holds the ended process, else "?"
+    ("os._exit(3)", r"a worker process ended without its result \(exit code (3|\?)"),
     ("raise Stop('in a worker')", "failed while flying episodes .*: Stop: in a worker")])
 def test_a_failing_worker_ends_the_run_naming_the_policy(action, message, tmp_path):
     (tmp_path / "worker_policy.py").write_text(
