@@ -5,6 +5,7 @@ project, so that ``eval`` and ``train`` can install the handler before anything 
 from __future__ import annotations
 
 import _thread
+import os
 import signal
 import sys
 
@@ -17,8 +18,11 @@ class _InterruptedWhileLoading:
 
     def __call__(self, signum, frame) -> None:
         print(f"python -m {_command(self.package)}: interrupted while loading; nothing was "
-              "written", file=sys.stderr)
-        raise SystemExit(130)
+              "written", file=sys.stderr, flush=True)
+        # exits here: a SystemExit raised into whatever was loading could be caught there (an
+        # import's own handler, a weakref callback) and the command ran on; while loading
+        # nothing is written yet and no worker runs, so there is nothing to clean up
+        os._exit(130)
 
 
 def _command(package: str) -> str:

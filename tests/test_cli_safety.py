@@ -239,7 +239,7 @@ def test_ctrl_c_while_a_command_loads_is_one_line(monkeypatch, capsys):
     import importlib
 
     import eval as package
-    from eval import commandline
+    from eval import commandline, loading
 
     inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
@@ -253,6 +253,11 @@ def test_ctrl_c_while_a_command_loads_is_one_line(monkeypatch, capsys):
         signal.signal(signal.SIGINT, signal.default_int_handler)
         importlib.reload(package)
         handler = signal.getsignal(signal.SIGINT)
+
+        def exit_now(code):  # the handler's os._exit, without ending the test's process
+            raise SystemExit(code)
+
+        monkeypatch.setattr(loading.os, "_exit", exit_now)
         with pytest.raises(SystemExit) as stop:
             handler(signal.SIGINT, None)
         assert stop.value.code == 130
