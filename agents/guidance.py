@@ -100,6 +100,9 @@ PHI_SCALE_RAD, OMEGA_SCALE_RAD_S = float(OBS_SCALE[4]), float(OBS_SCALE[7])
 N_EST = 5  # estimator state: y [m], phi [rad], Vy [m/s], omega [rad/s], W [m/s] (COM)
 WIND = 4
 SLACK_WEIGHT = 10.0
+# A position innovation above this is a navigation fix's jump: 3 sigma of the flight-v2 fix error
+# (map tie 15 m and terrain-relative 12 m, chute_env.hardware.NavigationConditions, ~19 m 1-sigma)
+DEFAULT_FIX_GATE_M = 60.0
 
 
 @dataclass(frozen=True)
@@ -231,13 +234,30 @@ def _discrete_models(vehicle: Vehicle, grid_m: tuple, dt_s: float):
 
 
 class WindEstimator:
-    """Steady-state Kalman filter of (y, phi, Vy, omega, W), gains scheduled on altitude."""
+    """Steady-state Kalman filter of (y, phi, Vy, omega, W), gains scheduled on altitude.
+
+    Two options for the flight setting (off by default, so ``est``, ``zem`` and ``mpc`` fly as
+    they always have):
+
+    * ``fix_gate_m``: a position innovation larger than this is a navigation fix's jump (the
+      navigation solution snapping to a terrain-relative fix), not a motion: the position
+      estimate is moved onto the measurement and nothing else is corrected by it, so the jump
+      never leaks into the velocity and wind estimates (and no law thrusts the wrong way after
+      it).
+    * ``canopy_optional``: a row whose canopy attitude and rate read exactly 0 (the flight-v2
+      navigation does not observe the canopy, obs[4] = obs[7] = 0) is corrected on the payload's
+      position and velocity alone, with the steady-state gain of that measurement pair."""
 
     def __init__(self, descent: Descent, control_period_s: float,
-                 noise: EstimatorNoise | None = None) -> None:
+                 noise: EstimatorNoise | None = None, fix_gate_m: float | None = None,
+                 canopy_optional: bool = False) -> None:
+        if fix_gate_m is not None and not (math.isfinite(fix_gate_m) and fix_gate_m > 0.0):
+            raise ValueError(f"fix_gate_m must be > 0 (or None: no gate), got {fix_gate_m!r}")
         self.descent = descent
         self.noise = noise or EstimatorNoise()
         self.control_period_s = float(control_period_s)
+        self.fix_gate_m = None if fix_gate_m is None else float(fix_gate_m)
+        self.canopy_optional = bool(canopy_optional)
         self.ad, self.bd = descent.discrete(self.control_period_s)
         self.h = descent.output_matrix()
         n = self.noise
@@ -246,11 +266,19 @@ class WindEstimator:
                      (n.wind_walk_m_s_sqrt_s ** 2) * dt])
         q[0, 0], q[1, 1] = q[2, 2] * dt * dt / 3.0, q[3, 3] * dt * dt / 3.0  # integrated
         r = np.diag([n.position_m, n.velocity_m_s, n.attitude_rad, n.rate_rad_s]) ** 2
+        self.gain = self._gains(q, r, self.h)  # (G, 5, 4)
+        # the payload's position and velocity alone (canopy not observed): (G, 5, 4), the
+        # canopy columns zero
+        self.gain_without_canopy = np.zeros_like(self.gain)
+        if self.canopy_optional:
+            self.gain_without_canopy[:, :, :2] = self._gains(q, r[:2, :2], self.h[:2])
+
+    def _gains(self, q: np.ndarray, r: np.ndarray, h: np.ndarray) -> np.ndarray:
         gains = []
         for ad in self.ad:
-            p = solve_discrete_are(ad.T, self.h.T, q, r)  # prior covariance
-            gains.append(p @ self.h.T @ np.linalg.inv(self.h @ p @ self.h.T + r))
-        self.gain = np.array(gains)  # (G, 5, 4)
+            p = solve_discrete_are(ad.T, h.T, q, r)  # prior covariance
+            gains.append(p @ h.T @ np.linalg.inv(h @ p @ h.T + r))
+        return np.array(gains)
 
     def initial(self, obs: np.ndarray) -> np.ndarray:
         """Estimate of a fresh episode: the measured state, no wind."""
@@ -262,7 +290,15 @@ class WindEstimator:
         k = self.descent.index(self.descent.altitude_m(obs))
         prior = np.einsum("nij,nj->ni", self.ad[k], x) + self.bd[k] * thrust_n[:, None]
         innovation = self.descent.measure(obs) - prior @ self.h.T
-        return prior + np.einsum("nij,nj->ni", self.gain[k], innovation)
+        if self.fix_gate_m is not None:
+            jump = np.abs(innovation[:, 0]) > self.fix_gate_m
+            prior[jump, 0] += innovation[jump, 0]
+            innovation[jump, 0] = 0.0
+        if not self.canopy_optional:
+            return prior + np.einsum("nij,nj->ni", self.gain[k], innovation)
+        unobserved = (obs[:, 4] == 0.0) & (obs[:, 7] == 0.0)
+        gain = np.where(unobserved[:, None, None], self.gain_without_canopy[k], self.gain[k])
+        return prior + np.einsum("nij,nj->ni", gain, innovation)
 
 
 class EstimatingGuidance(Baseline):
@@ -276,13 +312,15 @@ class EstimatingGuidance(Baseline):
     def __init__(self, control_period_s: float = DEFAULT_CONTROL_PERIOD_S,
                  max_thrust_n: float = NOMINAL_MAX_THRUST_N, vehicle: Vehicle | None = None,
                  handover_altitude_m: float = DEFAULT_HANDOVER_ALTITUDE_M,
-                 noise: EstimatorNoise | None = None) -> None:
+                 noise: EstimatorNoise | None = None, fix_gate_m: float | None = None,
+                 canopy_optional: bool = False) -> None:
         super().__init__(max_thrust_n)
         if not (math.isfinite(control_period_s) and control_period_s > 0.0):
             raise ValueError(f"control_period_s must be > 0, got {control_period_s!r}")
         self.control_period_s = float(control_period_s)
         self._descent = Descent(vehicle, handover_altitude_m)
-        self._estimator = WindEstimator(self._descent, self.control_period_s, noise)
+        self._estimator = WindEstimator(self._descent, self.control_period_s, noise, fix_gate_m,
+                                        canopy_optional)
 
     @property
     def state_width(self) -> int:
@@ -412,8 +450,10 @@ class ZEMGuidance(EstimatingGuidance):
                  control_period_s: float = DEFAULT_CONTROL_PERIOD_S,
                  max_thrust_n: float = NOMINAL_MAX_THRUST_N, vehicle: Vehicle | None = None,
                  handover_altitude_m: float = DEFAULT_HANDOVER_ALTITUDE_M,
-                 noise: EstimatorNoise | None = None) -> None:
-        super().__init__(control_period_s, max_thrust_n, vehicle, handover_altitude_m, noise)
+                 noise: EstimatorNoise | None = None, fix_gate_m: float | None = None,
+                 canopy_optional: bool = False) -> None:
+        super().__init__(control_period_s, max_thrust_n, vehicle, handover_altitude_m, noise,
+                         fix_gate_m, canopy_optional)
         if not gain > 0.0:
             raise ValueError(f"gain must be > 0, got {gain!r}")
         self.gain = float(gain)
@@ -425,6 +465,22 @@ class ZEMGuidance(EstimatingGuidance):
         weight = np.divide(g, dt, out=np.zeros_like(g), where=dt > 0)
         energy = np.maximum(np.sum(g * weight, axis=1), 1e-12)
         return -self.gain * zem * weight[:, 0] / energy, extra
+
+
+class GatedZEMGuidance(ZEMGuidance):
+    """``zem_gated``: ``zem`` with the estimator's two flight options on (:class:`WindEstimator`):
+    a position jump larger than ``fix_gate_m`` (a navigation fix) moves the position estimate
+    and nothing else, and a row whose canopy is not observed is corrected on the payload's
+    position and velocity alone.  ``zem`` itself stays as it was, with its stored episodes."""
+
+    def __init__(self, gain: float = 1.0, plan_step_s: float = 1.0,
+                 control_period_s: float = DEFAULT_CONTROL_PERIOD_S,
+                 max_thrust_n: float = NOMINAL_MAX_THRUST_N, vehicle: Vehicle | None = None,
+                 handover_altitude_m: float = DEFAULT_HANDOVER_ALTITUDE_M,
+                 noise: EstimatorNoise | None = None,
+                 fix_gate_m: float = DEFAULT_FIX_GATE_M) -> None:
+        super().__init__(gain, plan_step_s, control_period_s, max_thrust_n, vehicle,
+                         handover_altitude_m, noise, fix_gate_m, canopy_optional=True)
 
 
 class MPCGuidance(EstimatingGuidance):
