@@ -3,7 +3,8 @@
 It holds two kinds of entries:
 
 * **classical laws** (``classical``): the name, the class (``law``: ``module:Class``), a one-line
-  summary and the aliases the name may also be given as;
+  summary, the aliases the name may also be given as and, for a law tuned by a command, its
+  ``tuning`` (the command, the validation episodes and the configurations tried);
 * **learned configurations** (``configurations``): the training runs of each configuration
   (folders relative to ``agents/``), the shipped one (the folder the name loads), its ``area``
   (``pretrained``: a shipped agent, each the answer to a user's ``question``; ``experiments``: a
@@ -41,6 +42,7 @@ class ClassicalLaw:
     summary: str
     aliases: tuple[str, ...]
     privileged: bool  # told what an onboard system would not know (e.g. the wind)
+    tuning: str | None = None  # how its defaults were tuned: command, episodes, configurations
 
     def law_class(self) -> type:
         module, _, attribute = self.law.partition(":")
@@ -83,8 +85,10 @@ def _text(where: str, value) -> str:
 
 def _classical(name: str, entry) -> ClassicalLaw:
     where = f"{CATALOGUE_FILE.name}: classical {name!r}"
-    if not isinstance(entry, dict) or set(entry) != {"law", "summary", "aliases", "privileged"}:
-        raise CatalogueError(f"{where} must have exactly law, summary, aliases and privileged")
+    required = {"law", "summary", "aliases", "privileged"}
+    if not isinstance(entry, dict) or not required <= set(entry) <= required | {"tuning"}:
+        raise CatalogueError(f"{where} must have exactly law, summary, aliases and privileged "
+                             f"(and optionally its tuning)")
     if not isinstance(entry["privileged"], bool):
         raise CatalogueError(f"{where}: privileged must be true or false")
     aliases = entry["aliases"]
@@ -92,7 +96,8 @@ def _classical(name: str, entry) -> ClassicalLaw:
         raise CatalogueError(f"{where}: aliases must be a list of names")
     return ClassicalLaw(name, _text(f"{where}: law", entry["law"]),
                         _text(f"{where}: summary", entry["summary"]), tuple(aliases),
-                        entry["privileged"])
+                        entry["privileged"],
+                        _text(f"{where}: tuning", entry["tuning"]) if "tuning" in entry else None)
 
 
 def _learned(name: str, entry) -> LearnedConfiguration:
@@ -183,14 +188,32 @@ def make_baseline(name: str, **kw):
 
 def baseline_for(name: str, env_kwargs: dict):
     """A classical law by name (:func:`make_baseline`) built for the env settings it flies with:
-    a law with a control period takes their ``control_rate_hz`` (else the env default's)."""
+    a law with a control period takes their ``control_rate_hz`` (else the env default's), and a
+    law that knows where the terrain-relative fixes begin (``fix_altitude_m``) takes their
+    ``navigation_sensors``' ``fix_below_altitude_m``, and a law with a thrust level their
+    ``vehicle``'s ``thrusters.max_thrust_n`` (the hardware its designers fly)."""
     key = canonical(name)
-    rate = env_kwargs.get("control_rate_hz")
     laws = classical_laws()
-    if (key in laws and rate is not None
-            and "control_period_s" in inspect.signature(laws[key].law_class()).parameters):
-        return make_baseline(key, control_period_s=1.0 / float(rate))
-    return make_baseline(key)
+    if key not in laws:
+        return make_baseline(key)
+    parameters = inspect.signature(laws[key].law_class()).parameters
+    kw = {}
+    rate = env_kwargs.get("control_rate_hz")
+    if rate is not None and "control_period_s" in parameters:
+        kw["control_period_s"] = 1.0 / float(rate)
+    sensors = env_kwargs.get("navigation_sensors")
+    fix_m = (sensors.get("fix_below_altitude_m") if isinstance(sensors, dict)
+             else getattr(sensors, "fix_below_altitude_m", None))
+    if fix_m is not None and "fix_altitude_m" in parameters:
+        kw["fix_altitude_m"] = float(fix_m)
+    vehicle = env_kwargs.get("vehicle")
+    thrusters = vehicle.get("thrusters") if isinstance(vehicle, dict) else getattr(
+        vehicle, "thrusters", None)
+    thrust_n = (thrusters.get("max_thrust_n") if isinstance(thrusters, dict)
+                else getattr(thrusters, "max_thrust_n", None))
+    if thrust_n is not None and "max_thrust_n" in parameters:
+        kw["max_thrust_n"] = float(thrust_n)
+    return make_baseline(key, **kw)
 
 
 def policy_help() -> str:

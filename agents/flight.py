@@ -11,7 +11,8 @@ phases, switched per env row:
    a propellant reserve: at most ``prefix_propellant_kg`` burned before the fix.
 2. **At the fix** the navigation solution jumps onto the terrain-relative position.  A jump of
    the observed position larger than ``fix_gate_m`` against the one propagated on the observed
-   velocity marks the fix (or, failing one, the payload passing ``fallback_fix_altitude_m``); the
+   velocity marks the fix (or, failing one, the payload passing ``fix_fallback_m`` below
+   ``fix_altitude_m``, where the hardware's fixes begin); the
    estimator moves its position onto the fix and nothing else (``agents.guidance.WindEstimator``'s
    gate), so no thrust follows the jump the wrong way.
 3. **After the fix**: the predicted-miss divert of ``zem`` (``agents.guidance.ZEMGuidance``: the
@@ -56,29 +57,30 @@ from chute_env.params import STANDARD_GRAVITY_M_S2, Vehicle
 # NavigationSensors.fix_below_altitude_m); the law assumes the fix has come 500 m lower at the
 # latest (flight-v2 delays it by at most 6 s, ~400 m at the descent speed)
 FIX_ALTITUDE_M = NavigationSensors().fix_below_altitude_m
-FALLBACK_FIX_ALTITUDE_M = FIX_ALTITUDE_M - 500.0
+FIX_FALLBACK_M = 500.0
 # the flight presets' usable propellant is 12-18 kg (chute_env.distributions, flight): the law
 # plans on the smallest tank; Isp 217.5 s (flight-v2's thrusters, 215-220 s)
 DEFAULT_TANK_KG = 12.0
 DEFAULT_ISP_S = 217.5
 # extra state columns: propellant burned [kg], fix seen (0/1), last observed y [m] and Vy [m/s],
-# the filtered altitude [m], the last command [N]
-FUEL, FIXED, LAST_Y, LAST_VY, ALTITUDE, LAST_THRUST = range(6)
+# the filtered altitude [m], the last wanted thrust [N], the pulse modulator's residue
+FUEL, FIXED, LAST_Y, LAST_VY, ALTITUDE, LAST_THRUST, PULSES = range(7)
 
 
 class FlightLaw(EstimatingGuidance):
     """``flight_law``: drift null and prior lean before the fix, a gated estimator at it, a
     tapering predicted-miss divert within the tank after it (module docstring)."""
 
-    extra_state = 6
+    extra_state = 7
 
     def __init__(self, prior_weight: float = 1.0,
                  prefix_thrust_n: float = 500.0, prefix_propellant_kg: float = 4.0,
                  divert_gain: float = 1.0, coast_s: float = 5.0, taper_s: float = 10.0,
                  slew_n_s: float = 250.0, altitude_gain: float = 0.1,
+                 pulse_density: bool = True,
                  tank_kg: float = DEFAULT_TANK_KG, reserve_kg: float = 0.5,
                  isp_s: float = DEFAULT_ISP_S, fix_gate_m: float = DEFAULT_FIX_GATE_M,
-                 fallback_fix_altitude_m: float = FALLBACK_FIX_ALTITUDE_M,
+                 fix_altitude_m: float = FIX_ALTITUDE_M, fix_fallback_m: float = FIX_FALLBACK_M,
                  plan_step_s: float = 1.0, control_period_s: float = DEFAULT_CONTROL_PERIOD_S,
                  max_thrust_n: float = NOMINAL_MAX_THRUST_N, vehicle: Vehicle | None = None,
                  handover_altitude_m: float = DEFAULT_HANDOVER_ALTITUDE_M,
@@ -89,7 +91,8 @@ class FlightLaw(EstimatingGuidance):
                                  ("prefix_thrust_n", prefix_thrust_n, 0.0),
                                  ("prefix_propellant_kg", prefix_propellant_kg, 0.0),
                                  ("coast_s", coast_s, 0.0), ("taper_s", taper_s, 0.0),
-                                 ("reserve_kg", reserve_kg, 0.0)):
+                                 ("reserve_kg", reserve_kg, 0.0),
+                                 ("fix_fallback_m", fix_fallback_m, 0.0)):
             if not (math.isfinite(value) and value >= low):
                 raise ValueError(f"{name} must be a finite number >= {low}, got {value!r}")
         if not slew_n_s > 0.0:
@@ -97,8 +100,7 @@ class FlightLaw(EstimatingGuidance):
         if not (math.isfinite(altitude_gain) and 0.0 < altitude_gain <= 1.0):
             raise ValueError(f"altitude_gain must be in (0, 1], got {altitude_gain!r}")
         for name, value in (("divert_gain", divert_gain), ("tank_kg", tank_kg),
-                            ("isp_s", isp_s), ("fallback_fix_altitude_m",
-                                               fallback_fix_altitude_m)):
+                            ("isp_s", isp_s), ("fix_altitude_m", fix_altitude_m)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
         self.prior_weight = float(prior_weight)
@@ -108,12 +110,14 @@ class FlightLaw(EstimatingGuidance):
         self.coast_s = float(coast_s)
         self.taper_s = float(taper_s)
         self.slew_n_s = float(slew_n_s)
+        self.pulse_density = bool(pulse_density)
         self.altitude_gain = float(altitude_gain)
         self.tank_kg = float(tank_kg)
         self.reserve_kg = float(reserve_kg)
         self.isp_s = float(isp_s)
         self.fix_gate_m = float(fix_gate_m)
-        self.fallback_fix_altitude_m = float(fallback_fix_altitude_m)
+        self.fix_altitude_m = float(fix_altitude_m)
+        self.fix_fallback_m = float(fix_fallback_m)
         self.plan_step_s = float(plan_step_s)
         self._predictor = MissPredictor(self._descent, self.control_period_s, self.plan_step_s)
 
@@ -149,7 +153,8 @@ class FlightLaw(EstimatingGuidance):
         smooth[:, 2] = (altitude - self._descent.handover_altitude_m) / Z_SCALE_M
         propagated = extra[:, LAST_Y] + 0.5 * (vy + extra[:, LAST_VY]) * dt
         jumped = ~start & (np.abs(y - propagated) > self.fix_gate_m)
-        fixed = (extra[:, FIXED] > 0.0) | jumped | (altitude < self.fallback_fix_altitude_m)
+        fixed = (extra[:, FIXED] > 0.0) | jumped | (
+            altitude < self.fix_altitude_m - self.fix_fallback_m)
         burned = extra[:, FUEL]
         # before the fix: the divert on the estimate with its position (the prior) weighted
         leaning = x.copy()
@@ -161,6 +166,15 @@ class FlightLaw(EstimatingGuidance):
         thrust = np.where(burned < self.tank_kg - self.reserve_kg, thrust, 0.0)
         step = self.slew_n_s * dt  # no step in the command: the payload's swing is not kicked
         thrust = np.clip(thrust, extra[:, LAST_THRUST] - step, extra[:, LAST_THRUST] + step)
-        thrust = np.clip(thrust, -self.max_thrust_n, self.max_thrust_n)
+        wanted = np.clip(thrust, -self.max_thrust_n, self.max_thrust_n)
+        pulses = extra[:, PULSES]
+        if self.pulse_density:  # whole-period pulses whose running mean is the wanted thrust
+            pulses = pulses + wanted / self.max_thrust_n
+            fired = np.clip(np.rint(pulses), -1.0, 1.0)
+            pulses = pulses - fired
+            thrust = fired * self.max_thrust_n
+        else:
+            thrust = wanted
         burned = burned + np.abs(thrust) * dt / (self.isp_s * STANDARD_GRAVITY_M_S2)
-        return thrust, np.column_stack([burned, fixed.astype(float), y, vy, altitude, thrust])
+        return thrust, np.column_stack([burned, fixed.astype(float), y, vy, altitude, wanted,
+                                        pulses])

@@ -6,8 +6,10 @@ Example (the references of the flight setting and of its delivery preset)::
     python -m eval.reachable --suite preset:flight-delivery --seed 10000000 --episodes 300
 
 Reachability by continuity: each episode is flown with the truth at full thrust toward +y and
-toward -y, from the start, and from the first navigation fix (no thrust before the payload is
-below ``navigation_sensors.fix_below_altitude_m``).  The hand-over offset depends continuously on
+toward -y, from the start, and from the first navigation fix (no thrust before it: with
+``navigation="flight-v2"`` the episode's first fix as its navigation takes it, after its
+first-fix delay and once the payload's attitude lets the camera match; otherwise the payload
+passing ``navigation_sensors.fix_below_altitude_m``).  The hand-over offset depends continuously on
 a constant thrust level, so an episode whose target lies between the two full-thrust offsets
 (within the radius) is reachable by some level in between: a lower bound of what a policy with
 the truth could land from that moment (the clairvoyant oracle of ``eval.oracle``, which shapes
@@ -26,6 +28,7 @@ from chute_env.conditions import Conditions
 from chute_env.envs.core import BODY_NAMES, STATE_KEYS, Descents, env_settings
 from chute_env.physics import episode as E
 from chute_env.physics import layout as L
+from chute_env.physics import navigation as N
 from eval.commandline import UsageError, check_range, command_main, description
 from eval.metrics import SUCCESS_RADIUS_M
 from eval.options import add_episodes, add_seed, add_suite, decimal_option
@@ -51,8 +54,10 @@ def hand_over_offsets(suite: Suite, start: str, direction: float) -> np.ndarray:
     payload = BODY_NAMES.index("payload") * L.BODY + STATE_KEYS.index("z_m")
     offsets = np.full(n, np.nan)
     running = np.ones(n, dtype=bool)
+    counted = settings.navigation == "flight-v2"  # its navigation counts the fixes it takes
     while running.any():
-        on = running if start == "start" else running & (core.states[:, payload] < fix_m)
+        fixed = core.nav[:, N.FIXES] > 0.0 if counted else core.states[:, payload] < fix_m
+        on = running if start == "start" else running & fixed
         core.step(np.where(on, direction, 0.0))
         ended = running & (core.outcome[:, E.TERMINATED] | core.outcome[:, E.TRUNCATED])
         for slot in np.flatnonzero(ended).tolist():

@@ -13,7 +13,7 @@ from agents.catalogue import make_baseline
 from eval import policies, runner
 from eval.suites import load_suite
 
-LAWS = ["est", "zem", "mpc", "mpc_wind"]
+LAWS = ["est", "zem", "zem_gated", "mpc", "mpc_wind", "flight_law"]
 
 
 def _observations(n: int, wind: bool, seed: int = 0) -> np.ndarray:

@@ -46,3 +46,18 @@ def test_command_prints_and_writes_nothing(tmp_path, capsys, monkeypatch):
     (["--suite", "nope"], "--suite"), (["--suite", "paper", "--episodes", "12"], "--episodes")])
 def test_bad_input_is_refused_in_one_line(argv, option, refused):
     assert option in refused(reachable.main, argv)
+
+
+def test_flight_v2_thrusts_from_its_first_fix_not_from_the_fix_altitude(tmp_path):
+    """flight-v2's first fix comes first_fix_delay_s after the payload passes 4.2 km: the later
+    it comes, the less a full-thrust descent from it moves the hand-over."""
+    def offset(delay_s: float) -> float:
+        path = tmp_path / f"v2-{delay_s}.json"
+        path.write_text(json.dumps({"name": "mine", "env": {"navigation": "flight-v2"},
+                                    "episodes": [{"navigation": {"first_fix_delay_s": delay_s}}]}))
+        return float(reachable.hand_over_offsets(load_suite(str(path)), "first fix", 1.0)[0])
+
+    early, late = offset(0.0), offset(6.0)
+    assert 0.0 < late < early
+    # six seconds of full thrust at ~0.8 m/s^2 of lateral acceleration: tens of metres at least
+    assert early - late > 20.0

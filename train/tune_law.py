@@ -6,8 +6,9 @@ Every configuration of a grid flies the same validation episodes of the two flig
 (``eval.suites.VALIDATION_SEED`` and above; no frozen suite), each flown with its own env
 (``eval.suites.PRESET_ENV``).  It prints, per configuration and setting, the success within
 100 m at the hand-over, the mission success and the mean parachute propellant, and ranks the
-configurations by the sum over both settings of mission success plus success (the two figures
-``flight_law`` must beat the PID on).  The grid, the episodes and the count of configurations
+configurations by their smallest margin over the PID flown on the same episodes: the least of
+the four differences (success and mission success, on each setting), the figures ``flight_law``
+must beat the PID on; ties by the sum of the four.  The grid, the episodes and the count of configurations
 are the tuning budget ``agents/catalogue.json`` states.
 
     python -m train.tune_law --episodes 200
@@ -22,11 +23,11 @@ import time
 
 import numpy as np
 
+from agents.catalogue import make_baseline
 from agents.flight import FlightLaw
 from chute_env.envs.vector import MarsParachuteVectorEnv
 from chute_env.mission import powered_descent
 from eval import mission
-from eval.policies import BATCH_WIDTH
 from eval.runner import fly
 from eval.suites import PRESET_ENV, VALIDATION_SEED, load_suite
 
@@ -34,11 +35,14 @@ SETTINGS = (("flight-v2", VALIDATION_SEED), ("flight", VALIDATION_SEED + 1_000_0
 # the grid: FlightLaw arguments and their values (every combination is one configuration)
 GRID = {
     "prefix_thrust_n": (250.0, 500.0),
+    "prefix_propellant_kg": (2.0, 4.0),
     "coast_s": (3.0, 6.0),
     "taper_s": (5.0, 10.0),
     "slew_n_s": (125.0, 250.0),
 }
 MAX_EPISODES = 10_000
+TUNING_WIDTH = 200  # vehicles flown side by side
+KEYS = ("success", "mission_success")  # the figures flight_law must beat the PID on
 
 
 def configurations(grid: dict[str, tuple]) -> list[dict]:
@@ -47,11 +51,13 @@ def configurations(grid: dict[str, tuple]) -> list[dict]:
     return [dict(zip(names, values)) for values in itertools.product(*grid.values())]
 
 
-def score(law: FlightLaw, setting: str, base_seed: int, episodes: int) -> dict:
-    """Success, mission success and mean propellant of ``law`` on ``episodes`` validation
-    episodes of the preset ``setting`` (drawn from ``base_seed``)."""
+def score(law, setting: str, base_seed: int, episodes: int) -> dict:
+    """Success, mission success and mean propellant of ``law`` (a classical law's object) on
+    ``episodes`` validation episodes of the preset ``setting`` (drawn from ``base_seed``)."""
     suite = load_suite(f"preset:{setting}", episodes, base_seed)
-    env = MarsParachuteVectorEnv(num_envs=BATCH_WIDTH, randomization="nominal",
+    # one slot per episode (up to TUNING_WIDTH): the law's rows are independent, so the figures
+    # are the evaluation's, and the per-step cost of its predictor is shared by the whole batch
+    env = MarsParachuteVectorEnv(num_envs=min(episodes, TUNING_WIDTH), randomization="nominal",
                                  **PRESET_ENV[setting])
     obs, _ = env.reset(seed=0)
     rows, _ = fly(law, env, obs, list(enumerate(suite.episodes)))
@@ -76,18 +82,27 @@ def main(argv: list[str] | None = None) -> None:
     grid = configurations(GRID)
     print(f"{len(grid)} configurations x {len(SETTINGS)} settings x {args.episodes} validation "
           f"episodes", flush=True)
+    pid = {setting: score(make_baseline("pid"), setting, seed, args.episodes)
+           for setting, seed in SETTINGS}
+    print(f"[pid] {cells(pid)}", flush=True)
     results = []
     for k, config in enumerate(grid):
         start = time.perf_counter()
         figures = {setting: score(FlightLaw(**config), setting, seed, args.episodes)
                    for setting, seed in SETTINGS}
-        total = sum(f["success"] + f["mission_success"] for f in figures.values())
-        results.append((total, k, config, figures))
-        cells = "  ".join(f"{s}: success {f['success']:.3f} mission {f['mission_success']:.3f} "
-                          f"propellant {f['propellant_kg']:.2f} kg" for s, f in figures.items())
-        print(f"[{k}] {config}  {cells}  ({time.perf_counter() - start:.0f} s)", flush=True)
-    best = max(results, key=lambda r: (r[0], -r[1]))
-    print(f"best: [{best[1]}] {best[2]} (sum of success and mission success {best[0]:.3f})")
+        margins = [figures[s][key] - pid[s][key] for s in figures for key in KEYS]
+        results.append((min(margins), sum(margins), -k, config))
+        print(f"[{k}] {config}  {cells(figures)}  smallest margin over pid "
+              f"{100 * min(margins):+.1f} points ({time.perf_counter() - start:.0f} s)",
+              flush=True)
+    best = max(results)
+    print(f"best: [{-best[2]}] {best[3]} (smallest margin over pid {100 * best[0]:+.1f} "
+          f"points, sum {100 * best[1]:+.1f})")
+
+
+def cells(figures: dict) -> str:
+    return "  ".join(f"{s}: success {f['success']:.3f} mission {f['mission_success']:.3f} "
+                     f"propellant {f['propellant_kg']:.2f} kg" for s, f in figures.items())
 
 
 if __name__ == "__main__":

@@ -1,0 +1,208 @@
+"""The flight setting's laws: the estimator's fix gate and optional canopy
+(agents.guidance.WindEstimator), zem_gated, and flight_law's phases (agents.flight.FlightLaw):
+the fix detection, the pre-fix limits, the thrust window, the slew limit and the tank."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import chute_env  # noqa: F401
+from agents import flight as F
+from agents import guidance as G
+from agents.baselines import Y_SCALE_M, Z_SCALE_M
+from agents.catalogue import make_baseline
+from chute_env import FLIGHT_V2_SETTINGS
+
+
+def _flight_v2_observations(n: int, seed: int = 10_000_000) -> np.ndarray:
+    env = gym.make("MarsParachute-v0", **FLIGHT_V2_SETTINGS)
+    rows = [env.reset(seed=seed + i)[0] for i in range(n)]
+    env.close()
+    return np.stack(rows)
+
+
+def _ideal_observations(n: int) -> np.ndarray:
+    env = gym.make("MarsParachute-v0", randomization="train")
+    rows = [env.reset(seed=i)[0] for i in range(n)]
+    env.close()
+    return np.stack(rows)
+
+
+def _estimators(**options):
+    descent = G.Descent()
+    return G.WindEstimator(descent, 0.1), G.WindEstimator(descent, 0.1, **options)
+
+
+def test_the_flight_v2_observation_has_no_canopy():
+    """What canopy_optional keys on: flight-v2 reports the canopy's attitude and rate as 0."""
+    obs = _flight_v2_observations(3)
+    assert np.all(obs[:, 4] == 0.0) and np.all(obs[:, 7] == 0.0)
+
+
+def test_the_gate_moves_only_the_position_on_a_fix_jump():
+    """A 400 m jump of the observed position: the gated estimate takes the new position and
+    keeps the velocity, attitude and wind of the estimate without the jump; the ungated one
+    pulls its wind estimate by metres per second (what turned zem the wrong way after a fix)."""
+    plain, gated = _estimators(fix_gate_m=60.0)
+    obs = _ideal_observations(1)
+    x = plain.initial(obs)
+    thrust = np.zeros(1)
+    for _ in range(20):  # settle on the same observation
+        x = plain.update(x, thrust, obs)
+    jumped = obs.copy()
+    jumped[:, 0] += 400.0 / Y_SCALE_M
+    calm = gated.update(x, thrust, obs)
+    after = gated.update(x, thrust, jumped)
+    assert after[0, 0] - calm[0, 0] == pytest.approx(400.0, abs=1e-3)
+    np.testing.assert_allclose(after[0, 1:], calm[0, 1:], rtol=0, atol=1e-12)
+    ungated = plain.update(x, thrust, jumped)
+    assert abs(ungated[0, G.WIND] - calm[0, G.WIND]) > 1.0
+    # below the gate the two filters agree exactly
+    small = obs.copy()
+    small[:, 0] += 30.0 / Y_SCALE_M
+    np.testing.assert_array_equal(gated.update(x, thrust, small), plain.update(x, thrust, small))
+
+
+def test_the_optional_canopy_changes_only_rows_without_one():
+    plain, optional = _estimators(canopy_optional=True)
+    observed = _ideal_observations(2)
+    observed[:, 4], observed[:, 7] = 0.05, 0.01
+    blind = observed.copy()
+    blind[:, 4] = blind[:, 7] = 0.0
+    x = plain.initial(observed) + np.array([1.0, 0.02, 0.3, 0.01, 2.0])
+    thrust = np.full(2, 100.0)
+    np.testing.assert_array_equal(optional.update(x, thrust, observed),
+                                  plain.update(x, thrust, observed))
+    # without the canopy: the gain has no canopy columns, and the pair's gain is used
+    assert np.all(optional.gain_without_canopy[:, :, 2:] == 0.0)
+    assert not np.allclose(optional.gain_without_canopy[:, :, :2], plain.gain[:, :, :2])
+    mixed = np.stack([observed[0], blind[1]])
+    out = optional.update(x, thrust, mixed)
+    np.testing.assert_array_equal(out[0], plain.update(x[:1], thrust[:1], observed[:1])[0])
+    assert not np.allclose(out[1], plain.update(x[1:], thrust[1:], blind[1:])[0])
+
+
+@pytest.mark.parametrize("options", [{"fix_gate_m": 0.0}, {"fix_gate_m": -5.0},
+                                     {"fix_gate_m": float("nan")},
+                                     {"fix_gate_m": float("inf")}])
+def test_a_bad_gate_is_refused(options):
+    with pytest.raises(ValueError, match="fix_gate_m"):
+        G.WindEstimator(G.Descent(), 0.1, **options)
+
+
+def test_zem_gated_is_zem_with_the_flight_options():
+    law = make_baseline("zem_gated")
+    assert isinstance(law, G.GatedZEMGuidance)
+    assert law._estimator.fix_gate_m == G.DEFAULT_FIX_GATE_M and law._estimator.canopy_optional
+    plain = make_baseline("zem")._estimator
+    assert plain.fix_gate_m is None and not plain.canopy_optional
+
+
+def _fly(law: F.FlightLaw, obs: np.ndarray, steps: int, state=None):
+    """Commands [N] of ``steps`` calls on a fixed observation batch (episode start first), the
+    thrust the law wanted at each (before its pulse modulation) and the last state."""
+    start = np.ones(obs.shape[0], bool) if state is None else np.zeros(obs.shape[0], bool)
+    commands, wanted = [], []
+    for _ in range(steps):
+        action, state = law.predict(obs, state, start)
+        start = np.zeros(obs.shape[0], bool)
+        commands.append(action[:, 0].astype(float) * law.max_thrust_n)
+        wanted.append(_extra(law, state, F.LAST_THRUST))
+    return np.array(commands), np.array(wanted), state
+
+
+def _extra(law: F.FlightLaw, state: np.ndarray, column: int) -> np.ndarray:
+    return state[:, law.state_width - law.extra_state + column]
+
+
+def _far_off(n: int = 1, offset_m: float = 800.0, altitude_m: float = 5000.0) -> np.ndarray:
+    obs = _flight_v2_observations(n)
+    obs[:, 0] = offset_m / Y_SCALE_M
+    obs[:, 1] = 0.0
+    obs[:, 2] = (altitude_m - 1000.0) / Z_SCALE_M
+    return obs
+
+
+def one_pulse_kg(law: F.FlightLaw) -> float:
+    return law.max_thrust_n * law.control_period_s / (law.isp_s * 9.80665)
+
+
+def test_the_wanted_thrust_never_steps_faster_than_the_slew_limit():
+    law = F.FlightLaw(slew_n_s=100.0)
+    _, wanted, _ = _fly(law, _far_off(2), 30)
+    steps = np.abs(np.diff(np.vstack([np.zeros(2), wanted]), axis=0))
+    assert steps.max() <= 100.0 * law.control_period_s + 1e-6
+    assert np.abs(wanted[-1]).min() > 250.0  # it does ramp up
+
+
+def test_pulses_are_whole_periods_whose_mean_is_the_wanted_thrust():
+    """The minimum on-time of flight-v2's thrusters (50-100 ms of a 100 ms period) makes a
+    partial pulse a step of up to the full thrust: the law fires whole periods or none, their
+    running mean the thrust it wants (first-order pulse-density modulation)."""
+    law = F.FlightLaw(prefix_thrust_n=180.0, slew_n_s=1e6, prefix_propellant_kg=100.0)
+    commands, wanted, _ = _fly(law, _far_off(), 50)
+    assert set(np.round(np.abs(commands[:, 0]), 3)) <= {0.0, 500.0}
+    assert np.all(np.abs(wanted) == pytest.approx(180.0, rel=1e-9))
+    # the residue stays within half a pulse: the sums agree to within one pulse
+    assert np.all(np.abs(np.cumsum(commands - wanted)) <= 0.5 * law.max_thrust_n + 1e-6)
+    smooth, smooth_wanted, _ = _fly(F.FlightLaw(prefix_thrust_n=180.0, slew_n_s=1e6,
+                                                prefix_propellant_kg=100.0,
+                                                pulse_density=False), _far_off(), 5)
+    np.testing.assert_allclose(smooth, smooth_wanted, rtol=1e-6)
+
+
+def test_before_the_fix_the_law_keeps_within_its_prefix_limits():
+    law = F.FlightLaw(prefix_thrust_n=200.0, prefix_propellant_kg=0.5, slew_n_s=1e6)
+    _, wanted, state = _fly(law, _far_off(), 300)
+    assert np.abs(wanted).max() == pytest.approx(200.0, rel=1e-6)
+    # it stops once its pre-fix allowance is spent (within one pulse's burn)
+    assert 0.5 <= _extra(law, state, F.FUEL)[0] <= 0.5 + one_pulse_kg(law) + 1e-9
+    assert wanted[-1, 0] == 0.0
+
+
+def test_a_position_jump_marks_the_fix_and_full_thrust_follows():
+    law = F.FlightLaw(prefix_thrust_n=100.0, slew_n_s=1e6)
+    obs = _far_off()
+    _, wanted, state = _fly(law, obs, 5)
+    assert _extra(law, state, F.FIXED)[0] == 0.0 and np.abs(wanted).max() <= 100.0 + 1e-6
+    jumped = obs.copy()
+    jumped[:, 0] += 500.0 / Y_SCALE_M  # the fix: 1.3 km off the target
+    commands, wanted, state = _fly(law, jumped, 3, state)
+    assert _extra(law, state, F.FIXED)[0] == 1.0
+    assert np.all(wanted[1:] == pytest.approx(-law.max_thrust_n, rel=1e-9))
+    assert np.all(commands[1:] == pytest.approx(-law.max_thrust_n, rel=1e-6))
+    # and below the fallback altitude the fix is taken as come, jump or not
+    low = _far_off(altitude_m=law.fix_altitude_m - law.fix_fallback_m - 100.0)
+    _, _, state = _fly(law, low, 1)
+    assert _extra(law, state, F.FIXED)[0] == 1.0
+
+
+def test_the_window_closes_before_the_handover():
+    law = F.FlightLaw(coast_s=5.0, taper_s=10.0, slew_n_s=1e6)
+    assert law.window(np.array([20.0, 15.0, 10.0, 5.0, 1.0])).tolist() == [1.0, 1.0, 0.5, 0.0,
+                                                                          0.0]
+    near = _far_off(altitude_m=1150.0)  # about 2 s above the hand-over: inside the coast
+    commands, wanted, _ = _fly(law, near, 3)
+    assert np.all(commands == 0.0) and np.all(wanted == 0.0)
+
+
+def test_no_thrust_past_the_tank():
+    law = F.FlightLaw(tank_kg=1.0, reserve_kg=0.2, slew_n_s=1e6, prefix_propellant_kg=10.0)
+    obs = _far_off()
+    obs[:, 2] = (3000.0 - 1000.0) / Z_SCALE_M  # after the fix: full thrust
+    commands, _, state = _fly(law, obs, 400)
+    assert _extra(law, state, F.FUEL)[0] <= 0.8 + one_pulse_kg(law) + 1e-9
+    assert commands[-1, 0] == 0.0
+
+
+@pytest.mark.parametrize("field, value", [
+    ("prior_weight", -0.1), ("prefix_thrust_n", float("nan")), ("prefix_propellant_kg", -1.0),
+    ("coast_s", float("inf")), ("taper_s", -2.0), ("reserve_kg", float("nan")),
+    ("slew_n_s", 0.0), ("slew_n_s", float("nan")), ("altitude_gain", 0.0),
+    ("altitude_gain", 1.5), ("divert_gain", 0.0), ("tank_kg", -3.0), ("isp_s", float("inf")),
+    ("fix_altitude_m", 0.0), ("fix_fallback_m", -1.0), ("fix_gate_m", 0.0)])
+def test_bad_arguments_are_refused_by_name(field, value):
+    with pytest.raises(ValueError, match=field):
+        F.FlightLaw(**{field: value})
