@@ -75,7 +75,7 @@ class FlightLaw(EstimatingGuidance):
 
     def __init__(self, prior_weight: float = 1.0,
                  prefix_thrust_n: float = 500.0, prefix_propellant_kg: float = 4.0,
-                 divert_gain: float = 1.0, coast_s: float = 5.0, taper_s: float = 10.0,
+                 divert_gain: float = 1.0, coast_s: float = 6.0, taper_s: float = 10.0,
                  slew_n_s: float = 250.0, altitude_gain: float = 0.1,
                  pulse_density: bool = True,
                  tank_kg: float = DEFAULT_TANK_KG, reserve_kg: float = 0.5,
