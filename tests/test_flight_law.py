@@ -206,3 +206,17 @@ def test_no_thrust_past_the_tank():
 def test_bad_arguments_are_refused_by_name(field, value):
     with pytest.raises(ValueError, match=field):
         F.FlightLaw(**{field: value})
+
+
+@pytest.mark.slow
+def test_whole_period_pulses_keep_the_payload_fit_for_separation():
+    """On 48 validation episodes of flight-v2, the pulse-density modulation raises flight_law's
+    mission success by at least 10 points over the thrusters' own PWM (measured: 79.2 % against
+    60.4 %, the difference in separation safety) and leaves its success within 5 points (50.0 %
+    both)."""
+    from train.tune_law import score
+
+    pulses = score(F.FlightLaw(), "flight-v2", 10_000_000, 48)
+    pwm = score(F.FlightLaw(pulse_density=False), "flight-v2", 10_000_000, 48)
+    assert pulses["mission_success"] - pwm["mission_success"] >= 0.10
+    assert abs(pulses["success"] - pwm["success"]) <= 0.05

@@ -8,8 +8,8 @@ Every configuration of a grid flies the same validation episodes of the two flig
 100 m at the hand-over, the mission success and the mean parachute propellant, and ranks the
 configurations by their smallest margin over the PID flown on the same episodes: the least of
 the four differences (success and mission success, on each setting), the figures ``flight_law``
-must beat the PID on; ties by the sum of the four.  The grid, the episodes and the count of configurations
-are the tuning budget ``agents/catalogue.json`` states.
+must beat the PID on; ties by the sum of the four.  The grid, the episodes and the count of
+configurations are the tuning budget ``agents/catalogue.json`` states.
 
     python -m train.tune_law --episodes 200
 """
