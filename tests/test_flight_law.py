@@ -220,3 +220,22 @@ def test_whole_period_pulses_keep_the_payload_fit_for_separation():
     pwm = score(F.FlightLaw(pulse_density=False), "flight-v2", 10_000_000, 48)
     assert pulses["mission_success"] - pwm["mission_success"] >= 0.10
     assert abs(pulses["success"] - pwm["success"]) <= 0.05
+
+
+def test_the_tuning_ranks_by_the_smallest_margin_over_the_pid(monkeypatch, capsys):
+    from train import tune_law
+
+    monkeypatch.setattr(tune_law, "GRID", {"coast_s": (3.0, 6.0)})
+    tune_law.main(["--episodes", "3"])
+    printed = capsys.readouterr().out
+    assert "2 configurations x 2 settings x 3 validation episodes" in printed
+    assert "[pid] flight-v2: success" in printed and "best: [" in printed
+    assert tune_law.configurations({"a": (1, 2), "b": (3,)}) == [{"a": 1, "b": 3},
+                                                                 {"a": 2, "b": 3}]
+
+
+@pytest.mark.parametrize("episodes", ["0", "-3", "20000", "x", "1.5"])
+def test_the_tuning_refuses_a_bad_count(episodes, refused):
+    from train import tune_law
+
+    assert "--episodes" in refused(tune_law.main, ["--episodes", episodes])
