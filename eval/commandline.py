@@ -57,6 +57,9 @@ CHECKSUMS = "SHA256SUMS"  # in each staged output: "DIGEST  PATH" per file, as s
 _CLAIMED: list[Path] = []
 
 
+_LOCK_KEYS = {"pid", "command"}  # the keys of the record claim_output writes, and no others
+
+
 def _lock_path(path: Path) -> Path:
     return path.absolute().parent / f".{path.name}.lock"
 
@@ -79,7 +82,8 @@ def claim_output(path: Path, option: str = "--out") -> None:
     that runs it returns: a lock file beside it, ``.NAME.lock``, created atomically and holding
     this process's pid and command.  A lock of a live process refuses at once, naming its pid
     and command; one whose process has ended (a kill -9) is stale and taken over; a file of
-    that name that is not such a lock is left as it is, and refused."""
+    that name that is not such a lock (a JSON record with exactly the keys ``pid`` and
+    ``command``, an integer and a string) is left as it is, and refused."""
     path = Path(path)
     lock = _lock_path(path)
     if lock in _CLAIMED:
@@ -94,6 +98,10 @@ def claim_output(path: Path, option: str = "--out") -> None:
                 if not _regular(lock):  # a pipe would hang the read
                     raise ValueError("not a regular file")
                 holder = json.loads(lock.read_text())
+                # exactly what the record above holds: any other JSON is someone else's file
+                if not isinstance(holder, dict) or set(holder) != _LOCK_KEYS \
+                        or not isinstance(holder["command"], str):
+                    raise ValueError("not a lock of these commands")
                 pid = holder["pid"]
                 if isinstance(pid, bool) or not isinstance(pid, int) or not 0 < pid < 2**31:
                     raise ValueError("not a process id")

@@ -636,8 +636,14 @@ def test_one_writer_per_output(command, tmp_path, capsys):
     err = capsys.readouterr().err
     assert exit_.value.code == 2 and f"pid {os.getppid()}" in err and "being written" in err
     assert not out.exists() and lock.exists()
+    dead = _dead_pid()
     for foreign in ("not a lock", '{"pid": 99999999999}', '{"pid": -1}', '{"pid": 0}',
-                    '{"pid": "123"}', '{"pid": 1.5}', '{"pid": true}'):
+                    '{"pid": "123"}', '{"pid": 1.5}', '{"pid": true}', "[1, 2]",
+                    # a dead pid in another tool's JSON is not our stale lock: kept, not deleted
+                    json.dumps({"pid": dead, "tool": "my other tool"}) + "\n",
+                    json.dumps({"pid": dead}),
+                    json.dumps({"pid": dead, "command": "x", "tool": "my other tool"}),
+                    json.dumps({"pid": dead, "command": ["python", "-m", "eval"]})):
         lock.write_text(foreign)
         with pytest.raises(SystemExit):
             main(argv)
