@@ -105,7 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
                "and episodes/s are in summary.json's 'timing'.")
     add_policies(parser, DEFAULT_POLICIES, note=policy_help() + "; or a path to a training "
                  "run folder (python -m train --out DIR), or module:attribute (your object with "
-                 "SB3's predict, or a zero-argument factory of one; its env_kwargs attribute may "
+                 "SB3's predict, its class (instantiated with no arguments) or a zero-argument "
+                 "factory of one; its env_kwargs attribute may "
                  "set control_rate_hz, observe_wind and observe_propellant: the rest is the "
                  "suite's task); the reference (--reference) is added when missing")
     add_suite(parser, DEFAULT_SUITE)

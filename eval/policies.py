@@ -4,13 +4,13 @@
 ``agents.baselines`` (``pd``, ``pid``, ``ff`` / ``ff_pid`` (wind feed-forward), ``zero``) and
 of ``agents.guidance`` (``est``, ``zem``, ``mpc``, ``mpc_wind``), the learned configurations
 of ``agents.catalogue`` (``agents/pretrained/NAME``, ``agents/experiments/NAME``), a path to a
-training run folder
-(``agents.learned.LearnedAgent``), or a user's ``module:attribute`` (an object with SB3's
-``predict`` or a zero-argument factory of one, probed once on a batch of observations before
-anything flies).  A policy flies with the env settings it declares (a baseline's or a user
-object's ``env_kwargs`` attribute, a learned agent's training settings); one that sets a
-privileged setting (:data:`PRIVILEGED_SETTINGS`: ``observe_wind=True``, as ``ff`` and
-``mpc_wind`` do) is labelled privileged in its description.  A learned agent declares its
+training run folder (``agents.learned.LearnedAgent``), or a user's ``module:attribute`` (an
+object with SB3's ``predict``, its class (instantiated with no arguments) or a zero-argument
+factory of one, probed once on a batch of observations before anything flies).  A policy
+flies with the env settings it declares (a baseline's or a user object's ``env_kwargs``
+attribute, a learned agent's training settings); one that sets a privileged setting
+(:data:`PRIVILEGED_SETTINGS`: ``observe_wind=True``, as ``ff`` and ``mpc_wind`` do) is
+labelled privileged in its description.  A learned agent declares its
 training distribution (its config's randomization and env settings), a user's object may (a
 ``trained_on`` attribute: a preset name or a ``Randomization``; its ``env_kwargs`` then are its
 training env settings); the classical laws declare none.  A spec is small and picklable; the
@@ -212,10 +212,11 @@ def check_catalogue_name(spec: PolicySpec) -> None:
 
 
 def load_user_policy(target: str, limit_s: float = PREDICT_LIMIT_S):
-    """A user's policy from ``module:attribute`` (an object with SB3's ``predict``, or a
-    zero-argument factory returning one) and the env settings it declares (its ``env_kwargs``
-    attribute, a dict; default none), built within ``limit_s`` (the import and the factory).
-    Errors are ValueErrors naming the policy."""
+    """A user's policy from ``module:attribute`` (an object with SB3's ``predict``, a class
+    of such objects, instantiated with no arguments, or a zero-argument factory returning one)
+    and the env settings it declares (its ``env_kwargs`` attribute, a dict; default none),
+    built within ``limit_s`` (the import and the factory).  Errors are ValueErrors naming the
+    policy."""
     try:
         with time_limit(limit_s, "building the policy (its import and factory)"):
             return _load_user_policy(target)
@@ -239,7 +240,14 @@ def _load_user_policy(target: str):
         if not found:
             raise ValueError(f"policy {target!r}: {module_name!r} has no attribute "
                              f"{attribute!r}")
-    if not callable(getattr(obj, "predict", None)):
+    if isinstance(obj, type):  # a class (README's MyPolicy): its predict is an instance's
+        with user_code(f"policy {target!r}: the class {attribute} could not be instantiated "
+                       f"with no arguments ({attribute}())"):
+            obj = obj()
+        if not callable(getattr(obj, "predict", None)):
+            raise ValueError(f"policy {target!r}: the class {attribute} has no "
+                             f"predict(observation, state, episode_start, deterministic)")
+    elif not callable(getattr(obj, "predict", None)):
         if not callable(obj):
             raise ValueError(f"policy {target!r}: {attribute!r} has no predict() and is not "
                              f"a factory")

@@ -113,6 +113,15 @@ for _name, _value in TASK_SETTINGS.items():  # one policy per setting of the tas
 not_callable = 3.0
 
 
+class NeedsArguments(HoldStill):
+    def __init__(self, gain):
+        self.gain = gain
+
+
+class NoPredict:
+    pass
+
+
 def test_user_policy_evaluated_like_a_baseline(tmp_path):
     out = tmp_path / "eval"
     summary = main(["--policies", f"pd,{HERE}:make_policy,{HERE}:policy_object", "--suite",
@@ -145,6 +154,9 @@ def test_declared_env_settings_and_privilege():
     ("not_callable", "no predict"),
     ("missing", "no attribute 'missing'"),
     ("bad_env_kwargs", "env_kwargs"),
+    ("NeedsArguments", r"the class NeedsArguments could not be instantiated with no arguments "
+                       r"\(NeedsArguments\(\)\): TypeError: .*gain"),
+    ("NoPredict", "the class NoPredict has no predict"),
 ])
 def test_bad_user_policies_are_refused_by_name(attribute, message):
     with pytest.raises(ValueError, match=message) as caught:
@@ -212,3 +224,35 @@ def test_a_learned_agent_flies_the_suites_task_with_its_own_rate_and_observation
     assert policies.flies_alike({"reward": "mission", "control_rate_hz": 5.0},
                                 {"control_rate_hz": 5.0})
     assert not policies.flies_alike({"thrusters": "pulsed"}, {})
+
+
+README_POLICY = """
+import numpy as np
+
+class MyPolicy:
+    env_kwargs = {"control_rate_hz": 5.0}  # optional: the control rate and observation options
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.atleast_2d(observation)  # scaled: chute_env/envs/spec.py
+        return np.clip(-4.0 * obs[:, :1] - 2.0 * obs[:, 1:2], -1, 1).astype(np.float32), state
+"""
+
+
+def test_the_readmes_policy_class_flies(tmp_path, monkeypatch):
+    """README's "Your own policy": ``module:MyPolicy`` names a class whose predict is an
+    instance method; it is instantiated with no arguments and flies like its instance."""
+    package = tmp_path / "readme_pkg"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "my_module.py").write_text(README_POLICY)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    spec = policies.resolve_policy("readme_pkg.my_module:MyPolicy")
+    assert spec.kind == "user" and spec.env_kwargs == {"control_rate_hz": 5.0}
+    assert type(spec.build().policy).__name__ == "MyPolicy"
+    out = tmp_path / "eval"
+    summary = main(["--policies", f"readme_pkg.my_module:MyPolicy,{HERE}:HoldStill,"
+                    f"{HERE}:policy_object", "--suite", "paper", "--episodes", "2",
+                    "--workers", "1", "--no-report", "--no-progress", "--out", str(out)])
+    rows = summary["policies"]
+    assert rows["readme_pkg.my_module:MyPolicy"]["episodes"] == 2
+    assert rows[f"{HERE}:HoldStill"]["miss_mean_m"] == rows[f"{HERE}:policy_object"]["miss_mean_m"]
