@@ -21,6 +21,7 @@ from __future__ import annotations
 import importlib
 import inspect
 import json
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -188,10 +189,12 @@ def make_baseline(name: str, **kw):
 
 def baseline_for(name: str, env_kwargs: dict):
     """A classical law by name (:func:`make_baseline`) built for the env settings it flies with:
-    a law with a control period takes their ``control_rate_hz`` (else the env default's), and a
-    law that knows where the terrain-relative fixes begin (``fix_altitude_m``) takes their
-    ``navigation_sensors``' ``fix_below_altitude_m``, and a law with a thrust level their
-    ``vehicle``'s ``thrusters.max_thrust_n`` (the hardware its designers fly)."""
+    a law with a control period takes their ``control_rate_hz`` (else the env default's); a law
+    that knows where the terrain-relative fixes begin (``fix_altitude_m``) takes their
+    ``navigation_sensors``' ``fix_below_altitude_m`` (infinity with ``navigation="truth"``:
+    the position is known from the start); a law that can modulate its pulses
+    (``pulse_density``) does so on the pulsed thrusters only; and a law with a thrust level
+    takes their ``vehicle``'s ``thrusters.max_thrust_n`` (the hardware its designers fly)."""
     key = canonical(name)
     laws = classical_laws()
     if key not in laws:
@@ -201,11 +204,16 @@ def baseline_for(name: str, env_kwargs: dict):
     rate = env_kwargs.get("control_rate_hz")
     if rate is not None and "control_period_s" in parameters:
         kw["control_period_s"] = 1.0 / float(rate)
-    sensors = env_kwargs.get("navigation_sensors")
-    fix_m = (sensors.get("fix_below_altitude_m") if isinstance(sensors, dict)
-             else getattr(sensors, "fix_below_altitude_m", None))
-    if fix_m is not None and "fix_altitude_m" in parameters:
-        kw["fix_altitude_m"] = float(fix_m)
+    if "fix_altitude_m" in parameters:
+        sensors = env_kwargs.get("navigation_sensors")
+        fix_m = (sensors.get("fix_below_altitude_m") if isinstance(sensors, dict)
+                 else getattr(sensors, "fix_below_altitude_m", None))
+        if env_kwargs.get("navigation", "truth") == "truth":
+            kw["fix_altitude_m"] = math.inf  # the position is known from the start
+        elif fix_m is not None:
+            kw["fix_altitude_m"] = float(fix_m)
+    if "pulse_density" in parameters:
+        kw["pulse_density"] = env_kwargs.get("thrusters") == "pulsed"
     vehicle = env_kwargs.get("vehicle")
     thrusters = vehicle.get("thrusters") if isinstance(vehicle, dict) else getattr(
         vehicle, "thrusters", None)

@@ -95,12 +95,15 @@ class FlightLaw(EstimatingGuidance):
                                  ("fix_fallback_m", fix_fallback_m, 0.0)):
             if not (math.isfinite(value) and value >= low):
                 raise ValueError(f"{name} must be a finite number >= {low}, got {value!r}")
+        if not fix_altitude_m > 0.0:  # inf: the position is known from the start
+            raise ValueError(f"fix_altitude_m must be > 0 (inf: no fix to wait for), got "
+                             f"{fix_altitude_m!r}")
         if not slew_n_s > 0.0:
             raise ValueError(f"slew_n_s must be > 0 (inf: no limit), got {slew_n_s!r}")
         if not (math.isfinite(altitude_gain) and 0.0 < altitude_gain <= 1.0):
             raise ValueError(f"altitude_gain must be in (0, 1], got {altitude_gain!r}")
         for name, value in (("divert_gain", divert_gain), ("tank_kg", tank_kg),
-                            ("isp_s", isp_s), ("fix_altitude_m", fix_altitude_m)):
+                            ("isp_s", isp_s)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
         self.prior_weight = float(prior_weight)

@@ -4,6 +4,8 @@ the fix detection, the pre-fix limits, the thrust window, the slew limit and the
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -239,3 +241,21 @@ def test_the_tuning_refuses_a_bad_count(episodes, refused):
     from train import tune_law
 
     assert "--episodes" in refused(tune_law.main, ["--episodes", episodes])
+
+
+def test_the_law_is_built_for_the_hardware_of_the_env_it_flies():
+    from agents.catalogue import baseline_for
+    from eval.suites import FLIGHT_V2_ENV
+
+    ideal = baseline_for("flight_law", {})
+    assert ideal.fix_altitude_m == math.inf and not ideal.pulse_density
+    flight = baseline_for("flight_law", FLIGHT_V2_ENV)
+    assert flight.fix_altitude_m == F.FIX_ALTITUDE_M and flight.pulse_density
+    early = baseline_for("flight_law", {**FLIGHT_V2_ENV, "navigation_sensors": {
+        "fix_below_altitude_m": 6000.0}, "vehicle": {"thrusters": {"max_thrust_n": 750.0}}})
+    assert early.fix_altitude_m == 6000.0 and early.max_thrust_n == 750.0
+    assert baseline_for("pid", {"vehicle": {"thrusters": {"max_thrust_n": 750.0}}}
+                        ).max_thrust_n == 750.0
+    # with the truth there is no fix to wait for: full thrust from the start
+    _, wanted, state = _fly(ideal, _far_off(), 3)
+    assert _extra(ideal, state, F.FIXED)[0] == 1.0
