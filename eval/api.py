@@ -33,6 +33,7 @@ from chute_env.envs.core import env_settings as resolve_env_settings
 from chute_env.hardware import ThrusterConditions
 from chute_env.mission import PoweredDescent, powered_descent
 from eval import metrics, mission
+from eval.commandline import check_workers
 from eval.policies import PolicySpec, check_catalogue_name, privileged, resolve_policies
 from eval.runner import run_policies
 from eval.suites import Suite, check_frozen_name, check_suite, is_ad_hoc, load_suite
@@ -42,6 +43,7 @@ DEFAULT_SUITE = "train-heldout"
 DEFAULT_REFERENCE = "pd"
 EVAL_PACKAGES = ("numpy", "scipy", "numba", "gymnasium", "matplotlib")
 LEARNED_PACKAGES = ("stable-baselines3", "torch")  # recorded when a learned agent flies
+LOCAL_WORKERS_PER_CPU = 4  # more local worker processes than this only thrash (--workers)
 
 
 @dataclass(frozen=True)
@@ -83,7 +85,8 @@ def evaluate(policies: Sequence[str | PolicySpec], suite: str | Suite = DEFAULT_
     of overrides; None: the suite's env's ``powered_descent``, else the defaults);
     ``unguided``: add ``zero`` (the unguided descent, the row to beat) when missing.  Refusals
     are ValueErrors."""
-    check_arguments(suite, episodes, seed, workers, backend)
+    check_arguments(suite, episodes, seed, workers, backend, ray_address=ray_address,
+                    unguided=unguided, command=command)
     if isinstance(suite, Suite):
         check_suite(suite, "suite")
         check_frozen_name(suite, "the Suite")
@@ -119,17 +122,22 @@ def evaluate(policies: Sequence[str | PolicySpec], suite: str | Suite = DEFAULT_
 
 
 def check_arguments(suite, episodes, seed, workers, backend,
-                    names: dict[str, str] | None = None) -> None:
+                    names: dict[str, str] | None = None, *, ray_address=None,
+                    unguided: object = True, command: object = None,
+                    workers_per_cpu: int = LOCAL_WORKERS_PER_CPU) -> None:
     """The one check of what an evaluation is asked (``evaluate``'s arguments; ``python -m
     eval`` calls it with its option names in ``names``): a suite name or Suite, whole numbers
-    for the counts and seeds, a known backend.  ValueError names the argument and the value."""
+    for the counts and seeds, a known backend, the workers, backend and Ray address by
+    ``eval.commandline.check_workers`` (the command lines' rule: locally at most
+    ``workers_per_cpu`` workers per CPU, an address only with Ray), ``unguided`` a bool and
+    ``command`` a string or None.  ValueError names the argument, the value and what is
+    allowed."""
     names = names or {}
     if not isinstance(suite, (str, Suite)):
         raise ValueError(f"{names.get('suite', 'suite')} must be a suite name, a suite file, "
                          f"preset:NAME, draw:NAME or an eval.suites.Suite, got "
                          f"{type(suite).__name__}")
-    for name, value, low in (("episodes", episodes, 1), ("seed", seed, 0),
-                             ("workers", workers, 1)):
+    for name, value, low in (("episodes", episodes, 1), ("seed", seed, 0)):
         if name == "episodes" and value is None:
             continue
         if isinstance(value, bool) or not isinstance(value, numbers.Integral):
@@ -137,9 +145,16 @@ def check_arguments(suite, episodes, seed, workers, backend,
                              f"{value!r}")
         if value < low:
             raise ValueError(f"{names.get(name, name)} must be >= {low}, got {value!r}")
-    if backend not in BACKENDS:
+    if not isinstance(backend, str) or backend not in BACKENDS:
         raise ValueError(f"{names.get('backend', 'backend')} must be one of {list(BACKENDS)}, "
                          f"got {backend!r}")
+    if isinstance(workers, numbers.Integral) and not isinstance(workers, bool):
+        workers = int(workers)  # numpy's integers too, as before
+    check_workers(workers, backend, ray_address, workers_per_cpu, names)
+    if not isinstance(unguided, bool):
+        raise ValueError(f"unguided must be True or False, got {unguided!r}"[:300])
+    if command is not None and not isinstance(command, str):
+        raise ValueError(f"command must be a string or None, got {type(command).__name__}")
 
 
 def policy_specs(policies: Sequence[str | PolicySpec], reference: str | PolicySpec,

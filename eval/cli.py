@@ -49,7 +49,6 @@ from eval import api, metrics
 from eval.commandline import (
     OutputKind,
     UsageError,
-    check_backend,
     check_output,
     check_range,
     claim_output,
@@ -88,7 +87,7 @@ DEFAULT_SUITE = api.DEFAULT_SUITE
 OUTPUT = OutputKind(PROG, "summary.json", ("summary.json", "episodes.csv", "suite.json",
                                            "report.md", "report.html", "figures",
                                            "figures/*.png"))
-LOCAL_WORKERS_PER_CPU = 4  # more local worker processes than this only thrash
+LOCAL_WORKERS_PER_CPU = api.LOCAL_WORKERS_PER_CPU  # evaluate()'s limit: one rule for both
 MAX_TRAJECTORIES = 50  # each is a figure of the report
 
 
@@ -142,11 +141,12 @@ def validate(args: argparse.Namespace) -> tuple:
     written)."""
     try:  # an ad-hoc suite's maximum of episodes: eval.suites.load_suite
         api.check_arguments(args.suite, args.episodes, args.seed, args.workers, args.backend,
-                            {n: f"--{n}" for n in ("suite", "episodes", "seed", "workers",
-                                                   "backend")})
-    except ValueError as error:
+                            {n: f"--{n}".replace("_", "-") for n in (
+                                "suite", "episodes", "seed", "workers", "backend",
+                                "ray_address")},
+                            ray_address=args.ray_address, workers_per_cpu=LOCAL_WORKERS_PER_CPU)
+    except ValueError as error:  # the workers' rule is evaluate()'s: eval.commandline.check_workers
         raise UsageError(str(error)) from None
-    check_backend(args, LOCAL_WORKERS_PER_CPU)
     check_range("--trajectories", args.trajectories, 0, MAX_TRAJECTORIES)
     check_output(args.out, OUTPUT)
     try:

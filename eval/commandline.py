@@ -44,7 +44,7 @@ from fnmatch import fnmatchcase
 from pathlib import Path, PurePath
 from typing import TypeVar
 
-from chute_env.validation import UsageError, check_range
+from chute_env.validation import UsageError, check_range  # noqa: F401 (the commands' import)
 from eval.loading import _interrupt_again, _InterruptedWhileLoading
 
 T = TypeVar("T")
@@ -213,18 +213,52 @@ def command_main(prog: str, parser: argparse.ArgumentParser, argv: list[str] | N
     return run_main(prog, lambda: run(*validate(args), args, command), interrupted(args))
 
 
-def check_backend(args: argparse.Namespace, workers_per_cpu: int) -> None:
-    """``--workers``, ``--backend`` and ``--ray-address`` (when the command has it) together:
-    at most ``workers_per_cpu`` local workers per CPU, an address only with Ray, Ray installed."""
-    local_cap = workers_per_cpu * (os.cpu_count() or 1)
-    check_range("--workers", args.workers, 1, local_cap if args.backend == "local" else math.inf)
-    if getattr(args, "ray_address", None) is not None and args.backend != "ray":
-        raise UsageError("--ray-address needs --backend ray")
-    if args.backend == "ray":
+CLI_WORKER_NAMES = {"workers": "--workers", "backend": "--backend",
+                    "ray_address": "--ray-address"}
+
+
+def check_workers(workers: object, backend: str, ray_address: object = None,
+                  workers_per_cpu: int = 4, names: dict[str, str] | None = None) -> None:
+    """The one rule of where an evaluation runs, for the command lines (``--workers``,
+    ``--backend``, ``--ray-address``: :func:`check_backend`) and ``eval.api.evaluate``
+    (``workers``, ``backend``, ``ray_address``) alike: a whole number of workers >= 1, locally at
+    most ``workers_per_cpu`` per CPU of this machine; an address (a string) only with Ray; Ray
+    installed for Ray.  ``backend`` is one the caller has already checked.  ValueError naming the
+    argument (as ``names`` calls it), its value and what is allowed."""
+    names = names or {}
+    name = names.get("workers", "workers")
+    local = backend == "local"
+    cap = workers_per_cpu * (os.cpu_count() or 1)
+    allowed = f"in [1, {cap}] (local: at most {workers_per_cpu} per CPU)" if local else ">= 1"
+    if isinstance(workers, bool) or not isinstance(workers, int):
+        raise ValueError(f"{name} must be a whole number {allowed}, got {workers!r}"[:300])
+    if not 1 <= workers <= (cap if local else math.inf):
+        raise ValueError(f"{name} must be {allowed}, got {workers!r}"[:300])
+    address, backend_name = names.get("ray_address", "ray_address"), names.get("backend",
+                                                                               "backend")
+    if ray_address is not None:
+        if not isinstance(ray_address, str):
+            raise ValueError(f"{address} must be a Ray address (a string, host:port) or None, "
+                             f"got {type(ray_address).__name__}")
+        if backend != "ray":
+            raise ValueError(f"{address} needs {backend_name} ray, got {backend_name} "
+                             f"{backend!r}")
+    if backend == "ray":
         try:
             import ray  # noqa: F401
         except ImportError:
-            raise UsageError("--backend ray needs Ray: pip install 'chute-env[ray]'") from None
+            raise ValueError(f"{backend_name} ray needs Ray: pip install 'chute-env[ray]'"
+                             ) from None
+
+
+def check_backend(args: argparse.Namespace, workers_per_cpu: int) -> None:
+    """``--workers``, ``--backend`` and ``--ray-address`` (when the command has it) together, by
+    :func:`check_workers` (the rule ``eval.api.evaluate`` applies too): :class:`UsageError`."""
+    try:
+        check_workers(args.workers, args.backend, getattr(args, "ray_address", None),
+                      workers_per_cpu, CLI_WORKER_NAMES)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
 
 
 @dataclass(frozen=True)

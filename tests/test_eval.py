@@ -6,6 +6,7 @@ import csv
 import hashlib
 import json
 import math
+import os
 import pickle
 import re
 from pathlib import Path
@@ -805,6 +806,16 @@ def test_a_key_given_twice_is_refused(tmp_path, capsys):
     ({"workers": "2"}, "workers must be a whole number"),
     ({"backend": "dask"}, "backend must be one of"),
     ({"descent": {"max_tilt_deg": -3}}, "powered_descent.max_tilt_deg"),
+    ({"workers": 10**6}, r"workers must be in \[1, \d+\] \(local: at most 4 per CPU\), got "
+                         "1000000"),
+    ({"workers": 0}, r"workers must be in \[1, \d+\]"),
+    ({"workers": 2.0}, r"workers must be a whole number in \[1, \d+\]"),
+    ({"ray_address": "localhost:1"}, "ray_address needs backend ray, got backend 'local'"),
+    ({"ray_address": 6379}, r"ray_address must be a Ray address \(a string, host:port\) or "
+                            "None, got int"),
+    ({"unguided": 1}, "unguided must be True or False, got 1"),
+    ({"unguided": "no"}, "unguided must be True or False, got 'no'"),
+    ({"command": ["python", "-m", "eval"]}, "command must be a string or None, got list"),
 ])
 def test_the_api_refuses_what_the_cli_refuses(changes, match):
     from eval import api
@@ -812,6 +823,23 @@ def test_the_api_refuses_what_the_cli_refuses(changes, match):
     kwargs = {"suite": "paper", "episodes": 1, **changes}
     with pytest.raises(ValueError, match=match):
         api.evaluate(["pd"], **kwargs)
+
+
+def test_the_api_and_the_cli_share_one_workers_rule(tmp_path, refused):
+    """The local cap and the Ray address: evaluate() refuses what python -m eval refuses, in
+    the same words (its argument names for the options')."""
+    from eval import api
+
+    cap = api.LOCAL_WORKERS_PER_CPU * (os.cpu_count() or 1)
+    base = ["--policies", "pd", "--suite", "paper", "--episodes", "1", "--no-progress",
+            "--out", str(tmp_path / "o")]
+    err = refused(main, [*base, "--workers", str(cap + 1)])
+    assert f"--workers must be in [1, {cap}] (local: at most 4 per CPU), got {cap + 1}" in err
+    with pytest.raises(ValueError, match=re.escape(f"workers must be in [1, {cap}]")):
+        api.evaluate(["pd"], "paper", episodes=1, workers=cap + 1)
+    err = refused(main, [*base, "--workers", "1", "--ray-address", "localhost:1"])
+    assert "--ray-address needs --backend ray, got --backend 'local'" in err
+    assert not (tmp_path / "o").exists()
 
 
 @pytest.mark.parametrize("text, match", [
