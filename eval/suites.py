@@ -43,7 +43,11 @@ base seeds of 10,000,000 and above.  An ad-hoc suite that would redraw a frozen 
 (its randomizations, thruster hardware aside, on overlapping seeds) is refused.
 
 User suites are JSON files: a list of condition dicts, or an object with ``episodes`` (and
-optionally ``name``, ``labels``).  A missing key takes its nominal value (as with
+optionally any other key of a shipped file, :data:`SUITE_KEYS`: ``name``, ``labels``, ``env``
+...; any other key, a misspelt ``env`` say, is refused naming it).  A user file's ``version``
+is its own revision number, any integer (default 1), recorded in the evaluation's identity: it
+is not a file-format version (the format has one only); only a frozen suite's name ties it to
+the shipped suite's version.  A missing key takes its nominal value (as with
 ``{"nominal": true}``); ``"nominal": false`` is rejected, since the missing keys would then be drawn
 differently by every env.  The compact form of earlier files (``null`` for no gust) is read
 too.  :func:`load_suite` validates every episode before anything runs and raises
@@ -353,6 +357,9 @@ def complete_conditions(entry, index: int) -> Conditions:
         raise SuiteError(f"{where}: {error}", index, key) from None
 
 
+# the keys of a suite object (Suite.to_json writes them all; a user's file may give any of them)
+SUITE_KEYS = ("name", "version", "description", "generator", "env", "sha256", "labels",
+              "episodes")
 # a suite's name is used in file names (oracle results, reports): letters, digits and ._+-@%
 SUITE_NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+@%-]{0,99}")
 
@@ -363,6 +370,10 @@ def parse_suite(data, name: str, source: str) -> Suite:
     episodes are that suite's first ones (:func:`check_frozen_name`)."""
     meta: dict = {}
     if isinstance(data, dict):
+        unknown = [k for k in data if k not in SUITE_KEYS]
+        if unknown:  # a misspelt "env" would fly the suite with the default settings
+            raise SuiteError(f"{source}: unknown key {str(unknown[0])!r} in the suite object; "
+                             f"allowed: {list(SUITE_KEYS)}"[:400], None, str(unknown[0]))
         if "episodes" not in data:
             raise SuiteError(f"{source}: a suite object needs an 'episodes' list")
         meta, data = data, data["episodes"]

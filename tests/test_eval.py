@@ -842,6 +842,27 @@ def test_the_api_and_the_cli_share_one_workers_rule(tmp_path, refused):
     assert not (tmp_path / "o").exists()
 
 
+def test_a_suite_files_unknown_top_level_key_is_refused_naming_it(tmp_path, refused):
+    """A misspelt "env" would fly the suite with the default settings: refused, naming the key
+    and the allowed ones; every key a suite file (Suite.to_json) writes is read."""
+    from eval.suites import SUITE_KEYS, SuiteError, load_suite
+
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({"name": "mine", "evn": {"thrusters": "pulsed"},
+                                "episodes": [{"offset_m": 300.0}]}))
+    with pytest.raises(SuiteError, match=r"unknown key 'evn' in the suite object; allowed: "
+                                         r"\['name', 'version', .*'env'") as caught:
+        load_suite(str(path))
+    assert caught.value.key == "evn"
+    err = refused(main, ["--policies", "pd", "--suite", str(path), "--no-progress",
+                         "--out", str(tmp_path / "o")])
+    assert "unknown key 'evn'" in err and not (tmp_path / "o").exists()
+    written = load_suite("paper").to_json()
+    assert set(written) == set(SUITE_KEYS)
+    path.write_text(json.dumps({**written, "name": "mine", "version": 99}))
+    assert load_suite(str(path)).version == 99  # a user file's own revision: any integer
+
+
 @pytest.mark.parametrize("text, match", [
     ('[{"offset_m": 1%s}]' % ("0" * 400), "offset_m must be a number"),
     ('{"name": "x", "env": {"randomization": "stress"}, "episodes": [{}]}',
