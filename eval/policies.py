@@ -167,6 +167,12 @@ def resolve_policy(token: str, predict_limit_s: float | None = None) -> PolicySp
     alias of a law), run folder, or ``module:attribute`` of a user's policy."""
     from agents.catalogue import canonical, classical_laws, learned_configurations
 
+    if not isinstance(token, str):
+        raise ValueError(f"a policy must be a name, a run folder or module:attribute (a "
+                         f"string), got {type(token).__name__}")
+    if not token.strip():  # '' would be read as the folder "."
+        raise ValueError(f"policy {token!r} is empty: give a policy name, a run folder or "
+                         "module:attribute")
     key = canonical(token)
     laws, learned = classical_laws(), learned_configurations()
     if key in laws:

@@ -256,3 +256,21 @@ def test_the_readmes_policy_class_flies(tmp_path, monkeypatch):
     rows = summary["policies"]
     assert rows["readme_pkg.my_module:MyPolicy"]["episodes"] == 2
     assert rows[f"{HERE}:HoldStill"]["miss_mean_m"] == rows[f"{HERE}:policy_object"]["miss_mean_m"]
+
+
+@pytest.mark.parametrize("blank", ["", " ", "\t"])
+def test_an_empty_policy_is_refused_not_read_as_this_folder(blank, tmp_path, refused):
+    """``--reference ''`` was read as the folder "." (a run folder's path): refused as empty,
+    wherever a policy is resolved (the command line, eval.api.evaluate)."""
+    from eval import api
+
+    err = refused(main, ["--policies", "pd", "--reference", blank, "--suite", "paper",
+                         "--episodes", "1", "--no-progress", "--out", str(tmp_path / "o")])
+    assert f"--reference: policy {blank!r} is empty: give a policy name, a run folder or " \
+           "module:attribute" in err and "run folder" in err and "is not" not in err
+    for kwargs in ({"reference": blank}, {"policies": ["pd", blank]}):
+        with pytest.raises(ValueError, match="is empty"):
+            api.evaluate(**{"policies": ["pd"], "suite": "paper", "episodes": 1, **kwargs})
+    with pytest.raises(ValueError, match="a policy must be a name, .* got int"):
+        policies.resolve_policy(3)
+    assert not (tmp_path / "o").exists()
