@@ -942,3 +942,62 @@ def test_resume_refuses_a_symbolic_link_among_the_checkpoints(tmp_path, refused)
     inside.symlink_to(tmp_path / "elsewhere.zip")
     err = refused(main, [*RESUME, "--out", str(out)])
     assert f"{inside} is a symbolic link" in err and inside.is_symlink()
+
+
+def test_a_run_terminated_before_its_first_checkpoint_starts_afresh(tmp_path, monkeypatch,
+                                                                     capsys, refused):
+    """SIGTERM before the first checkpoint advises running the command again without --resume,
+    and that works: the same command starts the run afresh in its own folder (replacing the
+    interrupted session's files); --resume says so; a folder holding anything else, or a run
+    with a checkpoint or a final model, is refused and left as it is."""
+    import os
+    import signal
+
+    from train import checkpoints
+
+    def terminated(*args, **kwargs):  # SIGTERM at the first checkpoint, before it is written
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    def interrupt(out: Path) -> list[str]:
+        monkeypatch.setattr(checkpoints, "save_checkpoint", terminated)
+        with pytest.raises(SystemExit) as exit_:
+            main(argv(out))
+        monkeypatch.undo()
+        err = capsys.readouterr().err
+        assert exit_.value.code == 143 and "run the command again without --resume" in err, err
+        return sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+
+    def argv(out: Path) -> list[str]:
+        return ["--algo", "ppo", "--timesteps", "512", "--out", str(out), *TINY,
+                *TINY_ALGO["ppo"], "--set", "training.eval_freq=128"]
+
+    out = tmp_path / "run"
+    left = interrupt(out)
+    assert {"run.json", "config.yaml", "evaluations.csv", "best_model.zip"} <= set(left)
+    assert not find_checkpoints(out, "ppo")[0]
+    err = refused(main, [*argv(out), "--resume"])
+    assert "nothing to resume" in err and "without --resume to start it afresh" in err
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == left
+    main(argv(out))  # the advice: the command again, without --resume
+    assert "starting it afresh" in capsys.readouterr().err
+    record = json.loads((out / "run.json").read_text())
+    assert record["timesteps_done"] == 512 and record["resumed_from"] == []
+    steps = [row["timesteps"] for row in csv.DictReader(open(out / "evaluations.csv"))]
+    assert steps == sorted(set(steps), key=int)  # this session's evaluations only
+    assert (out / "final_model.zip").is_file() and find_checkpoints(out, "ppo")[0]
+    assert "continue it with --resume" in refused(main, argv(out))  # a run with checkpoints
+
+    other = tmp_path / "other"
+    interrupt(other)
+    (other / "notes.txt").write_text("mine")
+    (other / "tensorboard" / "mine.txt").write_text("mine too")
+    before = sorted(other.rglob("*"))
+    err = refused(main, argv(other))
+    assert "interrupted before its first checkpoint, but " in err and "is not a file " in err
+    assert sorted(other.rglob("*")) == before and (other / "notes.txt").read_text() == "mine"
+    (other / "notes.txt").unlink()
+    (other / "tensorboard" / "mine.txt").unlink()
+    config = (other / "config.yaml").read_text()
+    (other / "config.yaml").write_text(config.replace("num_envs: 2", "num_envs: 3"))
+    assert "continue it with --resume, or choose a new folder" in refused(main, argv(other))
+    assert (other / "run.json").is_file()

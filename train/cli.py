@@ -2,7 +2,9 @@
 
 Everything is checked before the run folder is touched (``eval.commandline``: a refusal exits
 with status 2 and one line): the arguments, the config (``train.config``, then one trial build of
-the algorithm) and the run folder.  A new run needs a missing or empty ``--out``; ``--resume``
+the algorithm) and the run folder.  A new run needs a missing or empty ``--out``, or one holding
+only a run interrupted before its first checkpoint (nothing to resume: its own files, by
+:func:`_interrupted_run`, which the new run replaces, starting it afresh); ``--resume``
 needs a run folder with its run.json as written (``train.run_record``), its config.yaml as trained
 (the sha256 run.json records) and a complete checkpoint as written (the newest such is taken,
 and the command says which it passed over; a symbolic link among the checkpoints is refused),
@@ -15,7 +17,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
+from fnmatch import fnmatchcase
+from pathlib import Path, PurePath
 
 from agents.run_config import ALGORITHMS, MAX_TIMESTEPS, Config
 from eval.commandline import (
@@ -101,13 +104,13 @@ def _train(args: argparse.Namespace, argv: list[str]) -> Path:
     if args.timesteps is not None:
         check_range("--timesteps", args.timesteps, 1, MAX_TIMESTEPS)
         overrides.append(f"training.total_timesteps={args.timesteps}")
+    restart = None
     if args.resume:
         config, seed, checkpoint = _resumable(args, overrides)
     else:
-        if holds_marker(args.out, RUN):
-            raise UsageError(f"--out {args.out} already holds a run (run.json): continue it "
-                             "with --resume, or choose a new folder")
-        check_output(args.out, None)
+        restart = _interrupted_run(args.out) if holds_marker(args.out, RUN) else None
+        if restart is None:
+            check_output(args.out, None)
         config = load_config(f"{args.algo}.yaml" if args.config is None else args.config,
                              overrides)
         seed, checkpoint = 0 if args.seed is None else args.seed, None
@@ -123,6 +126,8 @@ def _train(args: argparse.Namespace, argv: list[str]) -> Path:
               f"trains {steps} steps (whole collections of the algorithm's rollout; run.json "
               "records both)", file=sys.stderr)
     claim_output(args.out)
+    if restart is not None:  # checked again now that no other command can write it
+        _start_afresh(args.out, _interrupted_run(args.out))
     out = train(config, seed, args.out, checkpoint=checkpoint, progress=not args.no_progress,
                 argv=argv)
     print(f"run folder: {out}")
@@ -167,13 +172,82 @@ def _resumable(args: argparse.Namespace, overrides: list[str]) -> tuple:
         ([f"the incomplete {unfinished}"] if unfinished else [])
         + ([f"files changed since they were written: {', '.join(edited)}"] if edited else []))
     if not complete:
+        afresh = ""
+        try:
+            _interrupted_run(out)
+            afresh = (": the run was interrupted before its first checkpoint; run the command "
+                      "again without --resume to start it afresh")
+        except UsageError:
+            pass
         raise UsageError(f"--resume: no complete checkpoint as written in {out / 'checkpoints'}"
                          + (f" (passed over {passed_over})" if passed_over else "")
-                         + "; nothing to resume")
+                         + "; nothing to resume" + afresh)
     if passed_over:
         print(f"{PROG}: resuming from {complete[0].path.name}, the newest complete checkpoint; "
               f"passed over {passed_over}", file=sys.stderr)
     return config, run_seed, complete[0]
+
+
+# Everything a run interrupted before its first checkpoint can hold, all of it written by
+# train.run in that one session (as path components: fnmatch patterns, "/" never matched)
+INTERRUPTED_RUN = (
+    "run.json", "config.yaml", "monitor.monitor.csv", "evaluations.csv", "best_model.zip",
+    "best_vecnormalize.pkl", ".run.json.partial-*", ".config.yaml.partial-*",
+    ".best_vecnormalize.pkl.partial", ".best_model.partial.zip",
+    "tensorboard", "tensorboard/run_*", "tensorboard/run_*/events.out.tfevents.*",
+    "checkpoints", "checkpoints/.partial-model_*_steps-*",
+    *(f"checkpoints/.partial-model_*_steps-*/{name}" for name in (
+        "model.zip", "vecnormalize.pkl", "replay_buffer.pkl", "SHA256SUMS",
+        ".SHA256SUMS.partial-*")))
+
+
+def _layout(relative: PurePath) -> bool:
+    return any(len(pattern.split("/")) == len(relative.parts) and all(
+        fnmatchcase(part, piece) for part, piece in zip(relative.parts, pattern.split("/")))
+        for pattern in INTERRUPTED_RUN)
+
+
+def _interrupted_run(out: Path) -> list[Path]:
+    """The files of the run in ``out`` when it was interrupted before its first checkpoint, so
+    that the command may start it afresh: its run.json as written says it trained no step in no
+    earlier session (``timesteps_done`` 0, no ``resumed_from``), its config.yaml is the one that
+    record hashes, it holds no checkpoint and no final model, and every entry is one
+    ``train.run`` writes then (:data:`INTERRUPTED_RUN`; no symbolic link).  Anything else is a
+    run to continue with --resume, or a folder that is not only the run's: :class:`UsageError`,
+    and the folder is left as it is."""
+    from agents.learned import RunFolderError, check_unedited
+
+    refused = f"--out {out} already holds a run (run.json)"
+    try:
+        record = run_record(out)
+        check_unedited(out, (out / "config.yaml").read_text())
+    except (UsageError, RunFolderError, OSError, ValueError):
+        raise UsageError(f"{refused}: continue it with --resume, or choose a new folder"
+                         ) from None
+    done, sessions = record.get("timesteps_done"), record.get("resumed_from", [])
+    if done != 0 or sessions or not record.get("config_sha256") or (out / "final_model.zip"
+                                                                     ).exists():
+        raise UsageError(f"{refused}: continue it with --resume, or choose a new folder")
+    found = sorted(out.rglob("*"))
+    for path in found:
+        relative = path.relative_to(out)
+        if path.is_symlink() or not _layout(relative):
+            raise UsageError(f"{refused}, interrupted before its first checkpoint, but "
+                             f"{relative} is not a file {PROG} writes there; the folder is left "
+                             "as it is: remove it or choose another --out")
+    return found
+
+
+def _start_afresh(out: Path, files: list[Path]) -> None:
+    """Remove the files of a run interrupted before its first checkpoint (those
+    :func:`_interrupted_run` found: the run's own), to train it again from the start."""
+    print(f"{PROG}: note: --out {out} holds a run interrupted before its first checkpoint "
+          "(nothing to resume): starting it afresh", file=sys.stderr)
+    for path in sorted(files, key=lambda p: len(p.parts), reverse=True):
+        if path.is_dir() and not path.is_symlink():
+            path.rmdir()  # emptied first: deepest paths go first
+        else:
+            path.unlink(missing_ok=True)
 
 
 def _differences(saved: Config, config: Config) -> list[str]:
