@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from chute_env.hardware import THRUSTER_SIDES, NavigationConditions, ThrusterConditions
-from chute_env.params import Dispersion, check_fields
+from chute_env.params import DISPERSION_RANGES, Dispersion, check_fields
 from chute_env.record import (
     DISPERSION_KEYS,
     DRYDEN_KEYS,
@@ -30,7 +30,17 @@ from chute_env.record import (
     Conditions,
 )
 from chute_env.validation import check_number
-from chute_env.wind import SEED_LIMIT, Dryden, Gust, Sinusoid, VerticalWind
+from chute_env.wind import (
+    DRYDEN_LIMIT_M_S,
+    GUST_LIMIT_M_S,
+    SEED_LIMIT,
+    SINE_LIMIT_M_S,
+    VERTICAL_LIMIT_M_S,
+    Dryden,
+    Gust,
+    Sinusoid,
+    VerticalWind,
+)
 
 
 def _range(name: str, pair: tuple[float, float], low: float, high: float) -> None:
@@ -41,9 +51,13 @@ def _range(name: str, pair: tuple[float, float], low: float, high: float) -> Non
                          f"{low} <= low <= high <= {high}, got {pair!r}")
 
 
+_SPREAD_LIMIT = 0.45  # the largest 3-sigma spread of a factor, where its range leaves room
+
+
 @dataclass(frozen=True)
 class DispersionSpread:
-    """3-sigma relative spreads of the scale factors (normal, truncated at 3 sigma)."""
+    """3-sigma relative spreads of the scale factors (normal, truncated at 3 sigma); each at
+    most what keeps its factor in ``params.DISPERSION_RANGES``."""
 
     density: float = 0.0
     drag: float = 0.0
@@ -52,7 +66,9 @@ class DispersionSpread:
     isp: float = 0.0
 
     def __post_init__(self) -> None:
-        check_fields(self, "DispersionSpread", 0.0, 0.45)
+        for name, (low, high) in DISPERSION_RANGES.items():
+            check_fields(self, "DispersionSpread", 0.0,
+                         round(min(_SPREAD_LIMIT, 1.0 - low, high - 1.0), 9), names=(name,))
 
 
 @dataclass(frozen=True)
@@ -127,7 +143,7 @@ class VerticalWindSpread:
 
     def __post_init__(self) -> None:
         check_number("Randomization.vertical_wind.probability", self.probability, 0.0, 1.0)
-        _range("vertical_wind.speed_m_s", self.speed_m_s, 0, 20)
+        _range("vertical_wind.speed_m_s", self.speed_m_s, 0, VERTICAL_LIMIT_M_S)
         _range("vertical_wind.bottom_m", self.bottom_m, 0, 20000)
         _range("vertical_wind.depth_m", self.depth_m, 0, 20000)
         _range("vertical_wind.ramp_m", self.ramp_m, 0, 5000)
@@ -197,10 +213,12 @@ class Randomization:
                              f"delivery draws the offset), got {self.offset_m!r}")
         for name, low, high in (("offset_m", 0, 5000), ("wind_m_s", 0, 40),
                                 ("shear_m_s_per_km", 0, SHEAR_LIMIT_M_S_PER_KM),
-                                ("gust_speed_m_s", 0, 40),
+                                ("gust_speed_m_s", 0, GUST_LIMIT_M_S),
                                 ("gust_bottom_m", 0, 20000), ("gust_width_m", 0, 5000),
-                                ("gust_ramp_m", 0, 1000), ("dryden_intensity_m_s", 0, 20),
-                                ("dryden_length_m", 5, 5000), ("sine_amplitude_m_s", 0, 30),
+                                ("gust_ramp_m", 0, 1000),
+                                ("dryden_intensity_m_s", 0, DRYDEN_LIMIT_M_S),
+                                ("dryden_length_m", 5, 5000),
+                                ("sine_amplitude_m_s", 0, SINE_LIMIT_M_S),
                                 ("sine_omega_rad_s", 0, 500)):
             _range(name, getattr(self, name), low, high)
         for name in ("shear_probability", "gust_probability", "dryden_probability",

@@ -222,13 +222,28 @@ class Vehicle:
 
 # The components a vehicle override may change (the model options stay the env's own)
 VEHICLE_COMPONENTS = ("parachute", "backshell", "payload", "risers", "thrusters")
+# A vehicle override's number: within these factors of the MPF's, the range python -m
+# eval.divergence flies (issue 31 item 7), one override at a time at the dispersions' corners.
+# Measured there at the largest accepted step: canopy drag x 0.8, canopy mass x 1.5 and the
+# upper riser x 0.6 diverge (density and drag 0.7, mass 0.8); x 0.85, 1.25 and 0.7 fly.
+VEHICLE_FACTORS = (0.5, 2.0)
+VEHICLE_FIELD_FACTORS = {("parachute", "cd0"): (0.85, 2.0),
+                         ("parachute", "mass_kg"): (0.5, 1.25),
+                         ("risers", "upper_length_m"): (0.7, 2.0)}
+MPF = Vehicle()
+
+
+def vehicle_factors(component: str, name: str) -> tuple[float, float]:
+    """The factors of the MPF's number a vehicle override of ``component.name`` may take."""
+    return VEHICLE_FIELD_FACTORS.get((component, name), VEHICLE_FACTORS)
 
 
 def vehicle_from_dict(overrides: dict, base: Vehicle | None = None) -> Vehicle:
     """``base`` (default: the MPF vehicle) with the numbers of ``overrides`` replaced, e.g.
     ``{"parachute": {"cd0": 0.31, "mass_kg": 20.0}, "risers": {"upper_length_m": 6.0}}``: the
     JSON form of a vehicle, so suite files and the evaluation can name a model variant.  Each
-    error names the field (``vehicle.parachute.cd0``), the value and what is allowed."""
+    number within :func:`vehicle_factors` of the MPF's.  Each error names the field
+    (``vehicle.parachute.cd0``), the value and what is allowed."""
     vehicle = base or Vehicle()
     if not isinstance(overrides, dict):
         raise ValueError(f"vehicle must be a dict of components {list(VEHICLE_COMPONENTS)}, "
@@ -251,8 +266,26 @@ def vehicle_from_dict(overrides: dict, base: Vehicle | None = None) -> Vehicle:
             updated = replace(current, **numbers)
         except ValueError as error:
             raise ValueError(f"vehicle.{component}: {error}") from None
+        for name, value in numbers.items():
+            mpf = getattr(getattr(MPF, component), name)
+            factors = vehicle_factors(component, name)
+            low, high = sorted(factor * mpf for factor in factors)
+            if not low <= value <= high:
+                raise ValueError(f"vehicle.{component}.{name} must be a number in [{low:.6g}, "
+                                 f"{high:.6g}] ({factors[0]:g}-{factors[1]:g} x the MPF's "
+                                 f"{mpf:g}), got {values[name]!r}")
         vehicle = replace(vehicle, **{component: updated})
     return vehicle
+
+
+# The allowed scale factors of a Dispersion.  Mars EDL Monte Carlo spreads are well inside them
+# (density and C_D +-10-15 %, mass +-2-3 % at 3 sigma: chute_env.distributions).  Measured
+# (python -m eval.divergence, issue 31 item 7): a mass below 0.8 stiffens the riser modes (as
+# 1 / sqrt(mass)) until the default step (0.25 of the limit) is refused at 0.28 x sqrt(mass), and
+# density and drag at 0.5 or 1.5 with the strongest validated winds diverge from 0.27 of the
+# limit (0.7 and 1.3: 0.285, simulator.STABILITY_MARGIN).  Thrust and Isp leave the step alone.
+DISPERSION_RANGES = {"density": (0.7, 1.3), "drag": (0.7, 1.3), "mass": (0.8, 1.2),
+                     "thrust": (0.5, 1.5), "isp": (0.5, 1.5)}
 
 
 @dataclass(frozen=True)
@@ -266,7 +299,8 @@ class Dispersion:
     isp: float = 1.0
 
     def __post_init__(self) -> None:
-        check_fields(self, "Dispersion", 0.5, 1.5)
+        for name, (low, high) in DISPERSION_RANGES.items():
+            check_fields(self, "Dispersion", low, high, names=(name,))
 
     def apply(self, vehicle: Vehicle) -> Vehicle:
         def scaled(body, mass_name="mass_kg", inertia_name="inertia_kg_m2"):

@@ -19,10 +19,33 @@ from chute_env.validation import check_number
 from chute_env.wind import WindField
 
 RK4_STABILITY_LIMIT = 2.78  # |lambda| dt on the imaginary axis with margin (exact: 2 sqrt 2)
-# The linearised limit is taken at the hanging state; in flight (riser loads, gusts, thrust) the
-# 5 m / 5 m vehicle already diverges at 0.8-0.9 of it in the 20 m/s gust, so steps above this
-# margin are refused.
-STABILITY_MARGIN = 0.7
+# The riser modes' limit is linearised with the chain hanging aligned; in flight the canopy swings
+# across its riser (a crosswind at the start, gusts, turbulence, thrust) and the riser's axial
+# spring then acts on the canopy's hinge 20.7 m from its COM, a mode several times stiffer.  A
+# step above this margin of it is refused.  Measured (python -m eval.divergence, issue 31 item 7):
+# the strongest validated winds at the corners of the dispersions diverge from 0.29 of the limit
+# up (a 70 m/s start wind with a 30 m/s step gust and 10 m/s turbulence), a 40 m/s wind alone from
+# 0.38; the default step (ACCURACY_FRACTION) stays accepted at the lightest mass dispersion,
+# 0.25 / sqrt(0.8) = 0.2795.  0.7 (until 0.2.x) let a 40 m/s wind diverge within 0.2 s.
+STABILITY_MARGIN = 0.28
+# The canopy's aerodynamic modes at a fast start are linearised at the start itself: 300 and
+# 1000 m/s starts with those winds at the dispersions' corners fly to 0.7 of their limit.
+START_MARGIN = 0.7
+# The largest wind at the canopy at the start (constant, shear, gust and turbulence together) per
+# m/s of descent speed: the chain starts moving straight down, so the start wind turns the canopy's
+# airflow at once, by up to atan(0.7) = 35 deg.  Measured with a 30 m/s step gust, 10 m/s
+# turbulence and a 10 m/s vertical wind at the dispersions' corners: 0.7 flies at STABILITY_MARGIN
+# from the terminal speed to 100 m/s (70 m/s at the default 100 m/s; 75-80 m/s there diverge
+# from 0.27 of the limit), and so does the strongest start the bounds blow (120 m/s) at 200-500
+# m/s; the presets' starts stay below 59 m/s (20,000 stress draws).
+START_WIND_RATIO = 0.7
+# The canopy swung across its riser: the upper riser's axial spring then pulls on the canopy's
+# hinge with the whole hinge distance as arm (swing_step_limit_s: that mode's RK4 limit at 90 deg,
+# the canopy's own inertia; a bound the flight never reaches).  The MPF's STABILITY_MARGIN, measured
+# on its hanging limit, is 1.32 x its swing limit; a vehicle whose swing limit is the lower, in
+# that proportion, takes its limit from it (stable_step_limit_s).  Measured (python -m
+# eval.divergence, vehicle overrides at 0.5-2 x, issue 31 item 7): steps from 1.34 x the swing
+# limit diverged at the lightest dispersion corner (canopy mass x 1.5), from 1.53 x without.
 # Accuracy: the risers' axial modes are nearly undamped, so RK4's phase error accumulates over
 # the descent.  A step of this fraction of the stability limit keeps positions within 1 mm and
 # attitudes within 0.01 deg of a DOP853 reference over a whole descent (tests/test_physics.py;
@@ -80,6 +103,17 @@ def jacobian(model: str, state: np.ndarray, params: np.ndarray, aero: np.ndarray
 
 @functools.lru_cache(maxsize=64)
 def stable_step_limit_s(vehicle: Vehicle, canopy_altitude_m: float = 6000.0) -> float:
+    """RK4 stability limit [s] of the riser geometry: the hanging one
+    (:func:`hanging_step_limit_s`), or where the swung canopy's mode is the stiffer in the MPF's
+    proportion (its hanging limit per swing limit), that mode's (cached per vehicle)."""
+    hanging = hanging_step_limit_s(vehicle, canopy_altitude_m)
+    mpf = Vehicle()
+    return min(hanging, hanging_step_limit_s(mpf, canopy_altitude_m)
+               * (swing_step_limit_s(vehicle) / swing_step_limit_s(mpf)))
+
+
+@functools.lru_cache(maxsize=64)
+def hanging_step_limit_s(vehicle: Vehicle, canopy_altitude_m: float = 6000.0) -> float:
     """RK4 stability limit [s] of the stiffest linearised mode of this riser geometry (computed
     once per vehicle: the result is cached, keyed by the frozen vehicle's parameters).
 
@@ -91,6 +125,15 @@ def stable_step_limit_s(vehicle: Vehicle, canopy_altitude_m: float = 6000.0) -> 
     state = hanging_state(vehicle, params, aero, canopy_altitude_m)
     stiffest = np.max(np.abs(np.linalg.eigvals(jacobian("multibody", state, params, aero))))
     return RK4_STABILITY_LIMIT / stiffest
+
+
+def swing_step_limit_s(vehicle: Vehicle) -> float:
+    """RK4 stability limit [s] of the canopy swung 90 deg across its upper riser: the riser's
+    axial spring on the canopy's hinge (arm: the hinge distance) and on the backshell."""
+    pc, bs = vehicle.parachute, vehicle.backshell
+    rate2 = vehicle.risers.stiffness_n_m * (1.0 / pc.mass_kg + 1.0 / bs.mass_kg
+                                            + pc.hinge_distance_m**2 / pc.inertia_kg_m2)
+    return RK4_STABILITY_LIMIT / math.sqrt(rate2)
 
 
 @functools.lru_cache(maxsize=256)
@@ -107,18 +150,52 @@ def start_step_limit_s(vehicle: Vehicle, canopy_altitude_m: float, descent_speed
     return min(RK4_STABILITY_LIMIT / stiffest, stable_step_limit_s(vehicle))
 
 
+def largest_step_s(limit_s: float, mass_scale: float = 1.0,
+                   margin: float = STABILITY_MARGIN) -> float:
+    """The largest physics step [s] :func:`check_step_s` accepts."""
+    return margin * limit_s * math.sqrt(mass_scale)
+
+
 def check_step_s(name: str, step_s: float, limit_s: float, where: str,
-                 mass_scale: float = 1.0) -> None:
-    """Refuse a physics step ``step_s`` above STABILITY_MARGIN x the RK4 stability limit
-    ``limit_s`` of the stiffest mode of ``where`` (the vehicle, or the condition that stiffens
-    it).  ``mass_scale``: a mass dispersion; the riser modes go as sqrt(k / m), so lighter
-    bodies lower the limit by sqrt(mass_scale).  The error names the step's setting ``name``,
-    the largest step allowed and the step."""
-    largest = STABILITY_MARGIN * limit_s * math.sqrt(mass_scale)
+                 mass_scale: float = 1.0, margin: float = STABILITY_MARGIN) -> None:
+    """Refuse a physics step ``step_s`` above ``margin`` x the RK4 stability limit ``limit_s``
+    of the stiffest mode of ``where`` (the vehicle, or the condition that stiffens it):
+    STABILITY_MARGIN for the riser modes, START_MARGIN for the start's aerodynamic modes.
+    ``mass_scale``: a mass dispersion; the riser modes go as sqrt(k / m), so lighter bodies
+    lower the limit by sqrt(mass_scale).  The error names the step's setting ``name``, the
+    largest step allowed and the step."""
+    largest = largest_step_s(limit_s, mass_scale, margin)
     if step_s > largest:
         raise ValueError(f"{name} must be at most {largest:.4g} s for {where} "
-                         f"({STABILITY_MARGIN} x the RK4 stability limit of its stiffest mode), "
+                         f"({margin} x the RK4 stability limit of its stiffest mode), "
                          f"got {step_s!r}")
+
+
+def check_start_wind(wind_m_s: float, descent_speed_m_s: float) -> None:
+    """Refuse a start whose wind at the canopy (``wind_m_s``, everything the conditions blow
+    there at t = 0) is above START_WIND_RATIO x the descent speed."""
+    largest = START_WIND_RATIO * descent_speed_m_s
+    if abs(wind_m_s) > largest:
+        raise ValueError(f"conditions: the wind at the canopy's start (wind_m_s, shear, gust and "
+                         f"turbulence together) must be at most {START_WIND_RATIO} x the descent "
+                         f"speed ({largest:.4g} m/s at {descent_speed_m_s:g} m/s), got "
+                         f"{wind_m_s:.4g} m/s")
+
+
+def terminal_speed_m_s(vehicle: Vehicle, altitude_m: float) -> float:
+    """The vertical descent speed [m/s] at which the canopy's drag (C_D0, Sec. IV) carries the
+    vehicle's weight at ``altitude_m`` (Eqs. 9 and 11).  A slower start falls with its risers
+    barely loaded and the canopy's aerodynamics weak: thrust folds the chain, the canopy swings
+    across its riser and diverges (measured, python -m eval.divergence: 0.6 of it at 6000 m and
+    0.75 at 20000 m diverge at the default step; 0.9 of it flies)."""
+    if not vehicle.aerodynamics:  # a verification vehicle: no drag, no floor
+        return 0.0
+    params = pack(vehicle)
+    chute = vehicle.parachute
+    weight_n = -vehicle.total_mass_kg * float(kernel.gravity(params, altitude_m))
+    drag_n_s2_m2 = 0.5 * float(kernel.density(params, altitude_m)) * chute.reference_area_m2 \
+        * chute.cd0
+    return math.sqrt(weight_n / drag_n_s2_m2)
 
 
 def hanging_state(vehicle: Vehicle, params: np.ndarray, aero: np.ndarray,

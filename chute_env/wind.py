@@ -23,6 +23,15 @@ from chute_env.validation import check_number
 
 TABLE_SPACING_M = 1.0
 SEED_LIMIT = 2**31 - 1  # seeds of the per-episode random streams
+# The largest gust, Eq. 10 amplitude, Dryden intensity and vertical wind [m/s] accepted.
+# Measured (python -m eval.divergence, issue 31 item 7): a 60 m/s step gust, a 30 m/s sinusoid,
+# a 20 m/s Dryden field (the limits until 0.2.x) and a 12 m/s vertical wind diverge at accepted
+# steps; these fly with the strongest start winds at the dispersions' corners.  The frozen
+# suites stay within 25, 4, 4 and 10 m/s.
+GUST_LIMIT_M_S = 30.0
+SINE_LIMIT_M_S = 10.0
+DRYDEN_LIMIT_M_S = 10.0
+VERTICAL_LIMIT_M_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -36,7 +45,7 @@ class Gust:
     ramp_m: float = 10.0
 
     def __post_init__(self) -> None:
-        check_number("gust.speed_m_s", self.speed_m_s, -60.0, 60.0)
+        check_number("gust.speed_m_s", self.speed_m_s, -GUST_LIMIT_M_S, GUST_LIMIT_M_S)
         check_number("gust.bottom_m", self.bottom_m, 0.0, 20000.0)
         check_number("gust.top_m", self.top_m, self.bottom_m, 20000.0)
         check_number("gust.ramp_m", self.ramp_m, 0.0, 0.5 * (self.top_m - self.bottom_m))
@@ -51,7 +60,7 @@ class Sinusoid:
     phase_rad: float = 0.0
 
     def __post_init__(self) -> None:
-        check_number("turbulence.amplitude_m_s", self.amplitude_m_s, 0.0, 30.0)
+        check_number("turbulence.amplitude_m_s", self.amplitude_m_s, 0.0, SINE_LIMIT_M_S)
         check_number("turbulence.omega_rad_s", self.omega_rad_s, 0.0, 500.0)
         check_number("turbulence.phase_rad", self.phase_rad, -2 * math.pi, 2 * math.pi)
 
@@ -67,7 +76,7 @@ class Dryden:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        check_number("turbulence.intensity_m_s", self.intensity_m_s, 0.0, 20.0)
+        check_number("turbulence.intensity_m_s", self.intensity_m_s, 0.0, DRYDEN_LIMIT_M_S)
         check_number("turbulence.length_m", self.length_m, 5.0, 5000.0)
         check_number("turbulence.seed", self.seed, 0, SEED_LIMIT, integer=True)
 
@@ -85,7 +94,7 @@ class VerticalWind:
     """An updraft (``speed_m_s`` > 0) or downdraft band: the vertical wind is ``speed_m_s``
     inside [bottom_m, top_m], with linear ramps of ``ramp_m`` inside the edges, 0 outside.
     Convective updrafts of about 10 m/s reach 5 km over some Mars landing sites (Rafkin &
-    Michaels, JGR 2003); the limit allows twice that."""
+    Michaels, JGR 2003); the limit is that (VERTICAL_LIMIT_M_S)."""
 
     speed_m_s: float = 0.0
     top_m: float = 4000.0
@@ -93,7 +102,8 @@ class VerticalWind:
     ramp_m: float = 500.0
 
     def __post_init__(self) -> None:
-        check_number("vertical_wind.speed_m_s", self.speed_m_s, -20.0, 20.0)
+        check_number("vertical_wind.speed_m_s", self.speed_m_s, -VERTICAL_LIMIT_M_S,
+                     VERTICAL_LIMIT_M_S)
         check_number("vertical_wind.bottom_m", self.bottom_m, 0.0, 20000.0)
         check_number("vertical_wind.top_m", self.top_m, self.bottom_m, 20000.0)
         check_number("vertical_wind.ramp_m", self.ramp_m, 0.0, 0.5 * (self.top_m - self.bottom_m))

@@ -167,7 +167,7 @@ def test_check_number_cuts_the_message_to_300_characters():
     (lambda: Parachute(porosity=0.5), "Parachute.porosity must be a number in [0, 0.5), got 0.5"),
     (lambda: Risers(lower_length_m=-1.0),
      "Risers.lower_length_m must be a finite number >= 0, got -1.0"),
-    (lambda: Dispersion(mass=1.6), "Dispersion.mass must be a number in [0.5, 1.5], got 1.6"),
+    (lambda: Dispersion(mass=1.6), "Dispersion.mass must be a number in [0.8, 1.2], got 1.6"),
     (lambda: Gust(ramp_m=60.0), "gust.ramp_m must be a number in [0, 50], got 60.0"),
     (lambda: Dryden(seed=-1), "turbulence.seed must be an integer in [0, 2147483647], got -1"),
     (lambda: ThrusterConditions(scale_plus="1"),
@@ -202,14 +202,15 @@ def test_numpy_numbers_are_taken_where_python_numbers_are():
 
 # --- the one stability check of the physics step ---------------------------------------------
 def test_check_step_s_allows_the_margin_and_names_the_field_the_step_and_the_largest():
-    check_step_s("physics_dt_s", 0.7, 1.0, "this vehicle")
+    check_step_s("physics_dt_s", 0.28, 1.0, "this vehicle")
     with pytest.raises(ValueError) as caught:
-        check_step_s("physics_dt_s", 0.75, 1.0, "this vehicle")
-    assert str(caught.value) == ("physics_dt_s must be at most 0.7 s for this vehicle (0.7 x the "
-                                 "RK4 stability limit of its stiffest mode), got 0.75")
-    check_step_s("dt_s", 0.35, 1.0, "dispersion.mass = 0.25", mass_scale=0.25)
-    with pytest.raises(ValueError, match=r"dt_s must be at most 0.35 s for dispersion.mass = "):
-        check_step_s("dt_s", 0.36, 1.0, "dispersion.mass = 0.25", mass_scale=0.25)
+        check_step_s("physics_dt_s", 0.3, 1.0, "this vehicle")
+    assert str(caught.value) == ("physics_dt_s must be at most 0.28 s for this vehicle (0.28 x "
+                                 "the RK4 stability limit of its stiffest mode), got 0.3")
+    check_step_s("dt_s", 0.14, 1.0, "dispersion.mass = 0.25", mass_scale=0.25)
+    with pytest.raises(ValueError, match=r"dt_s must be at most 0.14 s for dispersion.mass = "):
+        check_step_s("dt_s", 0.15, 1.0, "dispersion.mass = 0.25", mass_scale=0.25)
+    check_step_s("physics_dt_s", 0.7, 1.0, "the start", margin=0.7)
 
 
 def _largest(limit_s: float, mass_scale: float = 1.0) -> str:
@@ -219,20 +220,20 @@ def _largest(limit_s: float, mass_scale: float = 1.0) -> str:
 @pytest.mark.parametrize("build, texts", [
     (lambda: Simulator(dt_s=0.02), ["dt_s", _largest(stable_step_limit_s(Vehicle())),
                                      "this riser geometry", "got 0.02"]),
-    (lambda: Simulator(dt_s=0.1 / 7).set_dispersion(Dispersion(mass=0.7)),
-     ["dt_s", _largest(stable_step_limit_s(Vehicle()), 0.7), "dispersion.mass = 0.7",
-      f"got {0.1 / 7!r}"]),
+    (lambda: Simulator(dt_s=0.1 / 17).set_dispersion(Dispersion(mass=0.8)),
+     ["dt_s", _largest(stable_step_limit_s(Vehicle()), 0.8), "dispersion.mass = 0.8",
+      f"got {0.1 / 17!r}"]),
     (lambda: MarsParachuteEnv(physics_dt_s=0.02),
      ["physics_dt_s", _largest(stable_step_limit_s(Vehicle())), "got 0.02"]),
-    (lambda: MarsParachuteEnv(physics_dt_s=0.1 / 7, randomization="nominal").reset(
-        seed=0, options={"dispersion": {"mass": 0.7}}),
-     ["physics_dt_s", _largest(stable_step_limit_s(Vehicle()), 0.7),
-      "conditions.dispersion.mass = 0.7", f"got {0.1 / 7!r}"]),
+    (lambda: MarsParachuteEnv(physics_dt_s=0.1 / 17, randomization="nominal").reset(
+        seed=0, options={"dispersion": {"mass": 0.8}}),
+     ["physics_dt_s", _largest(stable_step_limit_s(Vehicle()), 0.8),
+      "conditions.dispersion.mass = 0.8", f"got {0.1 / 17!r}"]),
     (lambda: MarsParachuteEnv(descent_speed_m_s=500.0, physics_dt_s=0.1 / 23,
                               randomization="nominal").reset(
-        seed=0, options={"dispersion": {"density": 1.5, "drag": 1.5}}),
-     ["physics_dt_s", "canopy's start at 500.0 m/s", "conditions.dispersion (density 1.5, drag "
-      "1.5, mass 1.0)", f"got {0.1 / 23!r}"]),
+        seed=0, options={"dispersion": {"density": 1.3, "drag": 1.3}}),
+     ["physics_dt_s", "canopy's start at 500.0 m/s", "conditions.dispersion (density 1.3, drag "
+      "1.3, mass 1.0)", f"got {0.1 / 23!r}"]),
 ])
 def test_every_step_goes_through_the_stability_check(build, texts):
     with pytest.raises(ValueError, match="RK4 stability limit of its stiffest mode") as caught:

@@ -199,7 +199,9 @@ JUST_OUTSIDE = [
     (FLIGHT, replace(FLIGHT_BASE, prior_error_m=10.0), "prior_error_m"),
     (V2, replace(V2_BASE, vertical_wind=None), "vertical_wind"),
     (FLIGHT, replace(FLIGHT_BASE, vertical_wind=V2_BASE.vertical_wind), "vertical_wind"),
-    (V2, _vertical(speed_m_s=10.001), "vertical_wind.speed_m_s"),
+    # the draw's 10 m/s is the validator's bound: a narrower draw's
+    (replace(V2, vertical_wind=replace(V2.vertical_wind, speed_m_s=(0.0, 5.0))),
+     _vertical(speed_m_s=5.001), "vertical_wind.speed_m_s"),
     (V2, _vertical(bottom_m=1.0), "vertical_wind.bottom_m"),
     (V2, _vertical(top_m=1999.0), "vertical_wind.top_m"),
     (V2, _vertical(ramp_m=199.0), "vertical_wind.ramp_m"),

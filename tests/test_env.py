@@ -272,7 +272,7 @@ EXTREMES = {
     "offset+5000-away": ({"randomization": "nominal"}, {"offset_m": 5000.0}, -1.0),
     "offset-5000-wind": ({"randomization": "nominal", "observe_wind": True},
                          {"offset_m": -5000.0, "wind_m_s": -40.0,
-                          "gust": {"speed_m_s": -60.0, "top_m": 5000.0, "bottom_m": 2000.0,
+                          "gust": {"speed_m_s": -30.0, "top_m": 5000.0, "bottom_m": 2000.0,
                                    "ramp_m": 0.0}}, -1.0),
     "high-fast": ({"randomization": STRESS, "canopy_altitude_m": 20000.0,
                    "descent_speed_m_s": 500.0, "observe_wind": True}, None, 1.0),
@@ -566,14 +566,15 @@ BAD_KWARGS = [
     ({"physics_dt_s": 0.0}, "physics_dt_s"),
     ({"physics_dt_s": -0.01}, "physics_dt_s"),
     ({"physics_dt_s": float("nan")}, "physics_dt_s"),
-    # divides 0.1 s but is beyond 0.7 x the RK4 stability limit (0.0161 s).  ROUGH EDGE
-    # (reported): the message names the Simulator's "dt_s", not "physics_dt_s".
-    ({"physics_dt_s": 0.02}, "dt_s"),
-    ({"physics_dt_s": 0.1 / 6}, "dt_s"),
+    # divides 0.1 s but is beyond 0.28 x the RK4 stability limit (0.00646 s)
+    ({"physics_dt_s": 0.02}, "physics_dt_s"),
+    ({"physics_dt_s": 0.1 / 6}, "physics_dt_s"),
+    ({"physics_dt_s": 0.1 / 15}, "physics_dt_s"),
     ({"render_mode": "ansi"}, "render_mode"),
     ({"observe_wind": 1}, "observe_wind"),
     ({"canopy_altitude_m": 500.0}, "canopy_altitude_m"),
     ({"descent_speed_m_s": -1.0}, "descent_speed_m_s"),
+    ({"descent_speed_m_s": 80.0}, "descent_speed_m_s"),  # below the terminal speed, 82.7 m/s
     ({"handover_altitude_m": 5950.0}, "handover_altitude_m"),
     ({"success_radius_m": -1.0}, "success_radius_m"),
 ]
@@ -591,8 +592,8 @@ def test_bad_constructor_arguments_raise_value_error_naming_the_field(kwargs, fi
 
 
 def test_physics_dt_at_the_stability_margin_is_accepted():
-    env = MarsParachuteEnv(physics_dt_s=0.1 / 7)  # 0.62 x the limit
-    assert env.physics_substeps == 7
+    env = MarsParachuteEnv(physics_dt_s=0.1 / 16)  # 0.27 x the limit
+    assert env.physics_substeps == 16
     steps = run_episode(env, constant(0.0), seed=0, options={"nominal": True})[2]
     assert steps[-1][2] and final(steps)["miss_distance_m"] < 1e-6
 
@@ -901,7 +902,8 @@ def _check_failure_step(env, obs, reward, terminated, truncated, info):
 def test_fast_starts_get_a_step_their_aerodynamics_can_take():
     """At 1000 m/s the canopy's aerodynamic modes are stiffer than the risers' (0.1.1 chose the
     riser step and diverged within 0.2 s): the default step follows the start's stiffest mode
-    and the descent lands; a step beyond 0.7 x that limit is refused at construction, and a
+    and the descent lands; a step beyond 0.7 x that limit (START_MARGIN) is refused at
+    construction, and a
     dispersion that stiffens the start further is refused at reset, never failing in flight."""
     env = MarsParachuteEnv(descent_speed_m_s=1000.0, randomization="nominal")
     assert env.physics_substeps > MarsParachuteEnv().physics_substeps
@@ -914,7 +916,7 @@ def test_fast_starts_get_a_step_their_aerodynamics_can_take():
     near.reset(seed=0, options={"nominal": True})
     with pytest.raises(ValueError, match="dispersion"):
         near.reset(seed=0, options={"nominal": True,
-                                    "dispersion": {"density": 1.5, "drag": 1.5}})
+                                    "dispersion": {"density": 1.3, "drag": 1.3}})
 
 
 def test_numerical_failure_is_caught_at_the_substep():

@@ -30,12 +30,12 @@ def test_stress_preset_resets():
 def test_light_dispersion_cannot_push_the_step_past_the_stability_limit():
     """Lighter bodies stiffen the riser modes: a physics step near the margin must be refused
     for a mass dispersion that would make it unstable, not fail in flight."""
-    env = MarsParachuteEnv(physics_dt_s=0.1 / 7, randomization="nominal")
+    env = MarsParachuteEnv(physics_dt_s=0.1 / 17, randomization="nominal")
     env.reset(seed=0, options={"dispersion": {"mass": 1.0}})
     with pytest.raises(ValueError, match="dispersion.mass"):
-        env.reset(seed=0, options={"dispersion": {"mass": 0.7}})
+        env.reset(seed=0, options={"dispersion": {"mass": 0.8}})
     default = MarsParachuteEnv(randomization="nominal")
-    _, info = default.reset(seed=0, options={"dispersion": {"mass": 0.5}, "offset_m": 500.0,
+    _, info = default.reset(seed=0, options={"dispersion": {"mass": 0.8}, "offset_m": 500.0,
                                              "gust": {"speed_m_s": 20.0, "top_m": 4000.0,
                                                       "bottom_m": 3900.0, "ramp_m": 10.0}})
     done = False

@@ -37,6 +37,7 @@ from chute_env.params import Vehicle, pack
 from chute_env.physics import kernel
 from chute_env.physics import layout as L
 from chute_env.simulator import (
+    STABILITY_MARGIN,
     Simulator,
     initial_state,
     rigid_initial_state,
@@ -601,9 +602,10 @@ def test_simulator_rejects_unstable_step(vehicle, dt):
 @pytest.mark.parametrize("vehicle", [Vehicle(), Vehicle().with_risers(0.0, 5.0)],
                          ids=["table6", "table5"])
 def test_largest_accepted_step_flies_the_gust(vehicle):
-    """The largest step the Simulator accepts (0.7 x the limit) flies through the gust."""
+    """The largest step the Simulator accepts (STABILITY_MARGIN x the limit) flies through the
+    gust."""
     sim = make_sim(vehicle, GUST)
-    sim_ok = make_sim(vehicle, GUST, dt_s=0.7 * sim.step_limit_s)
+    sim_ok = make_sim(vehicle, GUST, dt_s=STABILITY_MARGIN * sim.step_limit_s)
     _, states, _ = kernel_descent(sim_ok, initial_state(vehicle), 20, lambda k: 0.0,
                                   payload_below(3000.0))
     assert np.all(np.isfinite(states))

@@ -46,11 +46,14 @@ from chute_env.physics import thrusters as T
 from chute_env.physics.jit import set_num_threads
 from chute_env.record import Conditions
 from chute_env.simulator import (
+    START_MARGIN,
+    check_start_wind,
     check_step_s,
     default_step_s,
     initial_state,
     stable_step_limit_s,
     start_step_limit_s,
+    terminal_speed_m_s,
 )
 from chute_env.validation import check_number
 from chute_env.wind import TABLE_SPACING_M
@@ -150,8 +153,14 @@ def env_settings(randomization: str | Randomization | None = "train",
         raise ValueError("vehicle must be a chute_env.params.Vehicle, a dict of overrides "
                          f"(chute_env.params.vehicle_from_dict) or None, got {vehicle!r}")
     vehicle = vehicle or Vehicle()
+    floor = terminal_speed_m_s(vehicle, canopy)
+    if speed < floor:  # below it the chain falls with slack risers and diverges (issue 31)
+        raise ValueError(f"descent_speed_m_s must be a number in [{floor:.6g}, 1000] (at least "
+                         f"the vehicle's terminal speed at canopy_altitude_m = {canopy:g}), "
+                         f"got {descent_speed_m_s!r}")
     period = 1.0 / rate
     # the stiffest mode hanging (risers) or at the start (canopy aerodynamics at speed)
+    riser_limit_s = stable_step_limit_s(vehicle)
     limit_s = start_step_limit_s(vehicle, canopy, speed)
     limit = check_number("time_limit_s", time_limit_s, period, 3600.0)  # at least one step
     if physics_dt_s is None:
@@ -162,7 +171,10 @@ def env_settings(randomization: str | Randomization | None = "train",
         if abs(substeps * dt - period) > 1e-9:
             raise ValueError(f"physics_dt_s must divide the control period {period} s into an "
                              f"integer number of steps, got {physics_dt_s!r}")
-    check_step_s("physics_dt_s", dt, limit_s, "this vehicle and descent speed")
+    check_step_s("physics_dt_s", dt, riser_limit_s, "this vehicle")
+    if limit_s < riser_limit_s:  # the start's aerodynamic modes are the stiffest
+        check_step_s("physics_dt_s", dt, limit_s, "this vehicle and descent speed",
+                     margin=START_MARGIN)
     return EnvSettings(randomization, period, dt, substeps, vehicle, canopy, speed, handover,
                        radius, observe_wind,
                        coerce(NavigationNoise, navigation_noise, "navigation_noise"),
@@ -270,15 +282,21 @@ class Descents:
                 vehicle, s.canopy_altitude_m, s.descent_speed_m_s, dispersion.density,
                 dispersion.drag), f"the canopy's start at {s.descent_speed_m_s} m/s with "
                 f"conditions.dispersion (density {dispersion.density}, drag {dispersion.drag}, "
-                f"mass {dispersion.mass})")
+                f"mass {dispersion.mass})", margin=START_MARGIN)
+        wind_params, table = conditions.wind_field(s.handover_altitude_m).build(
+            None, *self._z_range)
+        # the wind at the start's force point (above the canopy's COM), refused before the slot
+        # changes
+        check_start_wind(float(kernel.wind_speed(
+            wind_params, table, s.canopy_altitude_m + s.vehicle.cop_distance_m, 0.0)),
+            s.descent_speed_m_s)
         if self._aero is None:
             from chute_env.aerodynamics import coefficient_table
 
             self._aero = coefficient_table(s.vehicle.parachute)
         self.params[i] = pack(vehicle, density_scale=dispersion.density,
                               aero_scale=dispersion.drag)
-        wind = conditions.wind_field(s.handover_altitude_m)
-        self.wind_params[i], self.tables[i] = wind.build(None, *self._z_range)
+        self.wind_params[i], self.tables[i] = wind_params, table
         self.states[i] = initial_state(s.vehicle, s.canopy_altitude_m, s.descent_speed_m_s,
                                        conditions.offset_m)
         self.compression[i] = -np.inf

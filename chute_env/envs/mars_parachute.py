@@ -159,7 +159,15 @@ class MarsParachuteEnv(gym.Env):
       parameter or a condition is checked by one validator (a bool or a string is refused, a
       numpy number taken; `chute_env.validation.check_number`); the observation's obs[4:7] are
       documented as the unwrapped tilt they are; the defaults' dynamics, rewards and
-      observations unchanged.
+      observations unchanged.  Inputs whose integration diverged are refused (issue 31,
+      `python -m eval.divergence`): an explicit `physics_dt_s` above 0.28 (was 0.7) of the
+      riser modes' RK4 limit, dispersions outside density and drag 0.7-1.3 and mass 0.8-1.2,
+      gusts beyond 30 m/s, an Eq. 10 amplitude or a Dryden intensity beyond 10 m/s, vertical
+      winds beyond 10 m/s, a start wind above 0.7 x `descent_speed_m_s`, a `descent_speed_m_s`
+      below the vehicle's terminal speed at `canopy_altitude_m`, a vehicle override outside
+      0.5-2 x the MPF's number (canopy C_D 0.85-2, canopy mass 0.5-1.25, upper riser 0.7-2);
+      a vehicle whose swung canopy is stiffer than the MPF's, in proportion, gets a smaller
+      default step.  The MPF's steps are unchanged.
     - v0 (0.2.0): dynamics, rewards and observations of the defaults unchanged (bit-identical
       on every frozen suite).  Opt-in flight hardware (`thrusters`, `navigation`,
       `observe_propellant`), the `flight` preset and the `thrusters` episode condition.
