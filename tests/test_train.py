@@ -1001,3 +1001,30 @@ def test_a_run_terminated_before_its_first_checkpoint_starts_afresh(tmp_path, mo
     (other / "config.yaml").write_text(config.replace("num_envs: 2", "num_envs: 3"))
     assert "continue it with --resume, or choose a new folder" in refused(main, argv(other))
     assert (other / "run.json").is_file()
+
+
+def test_every_shipped_run_records_its_configs_sha256(tmp_path):
+    """Each shipped run folder's run.json records the sha256 of its config.yaml (as
+    agents.learned.check_unedited computes it), so an edited config.yaml in a copy of a shipped
+    agent is told, not flown as trained."""
+    import hashlib
+
+    from agents.learned import check_unedited
+
+    root = Path(__file__).resolve().parent.parent / "agents"
+    records = sorted((root / "pretrained").rglob("run.json")) + sorted(
+        (root / "experiments").rglob("run.json"))
+    assert len(records) >= 20
+    for path in records:
+        config = (path.parent / "config.yaml").read_text()
+        recorded = json.loads(path.read_text()).get("config_sha256")
+        assert recorded == hashlib.sha256(config.encode()).hexdigest(), path
+        check_unedited(path.parent, config)
+    copy = tmp_path / "ppo"
+    shipped = root / "pretrained" / "ppo"
+    copy.mkdir()
+    for name in ("run.json", "config.yaml"):
+        shutil.copy(shipped / name, copy / name)
+    edited = (copy / "config.yaml").read_text() + "# edited\n"
+    with pytest.raises(RunFolderError, match="config.yaml changed since the run was trained"):
+        check_unedited(copy, edited)
