@@ -136,7 +136,11 @@ def add_policy_timeout(parser: argparse.ArgumentParser) -> None:
                                    "call of a user's policy (module:attribute) may take, in "
                                    "(0, 3600] s; one that runs longer stops the run naming it "
                                    "(timed by SIGALRM: a policy that handles that signal itself "
-                                   "is not held to it)", "", f"{PREDICT_LIMIT_S:g}"))
+                                   "is not held to it; one that ends the interpreter itself "
+                                   "with os._exit ends the command with its own exit status "
+                                   "where it runs in the command's process, its first check "
+                                   "or --workers 1, and stops the run naming it in a worker "
+                                   "process)", "", f"{PREDICT_LIMIT_S:g}"))
 
 
 def check_policy_timeout(args: argparse.Namespace) -> float:

@@ -221,3 +221,33 @@ def test_a_failing_worker_ends_the_run_naming_the_policy(action, message, tmp_pa
     assert last.startswith("python -m eval: error: ") and "worker_policy:policy" in last
     assert "Traceback" not in done.stderr
     assert re.search(message, last), last
+
+
+EXITS_AT_ONCE = """
+import os
+
+class Policy:
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        os._exit(7)
+
+policy = Policy()
+"""
+
+
+def test_a_policy_that_ends_the_interpreter_ends_the_command_as_documented(tmp_path, capsys):
+    """--policy-timeout-s's help (and docs/evaluation.md) say it: a user policy calling
+    os._exit in the command's own process (its first check) ends the command with its own exit
+    status, as one ignoring SIGALRM is not held to the timeout."""
+    with pytest.raises(SystemExit):
+        eval_main(["--help"])
+    assert "ends the interpreter itself with os._exit ends the command with its own exit " \
+           "status" in " ".join(capsys.readouterr().out.split())
+    assert "ends the interpreter itself (`os._exit`)" in " ".join(
+        (ROOT / "docs" / "evaluation.md").read_text().split())
+    (tmp_path / "exits_at_once.py").write_text(EXITS_AT_ONCE)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), str(ROOT)])}
+    done = subprocess.run([sys.executable, "-m", "eval", "--policies", "exits_at_once:policy",
+                           *FLY, "--out", str(tmp_path / "o")], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 7, done.stderr
+    assert not (tmp_path / "o").exists()
