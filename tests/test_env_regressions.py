@@ -149,3 +149,24 @@ def test_bench_refuses_a_measuring_time_out_of_range(seconds, refused):
     err = refused(bench.main, ["--seconds", seconds, "--skip-env"])
     assert err.startswith("python -m chute_env.bench: error: --seconds must be in (0, 600]")
     assert len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("key", ["gust", "turbulence", "dispersion", "thrusters", "navigation",
+                                 "vertical_wind", "offset_m", "noise_seed", "nominal"])
+@pytest.mark.parametrize("container", [list, dict])
+def test_hostile_nesting_is_refused_by_name_not_by_the_stack(key, container):
+    """A 5000-deep nesting in any reset option: a ValueError naming the key path, where the
+    messages' reprs exhausted the interpreter's stack (RecursionError)."""
+    deep: list | dict = container()
+    inner = deep
+    for _ in range(5000):
+        nested = container()
+        if isinstance(inner, dict):
+            inner["x"] = nested
+        else:
+            inner.append(nested)
+        inner = nested
+    env = gym.make("MarsParachute-v0")
+    with pytest.raises(ValueError, match=rf"options\.{key}.*nested more than"):
+        env.reset(options={key: deep})
+    env.close()
