@@ -999,6 +999,7 @@ def test_a_run_terminated_before_its_first_checkpoint_starts_afresh(tmp_path, mo
     (other / "tensorboard" / "mine.txt").unlink()
     config = (other / "config.yaml").read_text()
     (other / "config.yaml").write_text(config.replace("num_envs: 2", "num_envs: 3"))
+    assert config != (other / "config.yaml").read_text()
     assert "continue it with --resume, or choose a new folder" in refused(main, argv(other))
     assert (other / "run.json").is_file()
 
@@ -1028,3 +1029,28 @@ def test_every_shipped_run_records_its_configs_sha256(tmp_path):
     edited = (copy / "config.yaml").read_text() + "# edited\n"
     with pytest.raises(RunFolderError, match="config.yaml changed since the run was trained"):
         check_unedited(copy, edited)
+
+
+def test_a_run_interrupted_while_it_builds_its_model_starts_afresh(tmp_path, monkeypatch, capsys):
+    """Interrupted before anything trained (the episode monitor already open, the model being
+    built): the folder is already the run's (its run.json comes first), and the same command
+    starts it afresh."""
+    real = train_run.training_env
+
+    def interrupted(base, config, monitor_file=None):
+        env = real(base, config, monitor_file)
+        if monitor_file is not None:  # train()'s, not the trial build's: the monitor is open
+            raise KeyboardInterrupt
+        return env
+
+    out = tmp_path / "run"
+    argv = ["--algo", "ppo", "--timesteps", "256", "--out", str(out), *TINY, *TINY_ALGO["ppo"]]
+    monkeypatch.setattr(train_run, "training_env", interrupted)
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 130 and "without --resume" in capsys.readouterr().err
+    assert (out / "monitor.monitor.csv").is_file() and (out / "run.json").is_file()
+    monkeypatch.undo()
+    main(argv)
+    assert "starting it afresh" in capsys.readouterr().err
+    assert json.loads((out / "run.json").read_text())["timesteps_done"] == 256

@@ -290,6 +290,9 @@ def train(config: Config, seed: int, out: Path, checkpoint: Checkpoint | None = 
     previous = run_record(out) if checkpoint else {}
     # the checkpoint steps each resumed session started from
     resumed_from = previous.get("resumed_from", []) + ([checkpoint.steps] if checkpoint else [])
+    if checkpoint is None:  # the record first: interrupted from here on, the folder is a run's
+        write_atomic(run_path, json.dumps({**describe_run(out, config, seed, list(argv)),
+                                           "resumed_from": [], "timesteps_done": 0}, indent=2))
     set_random_seed(seed)
     torch.set_num_threads(config.training.torch_threads)
 
