@@ -55,6 +55,16 @@ NAVIGATION_MODELS = ("truth", "flight", "flight-v2")
 FLIGHT_NAVIGATION = ("flight", "flight-v2")  # the models that observe a navigation solution
 
 
+# the accepted range of each numeric field of ThrusterConditions (the suite schema's too)
+THRUSTER_RANGES = {
+    "min_on_time_s": (0.0, 0.5), "on_time_quantum_s": (0.0, 0.1), "open_delay_s": (0.0, 0.5),
+    "close_delay_s": (0.0, 0.5), "rise_time_constant_s": (0.0, 0.5),
+    "tail_time_constant_s": (0.0, 0.5), "scale_plus": (0.0, 1.5), "scale_minus": (0.0, 1.5),
+    "misalignment_plus_rad": (-0.2, 0.2), "misalignment_minus_rad": (-0.2, 0.2),
+    "propellant_kg": (0.0, 1.0e4), "failure_altitude_m": (0.0, 2.0e4),
+    "failure_fraction": (0.0, 1.0)}
+
+
 @dataclass(frozen=True)
 class ThrusterConditions:
     """One episode's pulsed-thruster model (ignored by the ideal thrusters)."""
@@ -75,15 +85,8 @@ class ThrusterConditions:
     failure_fraction: float = 0.0  # thrust left to the failed thruster (0: failed off)
 
     def __post_init__(self) -> None:
-        for name, high in (("min_on_time_s", 0.5), ("on_time_quantum_s", 0.1),
-                           ("open_delay_s", 0.5), ("close_delay_s", 0.5),
-                           ("rise_time_constant_s", 0.5), ("tail_time_constant_s", 0.5),
-                           ("scale_plus", 1.5), ("scale_minus", 1.5),
-                           ("propellant_kg", 1.0e4), ("failure_altitude_m", 2.0e4),
-                           ("failure_fraction", 1.0)):
-            check_number(f"thrusters.{name}", getattr(self, name), 0.0, high)
-        for name in ("misalignment_plus_rad", "misalignment_minus_rad"):
-            check_number(f"thrusters.{name}", getattr(self, name), -0.2, 0.2)
+        for name, (low, high) in THRUSTER_RANGES.items():
+            check_number(f"thrusters.{name}", getattr(self, name), low, high)
         if self.failed_thruster not in THRUSTER_SIDES:
             raise ValueError(f"thrusters.failed_thruster must be one of {list(THRUSTER_SIDES)}, "
                              f"got {self.failed_thruster!r}")

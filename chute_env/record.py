@@ -44,7 +44,12 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
-from chute_env.hardware import THRUSTER_SIDES, NavigationConditions, ThrusterConditions
+from chute_env.hardware import (
+    THRUSTER_RANGES,
+    THRUSTER_SIDES,
+    NavigationConditions,
+    ThrusterConditions,
+)
 from chute_env.params import Dispersion
 from chute_env.validation import check_number
 from chute_env.wind import SEED_LIMIT, Dryden, Gust, Sinusoid, VerticalWind, WindField
@@ -334,7 +339,7 @@ def json_schema() -> dict:
                                   "length_m": number(0.0, 5000.0, "m"), "seed": seed}),
             "dispersion": record({k: number(0.5, 1.5, "scale factor") for k in DISPERSION_KEYS}),
             "noise_seed": seed,
-            "thrusters": record({**{k: number(-0.2 if "misalignment" in k else 0.0, 1.0e4,
+            "thrusters": record({**{k: number(*THRUSTER_RANGES[k],
                                               "pulsed thrusters: chute_env.hardware")
                                     for k in THRUSTER_KEYS if k != "failed_thruster"},
                                  "failed_thruster": {"enum": list(THRUSTER_SIDES)}}),

@@ -106,6 +106,19 @@ def test_suite_files_follow_the_published_schema():
                 {**good, "gust": {**good["gust"], "kind": "storm"}},
                 {**good, "turbulence": {**good["turbulence"], "seed": 1.5}}):
         assert not validator.is_valid(bad), bad
+    # the thrusters' bounds are the record's own (chute_env.hardware.THRUSTER_RANGES)
+    from chute_env.hardware import THRUSTER_RANGES
+
+    for key, (low, high) in THRUSTER_RANGES.items():
+        for value, accepted in ((low, True), (high, True), (high + 0.01 * (high - low), False),
+                                (low - 0.01 * (high - low), False)):
+            episode = {**good, "thrusters": {**good["thrusters"], key: value}}
+            assert validator.is_valid(episode) == accepted, (key, value)
+            if accepted:
+                Conditions.from_dict(episode)
+            else:
+                with pytest.raises(ValueError, match=f"thrusters.{key}"):
+                    Conditions.from_dict(episode)
 
 
 def test_drawn_episode_is_the_env_first_reset_on_its_seed():
