@@ -168,9 +168,10 @@ def benchmark_bar(reference: list[dict], other: list[dict], winds_m_s) -> dict:
     # the episodes the reference lands and the policy flies to the hand-over
     landed = column(reference, "success").astype(bool) & np.array(
         [has_handover(r) for r in other])
-    increase = (float(column(other, "fuel_kg")[landed].mean()
-                      / column(reference, "fuel_kg")[landed].mean() - 1.0)
-                if landed.any() else None)
+    reference_fuel_kg = float(column(reference, "fuel_kg")[landed].mean()) if landed.any() else 0.0
+    # undefined (None) where the reference burned nothing on those episodes (e.g. zero)
+    increase = (float(column(other, "fuel_kg")[landed].mean() / reference_fuel_kg - 1.0)
+                if reference_fuel_kg > 0.0 else None)
     out["fuel_increase_on_reference_landed"] = {
         "value": increase, "episodes": int(landed.sum()), "target": f"<= {BAR_FUEL_INCREASE:g}",
         "met": None if increase is None else increase <= BAR_FUEL_INCREASE}

@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.catalogue import UNGUIDED
 from chute_env.hardware import NavigationConditions, NavigationSensors
 from eval import api, reachable
 from eval.commandline import (
@@ -248,10 +249,11 @@ def run(specs, suite: Suite, factors, variants, args: argparse.Namespace,
         total = sum(len(f.values) for f in factors) * len(suite.episodes) * (len(specs) + 1)
         bar = tqdm(total=total, unit="episode", desc="sweep", file=sys.stderr)
     table = []
+    reference = next((s for s in specs if s.name != UNGUIDED), specs[0])
     try:
         for factor, suites in zip(factors, variants):
             for value, variant in zip(factor.values, suites):
-                result = api.evaluate(specs, variant, reference=specs[0], seed=args.seed,
+                result = api.evaluate(specs, variant, reference=reference, seed=args.seed,
                                       workers=args.workers, backend=args.backend,
                                       ray_address=args.ray_address,
                                       progress=bar.update if bar else None)

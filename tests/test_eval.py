@@ -888,3 +888,22 @@ def test_suite_files_with_numbers_or_settings_out_of_reach_are_refused(text, mat
     path.write_text(text)
     with pytest.raises(SuiteError, match=match):
         load_suite(str(path))
+
+
+def test_a_reference_that_burns_nothing_leaves_the_fuel_ratio_undefined():
+    """With zero as the reference the propellant increase has no denominator: None, not inf."""
+    result = api.evaluate(["zero", "pid"], "nominal", episodes=4, reference="zero", workers=1)
+    bar = result.summary["policies"]["pid"]["benchmark_bar"]
+    fuel = next(v for k, v in _walk(bar) if k == "fuel_increase_on_reference_landed")
+    assert fuel["value"] is None and fuel["met"] is None
+
+
+def _walk(tree):
+    """(key, value) of every dict in a nested summary."""
+    if isinstance(tree, dict):
+        for key, value in tree.items():
+            yield key, value
+            yield from _walk(value)
+    elif isinstance(tree, list):
+        for value in tree:
+            yield from _walk(value)
