@@ -150,7 +150,7 @@ class Conditions:
         if not isinstance(data, dict):
             raise ValueError(f"options (the episode's conditions) must be a dict or a "
                              f"Conditions record, got {type(data).__name__}")
-        check_nesting(data)
+        _check_nesting(data)
         unknown = set(data) - set(KEYS) - {"nominal"}
         if unknown:
             raise ValueError(f"unknown condition key(s) {sorted(unknown)}; allowed: "
@@ -189,18 +189,18 @@ class Conditions:
 
 
 KEYS = tuple(f.name for f in fields(Conditions))
-MAX_NESTING = 8  # a condition is a number or a dict of numbers: two levels below the options
+_MAX_NESTING = 8  # a condition is a number or a dict of numbers: two levels below the options
 
 
-def check_nesting(data: dict) -> None:
-    """Refuse options nested deeper than MAX_NESTING levels of dicts and lists, walked without
+def _check_nesting(data: dict) -> None:
+    """Refuse options nested deeper than _MAX_NESTING levels of dicts and lists, walked without
     recursion (a hostile depth would otherwise exhaust the interpreter's stack in the messages'
     reprs).  ValueError names the key path."""
-    stack = [(data, "options", 1)]
+    stack: list[tuple[object, str, int]] = [(data, "options", 1)]
     while stack:
         value, where, depth = stack.pop()
-        if depth > MAX_NESTING:
-            raise ValueError(f"{where} is nested more than {MAX_NESTING} levels deep (a "
+        if depth > _MAX_NESTING:
+            raise ValueError(f"{where} is nested more than {_MAX_NESTING} levels deep (a "
                              f"condition is a number, or a dict of numbers)")
         items = (value.items() if isinstance(value, dict)
                  else enumerate(value) if isinstance(value, (list, tuple)) else ())
