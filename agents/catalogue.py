@@ -195,6 +195,11 @@ def baseline_for(name: str, env_kwargs: dict):
     the position is known from the start); a law that can modulate its pulses
     (``pulse_density``) does so on the pulsed thrusters only; and a law with a thrust level
     takes their ``vehicle``'s ``thrusters.max_thrust_n`` (the hardware its designers fly)."""
+    if not isinstance(name, str):
+        raise ValueError(f"a classical law's name must be a string, got {type(name).__name__}")
+    if not isinstance(env_kwargs, dict):
+        raise ValueError(f"env_kwargs must be a dict of MarsParachute-v0 settings, got "
+                         f"{type(env_kwargs).__name__}")
     key = canonical(name)
     laws = classical_laws()
     if key not in laws:
@@ -203,6 +208,9 @@ def baseline_for(name: str, env_kwargs: dict):
     kw = {}
     rate = env_kwargs.get("control_rate_hz")
     if rate is not None and "control_period_s" in parameters:
+        if not (isinstance(rate, (int, float)) and not isinstance(rate, bool)
+                and math.isfinite(rate) and rate > 0.0):
+            raise ValueError(f"env_kwargs control_rate_hz must be a number > 0, got {rate!r}")
         kw["control_period_s"] = 1.0 / float(rate)
     if "fix_altitude_m" in parameters:
         sensors = env_kwargs.get("navigation_sensors")

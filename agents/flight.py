@@ -98,6 +98,8 @@ class FlightLaw(EstimatingGuidance):
         if not fix_altitude_m > 0.0:  # inf: the position is known from the start
             raise ValueError(f"fix_altitude_m must be > 0 (inf: no fix to wait for), got "
                              f"{fix_altitude_m!r}")
+        if not isinstance(pulse_density, bool):
+            raise ValueError(f"pulse_density must be True or False, got {pulse_density!r}")
         if not slew_n_s > 0.0:
             raise ValueError(f"slew_n_s must be > 0 (inf: no limit), got {slew_n_s!r}")
         if not (math.isfinite(altitude_gain) and 0.0 < altitude_gain <= 1.0):
@@ -106,6 +108,9 @@ class FlightLaw(EstimatingGuidance):
                             ("isp_s", isp_s)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if not reserve_kg < tank_kg:
+            raise ValueError(f"reserve_kg must be below tank_kg ({tank_kg!r} kg), got "
+                             f"{reserve_kg!r}")
         self.prior_weight = float(prior_weight)
         self.prefix_thrust_n = float(prefix_thrust_n)
         self.prefix_propellant_kg = float(prefix_propellant_kg)

@@ -100,6 +100,8 @@ PHI_SCALE_RAD, OMEGA_SCALE_RAD_S = float(OBS_SCALE[4]), float(OBS_SCALE[7])
 N_EST = 5  # estimator state: y [m], phi [rad], Vy [m/s], omega [rad/s], W [m/s] (COM)
 WIND = 4
 SLACK_WEIGHT = 10.0
+MAX_PLAN_STEP_S = 60.0  # a planning block: at most a minute (the whole descent)
+CONTROL_PERIOD_RANGE_S = (1.0e-3, 10.0)  # the laws' control period: 1 ms to 10 s
 # A position innovation above this is a navigation fix's jump: 3 sigma of the flight-v2 fix error
 # (map tie 15 m and terrain-relative 12 m, chute_env.hardware.NavigationConditions, ~19 m 1-sigma)
 DEFAULT_FIX_GATE_M = 60.0
@@ -127,6 +129,13 @@ class Descent:
 
     def __init__(self, vehicle: Vehicle | None = None,
                  handover_altitude_m: float = DEFAULT_HANDOVER_ALTITUDE_M) -> None:
+        if vehicle is not None and not isinstance(vehicle, Vehicle):
+            raise ValueError(f"vehicle must be a chute_env.params.Vehicle or None, got "
+                             f"{type(vehicle).__name__}")
+        if not (isinstance(handover_altitude_m, (int, float))
+                and 0.0 <= handover_altitude_m < GRID_TOP_M - GRID_STEP_M):
+            raise ValueError(f"handover_altitude_m must be in [0, {GRID_TOP_M - GRID_STEP_M:g}) "
+                             f"m (below the model schedule's top), got {handover_altitude_m!r}")
         self.vehicle = vehicle or Vehicle()
         self.handover_altitude_m = float(handover_altitude_m)
         self.grid_m = np.arange(GRID_BOTTOM_M, GRID_TOP_M + 0.5 * GRID_STEP_M, GRID_STEP_M)
@@ -315,8 +324,13 @@ class EstimatingGuidance(Baseline):
                  noise: EstimatorNoise | None = None, fix_gate_m: float | None = None,
                  canopy_optional: bool = False) -> None:
         super().__init__(max_thrust_n)
-        if not (math.isfinite(control_period_s) and control_period_s > 0.0):
-            raise ValueError(f"control_period_s must be > 0, got {control_period_s!r}")
+        if not (isinstance(control_period_s, (int, float))
+                and CONTROL_PERIOD_RANGE_S[0] <= control_period_s <= CONTROL_PERIOD_RANGE_S[1]):
+            raise ValueError(f"control_period_s must be in [{CONTROL_PERIOD_RANGE_S[0]:g}, "
+                             f"{CONTROL_PERIOD_RANGE_S[1]:g}] s, got {control_period_s!r}")
+        if noise is not None and not isinstance(noise, EstimatorNoise):
+            raise ValueError(f"noise must be an agents.guidance.EstimatorNoise or None, got "
+                             f"{type(noise).__name__}")
         self.control_period_s = float(control_period_s)
         self._descent = Descent(vehicle, handover_altitude_m)
         self._estimator = WindEstimator(self._descent, self.control_period_s, noise, fix_gate_m,
@@ -400,6 +414,10 @@ class MissPredictor:
     shortened, each a whole number of control periods; the wind held at its estimate)."""
 
     def __init__(self, descent: Descent, control_period_s: float, plan_step_s: float) -> None:
+        if not (isinstance(plan_step_s, (int, float))
+                and control_period_s <= plan_step_s <= MAX_PLAN_STEP_S):
+            raise ValueError(f"plan_step_s must be from the control period {control_period_s} s "
+                             f"to {MAX_PLAN_STEP_S:g} s, got {plan_step_s!r}")
         steps = round(plan_step_s / control_period_s)
         if steps < 1 or abs(steps * control_period_s - plan_step_s) > 1e-9:
             raise ValueError(f"plan_step_s must be a whole multiple of the control period "

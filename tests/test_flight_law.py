@@ -259,3 +259,38 @@ def test_the_law_is_built_for_the_hardware_of_the_env_it_flies():
     # with the truth there is no fix to wait for: full thrust from the start
     _, wanted, state = _fly(ideal, _far_off(), 3)
     assert _extra(ideal, state, F.FIXED)[0] == 1.0
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"plan_step_s": 1e6}, "plan_step_s"), ({"plan_step_s": float("inf")}, "plan_step_s"),
+    ({"plan_step_s": -1.0}, "plan_step_s"), ({"plan_step_s": 0.05}, "plan_step_s"),
+    ({"control_period_s": 1e-9}, "control_period_s"),
+    ({"control_period_s": float("nan")}, "control_period_s"),
+    ({"vehicle": "mpf"}, "vehicle"), ({"vehicle": {"parachute": {}}}, "vehicle"),
+    ({"noise": 5}, "noise"), ({"handover_altitude_m": -1.0}, "handover_altitude_m"),
+    ({"handover_altitude_m": 1e6}, "handover_altitude_m")])
+@pytest.mark.parametrize("law", [F.FlightLaw, G.GatedZEMGuidance, G.MPCGuidance])
+def test_bad_construction_is_refused_by_name_before_any_long_work(law, kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        law(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"pulse_density": "no"}, "pulse_density"), ({"pulse_density": 1}, "pulse_density"),
+    ({"reserve_kg": 20.0, "tank_kg": 12.0}, "reserve_kg")])
+def test_flight_laws_own_arguments_are_checked_together(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        F.FlightLaw(**kwargs)
+
+
+@pytest.mark.parametrize("name, env_kwargs, field", [
+    ("flight_law", {"control_rate_hz": 0}, "control_rate_hz"),
+    ("zem_gated", {"control_rate_hz": -5.0}, "control_rate_hz"),
+    ("flight_law", {"control_rate_hz": "10"}, "control_rate_hz"),
+    ("flight_law", None, "env_kwargs"), ("zem_gated", [], "env_kwargs"),
+    ("flight_law", "x", "env_kwargs"), (None, {}, "name")])
+def test_baseline_for_refuses_bad_input_by_name(name, env_kwargs, field):
+    from agents.catalogue import baseline_for
+
+    with pytest.raises(ValueError, match=field):
+        baseline_for(name, env_kwargs)
