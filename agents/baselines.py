@@ -46,6 +46,7 @@ from chute_env.envs.core import env_settings
 from chute_env.envs.spec import OBS_SCALE, WIND_SCALE
 from chute_env.params import Vehicle, pack
 from chute_env.physics import kernel
+from chute_env.validation import check_number
 
 NOMINAL_MAX_THRUST_N = 500.0  # Sec. V-B, T_max: action = T / 500 N
 # The env's default control period (1 / its control_rate_hz default), read from its signature
@@ -80,9 +81,8 @@ class Baseline:
     env_kwargs: dict = {}
 
     def __init__(self, max_thrust_n: float = NOMINAL_MAX_THRUST_N) -> None:
-        if not (math.isfinite(max_thrust_n) and max_thrust_n > 0.0):
-            raise ValueError(f"max_thrust_n must be > 0, got {max_thrust_n!r}")
-        self.max_thrust_n = float(max_thrust_n)
+        self.max_thrust_n = float(check_number("max_thrust_n", max_thrust_n, 0.0,
+                                               low_open=True))
 
     def thrust_n(self, obs: np.ndarray) -> np.ndarray:
         """Commanded lateral thrust [N] for a batch of observations (n, obs_dim)."""

@@ -26,12 +26,15 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+from chute_env.validation import check_number
+
 AGENTS_DIR = Path(__file__).parent
 CATALOGUE_FILE = AGENTS_DIR / "catalogue.json"
 AREAS = ("pretrained", "experiments")
 SETTINGS = ("ideal", "wide", "flight")
 UNGUIDED = "zero"  # no thrust on the parachute, then the lander's divert: the row to beat
 HEADLINE = "headline"  # the --policies keyword of headline_policies()
+CONTROL_RATE_RANGE_HZ = (0.1, 1000.0)  # MarsParachute-v0's control_rate_hz range
 
 
 @dataclass(frozen=True)
@@ -206,11 +209,9 @@ def baseline_for(name: str, env_kwargs: dict):
         return make_baseline(key)
     parameters = inspect.signature(laws[key].law_class()).parameters
     kw = {}
-    rate = env_kwargs.get("control_rate_hz")
-    if rate is not None and "control_period_s" in parameters:
-        if not (isinstance(rate, (int, float)) and not isinstance(rate, bool)
-                and math.isfinite(rate) and rate > 0.0):
-            raise ValueError(f"env_kwargs control_rate_hz must be a number > 0, got {rate!r}")
+    if "control_rate_hz" in env_kwargs and "control_period_s" in parameters:
+        rate = check_number("env_kwargs control_rate_hz", env_kwargs["control_rate_hz"],
+                            *CONTROL_RATE_RANGE_HZ)
         kw["control_period_s"] = 1.0 / float(rate)
     if "fix_altitude_m" in parameters:
         sensors = env_kwargs.get("navigation_sensors")
@@ -219,7 +220,8 @@ def baseline_for(name: str, env_kwargs: dict):
         if env_kwargs.get("navigation", "truth") == "truth":
             kw["fix_altitude_m"] = math.inf  # the position is known from the start
         elif fix_m is not None:
-            kw["fix_altitude_m"] = float(fix_m)
+            kw["fix_altitude_m"] = check_number(
+                "env_kwargs navigation_sensors.fix_below_altitude_m", fix_m, 0.0, low_open=True)
     if "pulse_density" in parameters:
         kw["pulse_density"] = env_kwargs.get("thrusters") == "pulsed"
     vehicle = env_kwargs.get("vehicle")
@@ -228,7 +230,8 @@ def baseline_for(name: str, env_kwargs: dict):
     thrust_n = (thrusters.get("max_thrust_n") if isinstance(thrusters, dict)
                 else getattr(thrusters, "max_thrust_n", None))
     if thrust_n is not None and "max_thrust_n" in parameters:
-        kw["max_thrust_n"] = float(thrust_n)
+        kw["max_thrust_n"] = check_number("env_kwargs vehicle.thrusters.max_thrust_n", thrust_n,
+                                          0.0, low_open=True)
     return make_baseline(key, **kw)
 
 

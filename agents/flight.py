@@ -52,6 +52,7 @@ from agents.guidance import (
 )
 from chute_env.hardware import NavigationSensors
 from chute_env.params import STANDARD_GRAVITY_M_S2, Vehicle
+from chute_env.validation import check_number
 
 # Mars 2020-class TRN: the first fix is expected below this payload altitude (the hardware's
 # NavigationSensors.fix_below_altitude_m); the law assumes the fix has come 500 m lower at the
@@ -85,6 +86,7 @@ class FlightLaw(EstimatingGuidance):
                  max_thrust_n: float = NOMINAL_MAX_THRUST_N, vehicle: Vehicle | None = None,
                  handover_altitude_m: float = DEFAULT_HANDOVER_ALTITUDE_M,
                  noise: EstimatorNoise | None = None) -> None:
+        check_number("fix_gate_m", fix_gate_m, 0.0, low_open=True)  # the fix detection's too
         super().__init__(control_period_s, max_thrust_n, vehicle, handover_altitude_m, noise,
                          fix_gate_m, canopy_optional=True)
         for name, value, low in (("prior_weight", prior_weight, 0.0),
@@ -93,21 +95,16 @@ class FlightLaw(EstimatingGuidance):
                                  ("coast_s", coast_s, 0.0), ("taper_s", taper_s, 0.0),
                                  ("reserve_kg", reserve_kg, 0.0),
                                  ("fix_fallback_m", fix_fallback_m, 0.0)):
-            if not (math.isfinite(value) and value >= low):
-                raise ValueError(f"{name} must be a finite number >= {low}, got {value!r}")
-        if not fix_altitude_m > 0.0:  # inf: the position is known from the start
-            raise ValueError(f"fix_altitude_m must be > 0 (inf: no fix to wait for), got "
-                             f"{fix_altitude_m!r}")
-        if not isinstance(pulse_density, bool):
-            raise ValueError(f"pulse_density must be True or False, got {pulse_density!r}")
-        if not slew_n_s > 0.0:
-            raise ValueError(f"slew_n_s must be > 0 (inf: no limit), got {slew_n_s!r}")
-        if not (math.isfinite(altitude_gain) and 0.0 < altitude_gain <= 1.0):
-            raise ValueError(f"altitude_gain must be in (0, 1], got {altitude_gain!r}")
+            check_number(name, value, low)
         for name, value in (("divert_gain", divert_gain), ("tank_kg", tank_kg),
                             ("isp_s", isp_s)):
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+            check_number(name, value, 0.0, low_open=True)
+        check_number("altitude_gain", altitude_gain, 0.0, 1.0, low_open=True)
+        for name, value in (("fix_altitude_m", fix_altitude_m), ("slew_n_s", slew_n_s)):
+            if not (isinstance(value, float) and value == math.inf):  # inf: none to wait for
+                check_number(f"{name} (or inf)", value, 0.0, low_open=True)
+        if not isinstance(pulse_density, bool):
+            raise ValueError(f"pulse_density must be True or False, got {pulse_density!r}")
         if not reserve_kg < tank_kg:
             raise ValueError(f"reserve_kg must be below tank_kg ({tank_kg!r} kg), got "
                              f"{reserve_kg!r}")
@@ -126,8 +123,8 @@ class FlightLaw(EstimatingGuidance):
         self.fix_gate_m = float(fix_gate_m)
         self.fix_altitude_m = float(fix_altitude_m)
         self.fix_fallback_m = float(fix_fallback_m)
+        self._predictor = MissPredictor(self._descent, self.control_period_s, plan_step_s)
         self.plan_step_s = float(plan_step_s)
-        self._predictor = MissPredictor(self._descent, self.control_period_s, self.plan_step_s)
 
     def window(self, time_to_go_s: np.ndarray) -> np.ndarray:
         """The thrust window: 1 above coast_s + taper_s to go, falling linearly to 0 at

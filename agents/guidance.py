@@ -93,6 +93,7 @@ from chute_env.linear import (
 from chute_env.params import Vehicle, pack
 from chute_env.physics import kernel
 from chute_env.physics import layout as L
+from chute_env.validation import check_number
 
 GRID_BOTTOM_M, GRID_TOP_M, GRID_STEP_M = 500.0, 7000.0, 250.0  # model schedule (COM altitude)
 ATMOSPHERE_STEP_M = 10.0  # quadrature step of the time-to-go integral
@@ -102,6 +103,8 @@ WIND = 4
 SLACK_WEIGHT = 10.0
 MAX_PLAN_STEP_S = 60.0  # a planning block: at most a minute (the whole descent)
 CONTROL_PERIOD_RANGE_S = (1.0e-3, 10.0)  # the laws' control period: 1 ms to 10 s
+MAX_MISS_TARGET_M, MAX_MISS_FUNNEL_M_S = 1.0e6, 1.0e4  # the MPC's terminal-miss allowance
+MAX_PD_OMEGA_RAD_S = 10.0  # est's pole: far above the riser modes' bandwidth already
 # A position innovation above this is a navigation fix's jump: 3 sigma of the flight-v2 fix error
 # (map tie 15 m and terrain-relative 12 m, chute_env.hardware.NavigationConditions, ~19 m 1-sigma)
 DEFAULT_FIX_GATE_M = 60.0
@@ -132,10 +135,8 @@ class Descent:
         if vehicle is not None and not isinstance(vehicle, Vehicle):
             raise ValueError(f"vehicle must be a chute_env.params.Vehicle or None, got "
                              f"{type(vehicle).__name__}")
-        if not (isinstance(handover_altitude_m, (int, float))
-                and 0.0 <= handover_altitude_m < GRID_TOP_M - GRID_STEP_M):
-            raise ValueError(f"handover_altitude_m must be in [0, {GRID_TOP_M - GRID_STEP_M:g}) "
-                             f"m (below the model schedule's top), got {handover_altitude_m!r}")
+        check_number("handover_altitude_m (below the model schedule's top)",
+                     handover_altitude_m, 0.0, GRID_TOP_M - GRID_STEP_M, high_open=True)
         self.vehicle = vehicle or Vehicle()
         self.handover_altitude_m = float(handover_altitude_m)
         self.grid_m = np.arange(GRID_BOTTOM_M, GRID_TOP_M + 0.5 * GRID_STEP_M, GRID_STEP_M)
@@ -260,8 +261,8 @@ class WindEstimator:
     def __init__(self, descent: Descent, control_period_s: float,
                  noise: EstimatorNoise | None = None, fix_gate_m: float | None = None,
                  canopy_optional: bool = False) -> None:
-        if fix_gate_m is not None and not (math.isfinite(fix_gate_m) and fix_gate_m > 0.0):
-            raise ValueError(f"fix_gate_m must be > 0 (or None: no gate), got {fix_gate_m!r}")
+        if fix_gate_m is not None:
+            check_number("fix_gate_m (or None: no gate)", fix_gate_m, 0.0, low_open=True)
         self.descent = descent
         self.noise = noise or EstimatorNoise()
         self.control_period_s = float(control_period_s)
@@ -324,10 +325,7 @@ class EstimatingGuidance(Baseline):
                  noise: EstimatorNoise | None = None, fix_gate_m: float | None = None,
                  canopy_optional: bool = False) -> None:
         super().__init__(max_thrust_n)
-        if not (isinstance(control_period_s, (int, float))
-                and CONTROL_PERIOD_RANGE_S[0] <= control_period_s <= CONTROL_PERIOD_RANGE_S[1]):
-            raise ValueError(f"control_period_s must be in [{CONTROL_PERIOD_RANGE_S[0]:g}, "
-                             f"{CONTROL_PERIOD_RANGE_S[1]:g}] s, got {control_period_s!r}")
+        check_number("control_period_s", control_period_s, *CONTROL_PERIOD_RANGE_S)
         if noise is not None and not isinstance(noise, EstimatorNoise):
             raise ValueError(f"noise must be an agents.guidance.EstimatorNoise or None, got "
                              f"{type(noise).__name__}")
@@ -398,6 +396,8 @@ class EstimatorPD(EstimatingGuidance):
                  handover_altitude_m: float = DEFAULT_HANDOVER_ALTITUDE_M,
                  noise: EstimatorNoise | None = None) -> None:
         super().__init__(control_period_s, max_thrust_n, vehicle, handover_altitude_m, noise)
+        check_number("omega_rad_s", omega_rad_s, 0.0, MAX_PD_OMEGA_RAD_S, low_open=True)
+        check_number("zeta", zeta, 0.0, 1.0, low_open=True, high_open=True)
         gains = pd_gains(vehicle, omega_rad_s=omega_rad_s, zeta=zeta)
         self.kp_n_m, self.kd_n_s_m = gains.kp_n_m, gains.kd_n_s_m
         self._feedforward = WindFeedForward(vehicle, handover_altitude_m)
@@ -414,10 +414,8 @@ class MissPredictor:
     shortened, each a whole number of control periods; the wind held at its estimate)."""
 
     def __init__(self, descent: Descent, control_period_s: float, plan_step_s: float) -> None:
-        if not (isinstance(plan_step_s, (int, float))
-                and control_period_s <= plan_step_s <= MAX_PLAN_STEP_S):
-            raise ValueError(f"plan_step_s must be from the control period {control_period_s} s "
-                             f"to {MAX_PLAN_STEP_S:g} s, got {plan_step_s!r}")
+        check_number("plan_step_s (from the control period)", plan_step_s, control_period_s,
+                     MAX_PLAN_STEP_S)
         steps = round(plan_step_s / control_period_s)
         if steps < 1 or abs(steps * control_period_s - plan_step_s) > 1e-9:
             raise ValueError(f"plan_step_s must be a whole multiple of the control period "
@@ -472,11 +470,10 @@ class ZEMGuidance(EstimatingGuidance):
                  canopy_optional: bool = False) -> None:
         super().__init__(control_period_s, max_thrust_n, vehicle, handover_altitude_m, noise,
                          fix_gate_m, canopy_optional)
-        if not gain > 0.0:
-            raise ValueError(f"gain must be > 0, got {gain!r}")
+        check_number("gain", gain, 0.0, low_open=True)
         self.gain = float(gain)
+        self._predictor = MissPredictor(self._descent, self.control_period_s, plan_step_s)
         self.plan_step_s = float(plan_step_s)
-        self._predictor = MissPredictor(self._descent, self.control_period_s, self.plan_step_s)
 
     def command(self, obs, x, extra, start):
         zem, g, dt = self._predictor.predict(obs, x)
@@ -515,14 +512,13 @@ class MPCGuidance(EstimatingGuidance):
                  handover_altitude_m: float = DEFAULT_HANDOVER_ALTITUDE_M,
                  noise: EstimatorNoise | None = None) -> None:
         super().__init__(control_period_s, max_thrust_n, vehicle, handover_altitude_m, noise)
-        if not miss_target_m >= 0.0:
-            raise ValueError(f"miss_target_m must be >= 0, got {miss_target_m!r}")
-        if not miss_funnel_m_per_s >= 0.0:
-            raise ValueError(f"miss_funnel_m_per_s must be >= 0, got {miss_funnel_m_per_s!r}")
+        # finite and bounded: the LP's radius (target + funnel x time to go) must stay finite
+        check_number("miss_target_m", miss_target_m, 0.0, MAX_MISS_TARGET_M)
+        check_number("miss_funnel_m_per_s", miss_funnel_m_per_s, 0.0, MAX_MISS_FUNNEL_M_S)
         self.miss_target_m = float(miss_target_m)
         self.miss_funnel_m_per_s = float(miss_funnel_m_per_s)
+        self._predictor = MissPredictor(self._descent, self.control_period_s, plan_step_s)
         self.plan_step_s = float(plan_step_s)
-        self._predictor = MissPredictor(self._descent, self.control_period_s, self.plan_step_s)
 
     def plan(self, zem_m: float, g: np.ndarray, dt_s: np.ndarray) -> np.ndarray:
         """Least-L1 thrust history [N] of the blocks (g, dt: one row), the LP of the module

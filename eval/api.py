@@ -87,6 +87,12 @@ def evaluate(policies: Sequence[str | PolicySpec], suite: str | Suite = DEFAULT_
     are ValueErrors."""
     check_arguments(suite, episodes, seed, workers, backend, ray_address=ray_address,
                     unguided=unguided, command=command)
+    if isinstance(policies, (str, bytes)) or not isinstance(policies, Sequence):
+        raise ValueError(f"policies must be a list of policy names or PolicySpecs, got "
+                         f"{type(policies).__name__}")
+    if progress is not None and not callable(progress):
+        raise ValueError(f"progress must be a function of the count of episodes finished (or "
+                         f"None), got {type(progress).__name__}")
     if isinstance(suite, Suite):
         check_suite(suite, "suite")
         check_frozen_name(suite, "the Suite")

@@ -907,3 +907,12 @@ def _walk(tree):
     elif isinstance(tree, list):
         for value in tree:
             yield from _walk(value)
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"policies": None}, "policies"), ({"policies": "pid"}, "policies"),
+    ({"policies": ["zero"], "progress": 5}, "progress"),
+    ({"policies": ["zero"], "progress": "x"}, "progress")])
+def test_the_api_checks_its_policies_and_progress_before_flying(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        api.evaluate(suite="nominal", episodes=1, **kwargs)

@@ -294,3 +294,41 @@ def test_baseline_for_refuses_bad_input_by_name(name, env_kwargs, field):
 
     with pytest.raises(ValueError, match=field):
         baseline_for(name, env_kwargs)
+
+
+HOSTILE = ["abc", None, 2 + 0j, [1.0], {}, np.array([1.0, 2.0])]
+
+
+@pytest.mark.parametrize("value", HOSTILE, ids=repr)
+@pytest.mark.parametrize("law, field", [
+    (F.FlightLaw, "prior_weight"), (F.FlightLaw, "coast_s"), (F.FlightLaw, "tank_kg"),
+    (F.FlightLaw, "altitude_gain"), (F.FlightLaw, "slew_n_s"), (F.FlightLaw, "fix_altitude_m"),
+    (F.FlightLaw, "fix_gate_m"), (F.FlightLaw, "max_thrust_n"), (G.ZEMGuidance, "gain"),
+    (G.ZEMGuidance, "plan_step_s"), (G.MPCGuidance, "miss_target_m"),
+    (G.MPCGuidance, "miss_funnel_m_per_s"), (G.EstimatorPD, "omega_rad_s"),
+    (G.EstimatorPD, "zeta"), (G.EstimatorPD, "control_period_s"),
+    (G.GatedZEMGuidance, "handover_altitude_m")])
+def test_a_number_of_the_wrong_kind_is_refused_by_name(law, field, value):
+    with pytest.raises(ValueError, match=field):
+        law(**{field: value})
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    ({"miss_target_m": float("inf")}, "miss_target_m"),
+    ({"miss_funnel_m_per_s": float("inf")}, "miss_funnel_m_per_s"),
+    ({"miss_funnel_m_per_s": 1e308}, "miss_funnel_m_per_s"), ({"plan_step_s": "1"}, "plan_step_s")])
+def test_the_mpc_refuses_a_radius_its_lp_cannot_hold(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        G.MPCGuidance(**kwargs)
+
+
+@pytest.mark.parametrize("env_kwargs, field", [
+    ({"control_rate_hz": None}, "control_rate_hz"),
+    ({"navigation": "flight-v2", "navigation_sensors": {"fix_below_altitude_m": "x"}},
+     "fix_below_altitude_m"),
+    ({"vehicle": {"thrusters": {"max_thrust_n": "big"}}}, "max_thrust_n")])
+def test_baseline_for_names_a_bad_hardware_number(env_kwargs, field):
+    from agents.catalogue import baseline_for
+
+    with pytest.raises(ValueError, match=field):
+        baseline_for("flight_law", env_kwargs)
