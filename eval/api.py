@@ -30,9 +30,8 @@ from agents.catalogue import UNGUIDED
 from chute_env.conditions import OUTSIDE_FIELDS, Randomization, resolve_randomization
 from chute_env.envs.core import EnvSettings
 from chute_env.envs.core import env_settings as resolve_env_settings
-from chute_env.hardware import ThrusterConditions
 from chute_env.mission import PoweredDescent, powered_descent
-from eval import metrics, mission
+from eval import causal, metrics, mission
 from eval.commandline import check_workers
 from eval.policies import PolicySpec, check_catalogue_name, privileged, resolve_policies
 from eval.runner import run_policies
@@ -110,7 +109,7 @@ def evaluate(policies: Sequence[str | PolicySpec], suite: str | Suite = DEFAULT_
     for spec, rows in zip(specs, results):
         for row in rows:
             row["label"] = suite.labels[row["episode"]]
-        mission.add_mission_figures(rows, descent, loaded_propellant_kg(spec, suite))
+        mission.add_mission_figures(rows, descent, mission.loaded_propellant_kg(spec, suite))
     by_name = {spec.name: rows for spec, rows in zip(specs, results)}
     n = len(suite.episodes)
     if command is None:
@@ -186,17 +185,6 @@ def policy_specs(policies: Sequence[str | PolicySpec], reference: str | PolicySp
     return [spec.flown_on(suite.env) for spec in specs], reference.name
 
 
-def loaded_propellant_kg(spec: PolicySpec, suite: Suite) -> list[float]:
-    """Per episode, the propellant the policy's backshell tank is loaded with: the episode's
-    own tank with the pulsed thrusters (a drawn one; the nominal, never-empty tank is taken as
-    the paper's), the paper's 8 kg tank with the ideal thruster."""
-    unlimited = ThrusterConditions().propellant_kg  # the nominal tank never runs out
-    if spec.env_kwargs.get("thrusters") == "pulsed":
-        return [mission.IDEAL_TANK_KG if c.thrusters.propellant_kg == unlimited
-                else c.thrusters.propellant_kg for c in suite.episodes]
-    return [mission.IDEAL_TANK_KG] * len(suite.episodes)
-
-
 def summarize(suite: Suite, specs: list[PolicySpec], by_name: dict[str, list[dict]],
               reference: str, seed: int, descent: PoweredDescent | None = None) -> dict:
     """The summary's statistics and identity: per policy ``eval.metrics`` (and the mission
@@ -247,6 +235,7 @@ def summarize(suite: Suite, specs: list[PolicySpec], by_name: dict[str, list[dic
         "best_classical": best,
         "policies": entries,
         "oracle": oracle,
+        "causal": causal.report_summary(suite, specs, by_name),
         "powered_descent": descent.to_dict(),
     }
 
@@ -261,21 +250,13 @@ def oracle_results(suite: Suite) -> tuple[dict[int, dict] | None, dict]:
     (``eval.oracle.results.oracle_metrics``, keyed by the suite's sha256 and the env version:
     the suite's own, or those of the whole named suite or suite file it is the first episodes
     of) and the summary's ``oracle`` entry."""
-    from eval.oracle.results import oracle_metrics
+    from eval.oracle.results import flown_records
 
     token = _token(suite)
     ad_hoc = is_ad_hoc(suite)
     # an ad-hoc suite reaches the oracle as the suite.json an evaluation writes of it
     command = f"python -m eval.oracle --suite {'suite.json' if ad_hoc else token} --shipped"
-    records = None
-    if not ad_hoc:  # an ad-hoc suite has no frozen identity
-        records = oracle_metrics(suite)
-        if records is None and (suite.source == "named" or Path(suite.source).is_file()):
-            whole = load_suite(token)
-            if len(whole.episodes) > len(suite.episodes):
-                records = oracle_metrics(whole)
-    if records is not None:
-        records = {i: r for i, r in records.items() if i < len(suite.episodes)}
+    records = flown_records(suite, token)
     if not records:
         what = (f"a {suite.source.split(':')[0]}:NAME suite has no frozen identity; fly its "
                 "suite.json and give that file to python -m eval.oracle --suite FILE --shipped"

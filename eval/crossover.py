@@ -50,7 +50,7 @@ from eval.commandline import (
     powered_descent_option,
     staged_output,
 )
-from eval.mission import is_guided, outcome_of, row_landed_mass_kg
+from eval.mission import is_guided, loaded_propellant_kg, outcome_of, row_landed_mass_kg
 from eval.options import (
     add_backend,
     add_episodes,
@@ -62,10 +62,9 @@ from eval.options import (
     add_seed,
     add_suite,
     add_workers,
-    check_policy_timeout,
     decimal_number,
+    parse_policies,
 )
-from eval.policies import resolve_policies
 from eval.reports.evaluation import fmt
 from eval.reports.render import markdown_table
 from eval.suites import SuiteError, command_suite
@@ -137,13 +136,7 @@ def validate(args: argparse.Namespace) -> tuple:
         suite = command_suite(args.suite, args.episodes, args.seed, DEFAULT_EPISODES)
     except SuiteError as error:
         raise UsageError(f"--suite {args.suite}: {error}") from None
-    tokens = [t.strip() for t in args.policies.split(",") if t.strip()]
-    if not tokens:
-        raise UsageError("--policies is empty: give policy names, e.g. pid,ppo_flight")
-    try:
-        specs = resolve_policies(tokens, check_policy_timeout(args))
-    except ValueError as error:
-        raise UsageError(f"--policies: {error}") from None
+    specs = parse_policies(args)
     claim_output(args.out)
     return suite, specs, authorities, radii, descent
 
@@ -233,7 +226,7 @@ def run(suite, specs, authorities: list[float], radii: list[float], descent: Pow
     finally:
         if bar is not None:
             bar.close()
-    loaded = {s.name: api.loaded_propellant_kg(s, suite) for s in result.specs}
+    loaded = {s.name: loaded_propellant_kg(s, suite) for s in result.specs}
     out = score(result.rows, loaded, authorities, radii, descent)
     own = replace(descent, divert_acceleration_m_s2=None).lateral_acceleration_m_s2
     out.update(command=command, suite={"name": suite.name, "sha256": suite.sha256,

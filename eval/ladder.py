@@ -47,7 +47,6 @@ from chute_env.conditions import (
 from eval import api
 from eval.commandline import (
     OutputKind,
-    UsageError,
     check_backend,
     check_output,
     check_range,
@@ -65,10 +64,9 @@ from eval.options import (
     add_progress,
     add_seed,
     add_workers,
-    check_policy_timeout,
+    parse_policies,
     whole_number,
 )
-from eval.policies import resolve_policies
 from eval.reports.render import markdown_table
 from eval.suites import DRAWN_SUITES, Suite
 
@@ -155,13 +153,7 @@ def validate(args: argparse.Namespace) -> tuple:
     check_range("--seed", args.seed, 0)
     check_backend(args, LOCAL_WORKERS_PER_CPU)
     check_output(args.out, OUTPUT)
-    tokens = [t.strip() for t in args.policies.split(",") if t.strip()]
-    if not tokens:
-        raise UsageError("--policies is empty: give policy names, e.g. pid,ppo_flight")
-    try:
-        specs = resolve_policies(tokens, check_policy_timeout(args))
-    except ValueError as error:
-        raise UsageError(f"--policies: {error}") from None
+    specs = parse_policies(args)
     claim_output(args.out)
     return (specs,)
 

@@ -35,6 +35,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from chute_env.hardware import ThrusterConditions
 from chute_env.mission import PoweredDescent, Touchdown, landed_mass_kg, touchdown
 
 # The propellant an ideal thruster's tank is loaded with: Trovarelli & Mooij Sec. V, "a tank
@@ -115,3 +116,14 @@ def separation_sensitivity(rows: list[dict], descent: PoweredDescent) -> list[di
              "mission_success_rate": success_at(rows, descent, separation_attitude_deg=a,
                                                 separation_rate_deg_s=w)}
             for a, w in SEPARATION_SENSITIVITY]
+
+
+def loaded_propellant_kg(spec, suite) -> list[float]:
+    """Per episode, the propellant the policy's backshell tank is loaded with: the episode's
+    own tank with the pulsed thrusters (a drawn one; the nominal, never-empty tank is taken as
+    the paper's), the paper's 8 kg tank with the ideal thruster."""
+    unlimited = ThrusterConditions().propellant_kg  # the nominal tank never runs out
+    if spec.env_kwargs.get("thrusters") == "pulsed":
+        return [IDEAL_TANK_KG if c.thrusters.propellant_kg == unlimited
+                else c.thrusters.propellant_kg for c in suite.episodes]
+    return [IDEAL_TANK_KG] * len(suite.episodes)

@@ -58,9 +58,8 @@ from eval.options import (
     add_seed,
     add_suite,
     add_workers,
-    check_policy_timeout,
+    parse_policies,
 )
-from eval.policies import resolve_policies
 from eval.reports.evaluation import fmt
 from eval.reports.render import markdown_row, markdown_table
 from eval.suites import SuiteError, load_suite
@@ -153,13 +152,7 @@ def validate(args: argparse.Namespace) -> tuple:
         suite = load_suite(args.suite, args.episodes, args.seed)
     except SuiteError as error:
         raise UsageError(f"--suite {args.suite}: {error}") from None
-    tokens = [t for t in args.policies.split(",") if t.strip()]
-    if not tokens:
-        raise UsageError("--policies is empty: give policy names, e.g. pd,ppo")
-    try:
-        specs = resolve_policies(tokens, check_policy_timeout(args))
-    except ValueError as error:
-        raise UsageError(f"--policies: {error}") from None
+    specs = parse_policies(args)
     for name in names:
         try:
             env_settings("nominal", **variant_suite(suite, name).env)

@@ -13,7 +13,8 @@ import os
 import re
 from pathlib import Path
 
-from eval.commandline import POWERED_DESCENT_HELP, check_range
+from eval.commandline import POWERED_DESCENT_HELP, UsageError, check_range
+from eval.policies import PolicySpec, resolve_policies
 from eval.suites import MAX_AD_HOC_EPISODES, SUITE_NAMES
 from eval.workers import BACKENDS
 
@@ -147,6 +148,19 @@ def check_policy_timeout(args: argparse.Namespace) -> float:
     """The checked ``--policy-timeout-s``."""
     check_range("--policy-timeout-s", args.policy_timeout_s, 0.0, 3600.0, low_open=True)
     return float(args.policy_timeout_s)
+
+
+def parse_policies(args: argparse.Namespace) -> list[PolicySpec]:
+    """The checked ``--policies`` as specs (with the checked ``--policy-timeout-s`` where the
+    command declares it); :class:`UsageError` naming the option otherwise."""
+    tokens = [t.strip() for t in args.policies.split(",") if t.strip()]
+    if not tokens:
+        raise UsageError("--policies is empty: give policy names, e.g. pid,flight_law")
+    limit = check_policy_timeout(args) if hasattr(args, "policy_timeout_s") else None
+    try:
+        return resolve_policies(tokens, limit)
+    except ValueError as error:
+        raise UsageError(f"--policies: {error}") from None
 
 
 def add_progress(parser: argparse.ArgumentParser) -> None:

@@ -24,11 +24,7 @@ import sys
 
 import numpy as np
 
-from chute_env.conditions import Conditions
-from chute_env.envs.core import BODY_NAMES, STATE_KEYS, Descents, env_settings
-from chute_env.physics import episode as E
-from chute_env.physics import layout as L
-from chute_env.physics import navigation as N
+from eval import causal
 from eval.commandline import UsageError, check_range, command_main, description
 from eval.metrics import SUCCESS_RADIUS_M
 from eval.options import add_episodes, add_seed, add_suite, decimal_option
@@ -38,34 +34,22 @@ from eval.suites import Suite, SuiteError, command_suite
 PROG = "python -m eval.reachable"
 DEFAULT_EPISODES = 300
 STARTS = ("start", "first fix")
-QUIET = Conditions()  # the nominal episode, in a slot whose episode has ended
+
+
+def snapshots(suite: Suite, start: str) -> list:
+    """Each episode of the suite at ``start`` (``"start"`` or ``"first fix"``, no thrust before
+    it; None where it ends before a fix): ``eval.causal``'s branch points."""
+    settings = causal.settings_of(suite)
+    if start == "start":
+        return causal.start_snapshots(settings, suite.episodes)
+    return causal.open_loop_fix_snapshots(settings, suite.episodes, lambda i: 0.0)
 
 
 def hand_over_offsets(suite: Suite, start: str, direction: float) -> np.ndarray:
     """The hand-over offsets [m] of the suite's episodes flown at full thrust ``direction``
     (+1 or -1) from ``start`` (``"start"`` or ``"first fix"``); NaN for an episode with no
     hand-over (cut off or failed)."""
-    settings = env_settings(**{"randomization": "nominal", **suite.env})
-    n = len(suite.episodes)
-    core = Descents(settings, n)
-    for i, conditions in enumerate(suite.episodes):
-        core.load(i, conditions)
-    fix_m = settings.navigation_sensors.fix_below_altitude_m
-    payload = BODY_NAMES.index("payload") * L.BODY + STATE_KEYS.index("z_m")
-    offsets = np.full(n, np.nan)
-    running = np.ones(n, dtype=bool)
-    counted = settings.navigation == "flight-v2"  # its navigation counts the fixes it takes
-    while running.any():
-        fixed = core.nav[:, N.FIXES] > 0.0 if counted else core.states[:, payload] < fix_m
-        on = running if start == "start" else running & fixed
-        core.step(np.where(on, direction, 0.0))
-        ended = running & (core.outcome[:, E.TERMINATED] | core.outcome[:, E.TRUNCATED])
-        for slot in np.flatnonzero(ended).tolist():
-            if core.outcome[slot, E.TERMINATED] and not core.outcome[slot, E.FAILED]:
-                offsets[slot] = core.book[slot, E.FINAL_Y_M]
-            core.load(slot, QUIET)  # flown on unread until every episode has ended
-        running &= ~ended
-    return offsets
+    return causal.hand_over_offsets(snapshots(suite, start), lambda i: direction)
 
 
 def reachable(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
@@ -73,9 +57,7 @@ def reachable(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
     and their fraction with its Wilson 95 % interval."""
     out: dict = {"episodes": len(suite.episodes), "radius_m": radius_m}
     for start in STARTS:
-        plus, minus = (hand_over_offsets(suite, start, d) for d in (1.0, -1.0))
-        low, high = np.fmin(plus, minus), np.fmax(plus, minus)
-        hit = (low - radius_m <= 0.0) & (0.0 <= high + radius_m)  # NaN compares False
+        hit = causal.continuity(snapshots(suite, start), radius_m)
         count = int(hit.sum())
         out[start] = {"reachable": count, "rate": count / len(hit),
                       "ci95": list(wilson_interval(count, len(hit))),

@@ -85,7 +85,7 @@ def run_chunk(spec: PolicySpec, chunk: list[tuple[int, Conditions | dict]],
 
 def fly(policy: Policy, env, obs: np.ndarray,
         episodes: list[tuple[int, Conditions | dict]] | int,
-        record: bool = False) -> tuple[list[dict], np.ndarray]:
+        record: bool = False, observer=None) -> tuple[list[dict], np.ndarray]:
     """The rollout loop: ``policy`` (SB3's ``predict``) flies a ``MarsParachuteVectorEnv``
     whose last observation is ``obs``; returns one metrics dict per episode and the env's last
     observation.
@@ -96,7 +96,10 @@ def fly(policy: Policy, env, obs: np.ndarray,
     ``reset(seed=..., options=...)``'s, then each slot's next draw from its own stream), in the
     order they finish (``"episode"``: 0, 1, ...).  Each dict holds the metrics of
     :func:`_episode_metrics` and the episode's ``"return"`` (sum of rewards); with ``record``,
-    also its trajectory (``"trajectory"``: :data:`TRACE_FIELDS` per control step)."""
+    also its trajectory (``"trajectory"``: :data:`TRACE_FIELDS` per control step).
+    ``observer(env, slot_episode, done)``, where given, is called after every step, before an
+    ended slot is reloaded: the episode index of each slot (-1: none of ours) and the slots
+    whose episode ended at the step (their core already holds the env's next draw)."""
     obs = obs.copy()
     width = env.num_envs
     drawn = isinstance(episodes, int)
@@ -128,6 +131,8 @@ def fly(policy: Policy, env, obs: np.ndarray,
         obs, rewards, terminated, truncated, info = env.step(actions)
         steps += 1
         returns += rewards
+        if observer is not None:
+            observer(env, slot_episode, terminated | truncated)
         if record:
             t, thrust, wind, states = info["t_s"], info["thrust_n"], info["wind_m_s"], info["state"]
             for slot in range(width):

@@ -68,9 +68,8 @@ from eval.options import (
     add_seed,
     add_suite,
     add_workers,
-    check_policy_timeout,
+    parse_policies,
 )
-from eval.policies import resolve_policies
 from eval.reports.render import markdown_table
 from eval.suites import Suite, SuiteError, check_suite, command_suite
 
@@ -199,13 +198,7 @@ def validate(args: argparse.Namespace) -> tuple:
         raise UsageError(f"--factors must name some of {', '.join(FACTOR_NAMES)}, got "
                          f"{args.factors!r}")
     factors = [f for f in FACTORS if f.name in chosen]
-    tokens = [t.strip() for t in args.policies.split(",") if t.strip()]
-    if not tokens:
-        raise UsageError("--policies is empty: give policy names, e.g. pid,flight_law")
-    try:
-        specs = resolve_policies(tokens, check_policy_timeout(args))
-    except ValueError as error:
-        raise UsageError(f"--policies: {error}") from None
+    specs = parse_policies(args)
     try:
         suite = command_suite(args.suite, args.episodes, args.seed, DEFAULT_EPISODES)
         variants = [[f.apply(renamed(suite, f, v), v) for v in f.values] for f in factors]

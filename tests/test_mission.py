@@ -646,14 +646,13 @@ def test_prior_error_needs_the_flight_navigation():
 
 
 def test_a_pulsed_policy_on_a_suite_without_a_drawn_tank_loads_the_papers():
-    from eval import api
     from eval.policies import resolve_policy
     from eval.suites import load_suite
 
     spec = resolve_policy("pd").flown_on({"thrusters": "pulsed"})
-    assert api.loaded_propellant_kg(spec, load_suite("paper")) == [8.0] * 11
+    assert mission.loaded_propellant_kg(spec, load_suite("paper")) == [8.0] * 11
     flight = load_suite("flight-heldout", 3)
-    assert api.loaded_propellant_kg(spec.flown_on(flight.env), flight) == [
+    assert mission.loaded_propellant_kg(spec.flown_on(flight.env), flight) == [
         c.thrusters.propellant_kg for c in flight.episodes]
 
 

@@ -8,6 +8,7 @@ slot with a random stream; the vector env one of N slots with N streams.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, fields
 from typing import Any
@@ -334,6 +335,34 @@ class Descents:
                              self.states, self._obs_index, self._obs_offset, self._inv_scale,
                              OBS_LIMIT, self.obs, self.navigation_error)
             self._history[i] = self.obs[i]
+
+    # every per-slot array: a slot's whole episode state (snapshot/restore)
+    SLOT_ARRAYS = ("states", "params", "wind_params", "tables", "compression", "status", "book",
+                   "outcome", "terms", "noise", "obs", "nav", "_nav_draws", "navigation_error",
+                   "_history", "_fuel_kg")
+
+    def snapshot(self, i: int) -> dict[str, Any]:
+        """Slot i's episode as it stands (copies, its noise stream included): ``restore`` puts
+        it into a slot of a ``Descents`` of the same settings, which then flies on bit for bit
+        as slot i would (a branch of the episode)."""
+        out: dict[str, Any] = {name: getattr(self, name)[i].copy() for name in self.SLOT_ARRAYS}
+        out["conditions"] = self.conditions[i]
+        out["noise_rng"] = copy.deepcopy(self._noise_rngs[i])
+        out["settings"] = self.settings
+        return out
+
+    def restore(self, i: int, snapshot: dict[str, Any]) -> None:
+        """Slot i continues the episode ``snapshot`` (from ``snapshot``) holds."""
+        if snapshot["settings"] != self.settings:
+            raise ValueError("the snapshot was taken in a Descents of other settings")
+        if self._aero is None:
+            from chute_env.aerodynamics import coefficient_table
+
+            self._aero = coefficient_table(self.settings.vehicle.parachute)
+        for name in self.SLOT_ARRAYS:
+            getattr(self, name)[i] = snapshot[name]
+        self.conditions[i] = snapshot["conditions"]
+        self._noise_rngs[i] = copy.deepcopy(snapshot["noise_rng"])
 
     def _draw_noise(self, i: int) -> None:
         if self._noisy:

@@ -89,6 +89,25 @@ def oracle_metrics(suite, folder: Path = RESULTS_DIR) -> dict[int, dict] | None:
             if _whole(record)}
 
 
+def flown_records(suite, token: str | None = None) -> dict[int, dict] | None:
+    """The oracle metrics of the suite's episodes: its own results, or those of the whole named
+    suite or suite file it is the first episodes of (``token``: how ``--suite`` names it;
+    default its name or file); None for an ad-hoc suite (no frozen identity) or no results."""
+    from eval.suites import is_ad_hoc, load_suite
+
+    if is_ad_hoc(suite):
+        return None
+    records = oracle_metrics(suite)
+    token = token or (suite.name if suite.source == "named" else suite.source)
+    if records is None and (suite.source == "named" or Path(suite.source).is_file()):
+        whole = load_suite(token)
+        if len(whole.episodes) > len(suite.episodes):
+            records = oracle_metrics(whole)
+    if records is None:
+        return None
+    return {i: r for i, r in records.items() if i < len(suite.episodes)}
+
+
 def _whole(record, part: str = "production") -> bool:
     """Whether an episode's record holds a solve (``part``: its production one or its
     full-dimensional one) as :func:`solve_episode` writes it; anything else is solved again."""

@@ -446,6 +446,68 @@ def distribution_blocks(names: list[str], summary: dict) -> list:
         Table(["policy", "trained on", "this suite", "episodes outside", "outside by"], rows)]
 
 
+def causal_blocks(names: list[str], summary: dict) -> list:
+    """The causal references of a flight suite (``eval.causal``): the reach of each reference
+    and, per policy, its reach at its own fix and the gap split of its success."""
+    c = summary.get("causal")
+    if c is None or (not c["available"] and c["note"].startswith("Not a flight suite")):
+        return []
+    blocks: list = [Heading("Causal references")]
+    if not c["available"]:
+        return blocks + [Para(c["note"])]
+    refs, policies = c["references"], summary["policies"]
+
+    def reach(r: dict) -> str:
+        return _rate_ci(r["rate"], r["ci95"])
+
+    lower = c["lower_bracket"]
+    rows = [["truth from the start (oracle's landings and continuity)", "the winds from t = 0",
+             reach(refs["start"]), "upper bound of every policy"],
+            [f"side relaxation (constant {refs['side_fraction']:g} T_max toward the target "
+             "until the fix)", "the side of the target before the fix, the truth after it",
+             reach(refs["side"]), "upper bracket (estimate)"],
+            ["truth from the first fix, no thrust before", "the truth after the fix",
+             reach(refs["first_fix"]), "reference"]]
+    if lower is not None and c["policies"].get(lower):
+        rows.append([f"lower bracket: `{lower}` at its own fix", "what the lander observes",
+                     reach(c["policies"][lower]["reachable_at_fix"]),
+                     f"achieved (its success: {100 * policies[lower]['success_rate']:.1f} %)"])
+    blocks += [Para(
+        f"What a policy could land with the information it has, on the {c['episodes']} "
+        f"episodes flown (`eval/causal_results/`, from `{c['command']}`; oracle solves: "
+        f"{c['oracle_solved']}). Reachable: certified by the continuity test with the truth "
+        "(full thrust toward each side from that moment; the target between the two hand-over "
+        "offsets, within 100 m), or landed by the oracle; an episode neither certifies is "
+        "unresolved, not unreachable, so each reach is a lower bound of its own."),
+        Table(["reference", "what it knows", "reachable [95 % CI]", "kind"], rows)]
+    split_rows = []
+    for n in names:
+        entry = c["policies"].get(n)
+        if entry is None:
+            continue
+        split = entry["split"]
+        split_rows.append([label(n, policies), f"{100 * policies[n]['success_rate']:.1f} %",
+                           reach(entry["reachable_at_fix"]),
+                           *("—" if split[k] is None else f"{100 * split[k]:.1f}"
+                             for k in ("physics", "information", "before_fix", "after_fix"))])
+    missing = [n for n in names if c["policies"].get(n) is None]
+    if split_rows:
+        blocks += [Heading("Gap split", 3), Para(
+            "Where each policy's failures come from, in points of the episodes (the four sum "
+            "to 100 % − success): physics, 100 % − the truth's reach from the start; "
+            f"information, that reach − the reach of `{lower}` at its fix (the stated "
+            "observable-only law); before-fix guidance, that − the policy's own reach at its "
+            "fix; after-fix guidance and estimation, its reach at its fix − its success. "
+            "Estimates: a term is negative where a policy lands episodes the continuity test "
+            "does not certify."),
+            Table(["policy", "success", "reachable at its own fix", "physics", "information",
+                   "before-fix guidance", "after-fix guidance"], split_rows)]
+    if missing:
+        blocks.append(Para("No cached reach at the fix for " + ", ".join(missing) + f" "
+                           f"(`{c['command']} --policies NAME` adds it)."))
+    return blocks
+
+
 def _oracle_row(o: dict) -> list[str]:
     return ["—", "oracle (clairvoyant bound on the hand-over miss, privileged)", "—", "—", "—",
             "—", f"{_percent(o['reachable_rate'])} (n={o['solved']})", "100 %",
@@ -525,6 +587,7 @@ def write_report(folder: Path, result: EvaluationResult, trajectories: int) -> N
                        "episodes. Fuel: hydrazine mass from the impulse and the episode's Isp."))
     blocks += distribution_blocks(names, summary)
     blocks += mission_blocks(names, summary)
+    blocks += causal_blocks(names, summary)
     others = [n for n in names if n != reference]
     if others:
         blocks.append(Heading(f"Paired differences against {reference}"))

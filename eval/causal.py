@@ -1,0 +1,490 @@
+"""``python -m eval.causal``: the causal references of a flight suite, per episode, cached.
+
+Example (what the flight reports read)::
+
+    python -m eval.causal --suite flight-heldout-v2 --shipped
+    python -m eval.causal --suite flight-heldout --shipped
+
+The clairvoyant oracle (``eval.oracle``) knows each episode's winds from t = 0; a lander knows
+its velocity well, its position to the prior's kilometre until the first terrain-relative fix,
+and the fix's metres after it.  Per episode of the suite's first ``--episodes`` (the oracle's
+300 by default), flown with the env's own compiled step and the suite's navigation and hardware
+(``chute_env.envs.core.Descents``; an episode is branched at a moment by
+``Descents.snapshot``/``restore``, so the branch flies on bit for bit):
+
+* **truth from the start**: reachable by continuity (``eval.reachable``: full thrust toward
+  each side with the truth; the target between the two hand-over offsets) from t = 0, or landed
+  by the oracle where its results are shipped;
+* **truth from the first fix**: the same test from the first fix, no thrust before it;
+* **the side relaxation** (an upper bracket of causal flying, an *estimate*): before the fix the
+  lander is told one bit, the side of the target its unguided descent ends on, and thrusts a
+  constant fraction a of T_max toward the target until the fix; from the fix, the truth (the
+  continuity test).  The fraction is the best of :data:`SIDE_FRACTIONS` over the episodes
+  (chosen on the suite itself: it brackets from above, it is not a policy being ranked);
+* **per policy** (``--policies``): the policy flies as ``python -m eval`` flies it; where its
+  navigation takes its first fix (flight-v2: a valid fix, which a swinging camera does not get;
+  flight: the payload passing the TRN start altitude) its episode is branched and the continuity
+  test run from there: *reachable at its own fix*.  Also its success and mission success.
+
+From these, the **gap split** of a policy's success s (shares of the episodes, which sum to
+1 - s): *physics* 1 - R_start (the episodes nobody lands, not even with the truth from t = 0);
+*information* R_start - R_obs, where R_obs is the reach at the fix of the stated observable-only
+law (:data:`LOWER_BRACKET`: drift null and prior lean before the fix, its own divert after it;
+its success is the **lower bracket**: a causal law achieves it); *before-fix guidance* R_obs -
+R_own; *after-fix guidance and estimation* R_own - s.  Which figures are bounds: the continuity
+test only certifies an episode reachable (a constant thrust level lands it); an episode it does
+not certify is *unresolved*, not unreachable, so each R is a lower bound of its reach, and the
+split's terms are estimates.  R_start with the oracle's landings is the upper bound of any
+policy (exact up to the episodes no solver resolved).  A term can come out negative: a policy
+that lands episodes the constant-thrust test does not certify.
+
+``--shipped`` writes ``eval/causal_results/SUITE.json`` (read by ``python -m eval``'s flight
+report; nothing is recomputed there); ``--out DIR`` writes ``DIR/SUITE.json``.  A file of this
+command for the same suite, version and episodes keeps its other policies' entries.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+import chute_env
+from agents.catalogue import HEADLINE
+from chute_env.envs.core import BODY_NAMES, STATE_KEYS, Descents, EnvSettings, env_settings
+from chute_env.physics import episode as E
+from chute_env.physics import layout as L
+from chute_env.physics import navigation as N
+from chute_env.record import Conditions
+from eval.commandline import (
+    PROJECT_ROOT,
+    UsageError,
+    check_not_project,
+    check_range,
+    claim_output,
+    command_main,
+    description,
+    parse_json,
+    write_atomic,
+)
+from eval.metrics import SUCCESS_RADIUS_M
+from eval.options import add_episodes, add_policies, add_suite, parse_policies
+from eval.policies import BATCH_WIDTH, PolicySpec
+from eval.suites import AD_HOC_PREFIXES, Suite, SuiteError, load_suite
+
+PROG = "python -m eval.causal"
+RESULTS_DIR = PROJECT_ROOT / "eval" / "causal_results"
+DEFAULT_OUT = PROJECT_ROOT / "reports" / "causal_results"
+FORMAT = 1
+DEFAULT_EPISODES = 300
+FLIGHT_NAVIGATION = ("flight", "flight-v2")
+SIDE_FRACTIONS = (0.05, 0.1, 0.2, 0.3, 0.5, 1.0)  # of T_max, toward the target before the fix
+LOWER_BRACKET = "flight_law"  # the stated observable-only law
+QUIET = Conditions()  # the nominal episode, in a slot whose episode has ended
+Snapshot = dict
+
+
+# --- branching ---------------------------------------------------------------------------------
+def settings_of(suite: Suite) -> EnvSettings:
+    """The env settings of the suite's episodes (its own env, nominal randomisation)."""
+    return env_settings(**{"randomization": "nominal", **suite.env})
+
+
+def has_fix(core: Descents) -> np.ndarray:
+    """Per slot: whether its navigation has had its first fix (flight-v2: a valid fix taken;
+    flight: the payload below the TRN start altitude)."""
+    if core.settings.navigation == "flight-v2":
+        return core.nav[:, N.FIXES] > 0.0
+    payload = BODY_NAMES.index("payload") * L.BODY + STATE_KEYS.index("z_m")
+    return core.states[:, payload] < core.settings.navigation_sensors.fix_below_altitude_m
+
+
+def ended(core: Descents) -> np.ndarray:
+    return core.outcome[:, E.TERMINATED] | core.outcome[:, E.TRUNCATED]
+
+
+def hand_over_offsets(snapshots: list[Snapshot | None], command: Callable[[int], float]
+                      ) -> np.ndarray:
+    """The hand-over offsets [m] of the snapshots' episodes flown on from them at the constant
+    command ``command(i)`` (in [-1, 1]) each; NaN for a missing snapshot or an episode with no
+    hand-over (cut off or failed)."""
+    offsets = np.full(len(snapshots), np.nan)
+    present = [i for i, s in enumerate(snapshots) if s is not None]
+    by_settings: dict[EnvSettings, list[int]] = {}
+    for i in present:
+        by_settings.setdefault(snapshots[i]["settings"], []).append(i)
+    for settings, indices in by_settings.items():
+        core = Descents(settings, len(indices))
+        for slot, i in enumerate(indices):
+            core.restore(slot, snapshots[i])
+        actions = np.array([command(i) for i in indices], dtype=float)
+        running = ~ended(core)
+        while running.any():
+            core.step(np.where(running, actions, 0.0))
+            stopped = running & ended(core)
+            for slot in np.flatnonzero(stopped).tolist():
+                if core.outcome[slot, E.TERMINATED] and not core.outcome[slot, E.FAILED]:
+                    offsets[indices[slot]] = core.book[slot, E.FINAL_Y_M]
+                core.load(slot, QUIET)  # flown on unread until every episode has ended
+            running &= ~stopped
+    return offsets
+
+
+def continuity(snapshots: list[Snapshot | None], radius_m: float = SUCCESS_RADIUS_M
+               ) -> np.ndarray:
+    """Per snapshot: reachable by continuity from it (the target within ``radius_m`` of the
+    interval between the full-thrust hand-over offsets toward +y and -y); False for None."""
+    plus, minus = (hand_over_offsets(snapshots, lambda i, d=d: d) for d in (1.0, -1.0))
+    low, high = np.fmin(plus, minus), np.fmax(plus, minus)
+    return (low - radius_m <= 0.0) & (0.0 <= high + radius_m)  # NaN compares False
+
+
+def start_snapshots(settings: EnvSettings, episodes: list[Conditions]) -> list[Snapshot]:
+    """Each episode as it starts."""
+    core = Descents(settings, 1)
+    out = []
+    for conditions in episodes:
+        core.load(0, conditions)
+        out.append(core.snapshot(0))
+    return out
+
+
+def open_loop_fix_snapshots(settings: EnvSettings, episodes: list[Conditions],
+                            level: Callable[[int], float]) -> list[Snapshot | None]:
+    """Each episode flown at the mean thrust ``level(i)`` (a fraction of T_max, in [-1, 1])
+    until its first fix, as it stands there; None for an episode that ends before one.  The
+    level is flown as whole-period pulses whose running mean it is (pulse-density modulation:
+    a pulsed thruster's minimum on-time would swallow a partial-period command)."""
+    n = len(episodes)
+    core = Descents(settings, n)
+    for i, conditions in enumerate(episodes):
+        core.load(i, conditions)
+    levels = np.array([level(i) for i in range(n)], dtype=float)
+    residue = np.zeros(n)
+    out: list[Snapshot | None] = [None] * n
+    running = np.ones(n, dtype=bool)
+    while running.any():
+        residue += levels
+        fired = np.clip(np.rint(residue), -1.0, 1.0)
+        residue -= fired
+        core.step(np.where(running, fired, 0.0))
+        fixed = running & has_fix(core) & ~ended(core)
+        for i in np.flatnonzero(fixed).tolist():
+            out[i] = core.snapshot(i)
+        stopped = running & (fixed | ended(core))
+        for i in np.flatnonzero(stopped).tolist():
+            core.load(i, QUIET)
+        running &= ~stopped
+    return out
+
+
+def policy_fix_snapshots(spec: PolicySpec, suite: Suite) -> tuple[list[Snapshot | None],
+                                                                    list[dict]]:
+    """The policy (flown on the suite as ``python -m eval`` flies it) at each episode's first
+    fix (None: it ended before one), and its episodes' metrics rows with the mission figures."""
+    from chute_env.envs.vector import MarsParachuteVectorEnv
+    from chute_env.mission import powered_descent
+    from eval import mission
+    from eval.runner import fly
+
+    flown = spec.flown_on(suite.env)
+    env = MarsParachuteVectorEnv(num_envs=min(BATCH_WIDTH, len(suite.episodes)),
+                                 randomization="nominal", **flown.env_kwargs)
+    obs, _ = env.reset(seed=0)
+    out: list[Snapshot | None] = [None] * len(suite.episodes)
+    waiting = np.zeros(env.num_envs, dtype=bool)  # slots of ours that have had no fix yet
+    last = [-1] * env.num_envs
+
+    def observe(env, slot_episode: list[int], done: np.ndarray) -> None:
+        for slot, episode in enumerate(slot_episode):
+            if episode != last[slot]:  # a new episode in the slot
+                last[slot], waiting[slot] = episode, episode >= 0
+        fixed = waiting & has_fix(env.core) & ~done
+        for slot in np.flatnonzero(fixed).tolist():
+            out[slot_episode[slot]] = env.core.snapshot(slot)
+        waiting[fixed | done] = False
+
+    rows, _ = fly(flown.build(), env, obs, list(enumerate(suite.episodes)), observer=observe)
+    env.close()
+    mission.add_mission_figures(rows, powered_descent(suite.env.get("powered_descent")),
+                                mission.loaded_propellant_kg(flown, suite))
+    return out, rows
+
+
+# --- the references ----------------------------------------------------------------------------
+def references(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
+    """The policy-free references per episode (module docstring): 0/1 lists ``start``
+    (continuity), ``oracle`` (landed by the shipped oracle; None where not solved),
+    ``first_fix`` and ``side`` (at the best fraction ``side_fraction``; each fraction's in
+    ``side_by_fraction``)."""
+    from eval.oracle.results import flown_records
+
+    settings = settings_of(suite)
+    episodes = suite.episodes
+    start = continuity(start_snapshots(settings, episodes), radius_m)
+    records = flown_records(suite) or {}
+    oracle = [None if i not in records else int(records[i]["oracle_miss_m"] <= radius_m)
+              for i in range(len(episodes))]
+    first_fix = continuity(open_loop_fix_snapshots(settings, episodes, lambda i: 0.0), radius_m)
+    unguided = hand_over_offsets(start_snapshots(settings, episodes), lambda i: 0.0)
+    toward = -np.sign(np.nan_to_num(unguided))  # the one bit: the side of the target
+    side_by = {}
+    for fraction in SIDE_FRACTIONS:
+        snaps = open_loop_fix_snapshots(settings, episodes,
+                                        lambda i, f=fraction: f * toward[i])
+        side_by[f"{fraction:g}"] = [int(v) for v in continuity(snaps, radius_m)]
+    best = max(side_by, key=lambda f: (sum(side_by[f]), -float(f)))
+    return {"start": [int(v) for v in start], "oracle": oracle,
+            "first_fix": [int(v) for v in first_fix], "side": side_by[best],
+            "side_fraction": float(best), "side_by_fraction": side_by}
+
+
+def policy_token(spec: PolicySpec) -> str:
+    """The policy's identity in the cache: ``law:NAME`` or ``model:SHA256`` of its model."""
+    if spec.kind == "baseline":
+        return f"law:{spec.name}"
+    from eval.benchmark import MODEL_FILE
+    from eval.benchmark.manifest import file_sha256
+
+    return f"model:{file_sha256(Path(spec.target) / MODEL_FILE)}"
+
+
+def policy_entry(spec: PolicySpec, suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
+    """A policy's per-episode figures: ``reachable_at_fix``, ``fixed`` (a fix came before the
+    end), ``success`` and ``mission_success`` (0/1 lists) and its ``token``."""
+    snapshots, rows = policy_fix_snapshots(spec, suite)
+    return {"token": policy_token(spec),
+            "reachable_at_fix": [int(v) for v in continuity(snapshots, radius_m)],
+            "fixed": [int(s is not None) for s in snapshots],
+            "success": [int(bool(r["success"])) for r in rows],
+            "mission_success": [int(bool(r["mission_success"])) for r in rows]}
+
+
+def truth_start(refs: dict, count: int) -> list[int]:
+    """Per episode of the first ``count``: reachable with the truth from t = 0 (continuity, or
+    the oracle's landing)."""
+    return [int(refs["start"][i] or bool(refs["oracle"][i])) for i in range(count)]
+
+
+def gap_split(refs: dict, lower: dict | None, own: list[int], success: list[int]) -> dict:
+    """The split of 1 - success into physics, information, before-fix and after-fix guidance
+    (shares of the episodes; module docstring); ``lower``: the lower bracket's entry (None: its
+    reach is not cached, information and before-fix are None)."""
+    n = len(success)
+    start = float(np.mean(truth_start(refs, n)))
+    own_rate, success_rate = float(np.mean(own[:n])), float(np.mean(success))
+    obs = None if lower is None else float(np.mean(lower["reachable_at_fix"][:n]))
+    return {"physics": 1.0 - start,
+            "information": None if obs is None else start - obs,
+            "before_fix": None if obs is None else obs - own_rate,
+            "after_fix": own_rate - success_rate}
+
+
+# --- the results file --------------------------------------------------------------------------
+def results_path(suite_name: str, folder: Path = RESULTS_DIR) -> Path:
+    return Path(folder) / f"{suite_name}.json"
+
+
+def results_key(suite: Suite, episodes: int, radius_m: float) -> dict:
+    """The identity of a results file: the whole suite's, the env version's, the episodes (its
+    first ``episodes``) and the radius."""
+    return {"suite": suite.name, "suite_version": suite.version, "suite_sha256": suite.sha256,
+            "chute_env_version": chute_env.__version__, "episodes": episodes,
+            "radius_m": radius_m, "format": FORMAT}
+
+
+def read_results(path: Path) -> dict | None:
+    """A results file of ours (None: no file); ValueError saying what else it is."""
+    if not path.exists():
+        return None
+    if not path.is_file() or path.is_symlink():
+        raise ValueError("not a regular file")
+    try:
+        data = parse_json(path.read_text())
+    except (OSError, ValueError) as error:
+        raise ValueError(str(error)) from None
+    if not (isinstance(data, dict) and str(data.get("command", "")).startswith(PROG)
+            and isinstance(data.get("key"), dict) and isinstance(data.get("references"), dict)
+            and isinstance(data.get("policies"), dict)):
+        raise ValueError(f"not a results file of {PROG}")
+    return data
+
+
+def cached(suite: Suite, folder: Path | None = None) -> dict | None:
+    """The causal results in ``folder`` (None: the shipped ones, :data:`RESULTS_DIR`) covering
+    the suite's episodes (it may be the first episodes of the cached one: the per-episode lists
+    are read to its length); None when there are none."""
+    try:
+        whole = load_suite(suite.name) if suite.source == "named" else suite
+        data = read_results(results_path(suite.name, RESULTS_DIR if folder is None else folder))
+    except (ValueError, SuiteError):
+        return None
+    if data is None:
+        return None
+    key = data["key"]
+    n = len(suite.episodes)
+    if not (key.get("suite_sha256") == whole.sha256 and key.get("format") == FORMAT
+            and key.get("chute_env_version") == chute_env.__version__
+            and suite.episodes == whole.episodes[:n] and key.get("episodes", 0) >= n):
+        return None
+    return data
+
+
+# --- the reports -------------------------------------------------------------------------------
+def report_summary(suite: Suite, specs: list[PolicySpec], by_name: dict[str, list[dict]]
+                   ) -> dict:
+    """An evaluation summary's ``causal`` entry: ``available`` False with a note on a suite with
+    no shipped causal results (or not a flight suite); else the references' reach over the
+    flown episodes and, per policy, its reach at its own fix (where its identity is cached) and
+    the gap split of its success as flown."""
+    from eval.stats import wilson_interval
+
+    command = f"python -m eval.causal --suite {suite.name} --shipped"
+    if suite.env.get("navigation") not in FLIGHT_NAVIGATION:
+        return {"available": False, "note": "Not a flight suite: no causal references."}
+    data = cached(suite)
+    if data is None:
+        return {"available": False, "note": f"No causal results are shipped for these episodes "
+                                            f"of {suite.name}: `{command}` computes them."}
+    refs, n = data["references"], len(suite.episodes)
+    lower = data["policies"].get(LOWER_BRACKET)
+
+    def reach(values: list) -> dict:
+        k = int(sum(bool(v) for v in values[:n]))
+        return {"rate": k / n, "ci95": list(wilson_interval(k, n))}
+
+    out = {"available": True, "episodes": n, "command": command,
+           "oracle_solved": sum(v is not None for v in refs["oracle"][:n]),
+           "references": {"start": reach(truth_start(refs, n)),
+                          "first_fix": reach(refs["first_fix"]),
+                          "side": reach(refs["side"]), "side_fraction": refs["side_fraction"]},
+           "lower_bracket": LOWER_BRACKET if lower is not None else None, "policies": {}}
+    for spec in specs:
+        entry = data["policies"].get(spec.name)
+        success = [int(bool(r["success"])) for r in by_name[spec.name]]
+        if entry is None or entry["token"] != policy_token(spec):
+            out["policies"][spec.name] = None
+            continue
+        out["policies"][spec.name] = {"reachable_at_fix": reach(entry["reachable_at_fix"]),
+                                      "split": gap_split(refs, lower, entry["reachable_at_fix"],
+                                                         success)}
+    return out
+
+
+# --- the command -------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description=description(__doc__))
+    add_suite(parser, None, ad_hoc=False)
+    add_episodes(parser, DEFAULT_EPISODES, note="capped at the suite's size")
+    add_policies(parser, HEADLINE, note="their reach at their own first fix")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="folder of the results file (SUITE.json); a file there is kept "
+                             "and extended only when it is this command's own. Default: "
+                             f"{DEFAULT_OUT.relative_to(PROJECT_ROOT)}")
+    parser.add_argument("--shipped", action="store_true",
+                        help="write the shipped results, eval/causal_results/SUITE.json, which "
+                             "the flight reports read (the only way to write there)")
+    return parser
+
+
+def validate(args: argparse.Namespace) -> tuple:
+    if args.suite.startswith(AD_HOC_PREFIXES):
+        raise UsageError("--suite must be a named suite or a suite JSON file (a preset:NAME or "
+                         f"draw:NAME suite has no frozen identity), got {args.suite!r}")
+    check_range("--episodes", args.episodes, 1)
+    try:
+        suite = load_suite(args.suite)
+    except SuiteError as error:
+        raise UsageError(f"--suite {args.suite}: {error}") from None
+    navigation = suite.env.get("navigation")
+    if navigation not in FLIGHT_NAVIGATION:
+        raise UsageError(f"--suite {args.suite}: the causal references need a flight suite "
+                         f"(navigation {' or '.join(FLIGHT_NAVIGATION)}), this one flies "
+                         f"navigation={navigation!r}")
+    specs = parse_policies(args)
+    users = [s.target for s in specs if s.kind == "user"]
+    if users:
+        raise UsageError(f"--policies: the causal results hold the catalogue's policies; "
+                         f"{', '.join(users)} is a user policy (python -m eval flies it)")
+    if args.shipped and args.out is not None:
+        raise UsageError("--shipped writes eval/causal_results: give it or --out, not both")
+    out = RESULTS_DIR if args.shipped else Path(args.out or DEFAULT_OUT)
+    if not args.shipped:
+        if out.resolve() == RESULTS_DIR.resolve():
+            raise UsageError(f"--out {out} is the shipped results' folder: write it with "
+                             "--shipped")
+        check_not_project(out)
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise UsageError(f"--out {out} must be a folder (it is a file or a link)")
+    path = results_path(suite.name, out)
+    try:
+        data = read_results(path)
+    except ValueError as error:
+        raise UsageError(f"{path} is not a results file of {PROG} ({error}); it is left as it "
+                         "is: move it or choose another --out") from None
+    # keyed by the whole suite's identity: a report flies its first episodes
+    key = results_key(suite, min(args.episodes, len(suite.episodes)), SUCCESS_RADIUS_M)
+    suite = suite.first(key["episodes"])
+    if data is not None and data["key"] != key:
+        print(f"{PROG}: {path} was computed for another suite, env version or episode count "
+              f"({data['key']}); it is replaced", file=sys.stderr)
+        data = None
+    claim_output(path)
+    return suite, specs, path, data, key
+
+
+def run(suite: Suite, specs: list[PolicySpec], path: Path, data: dict | None, key: dict,
+        args: argparse.Namespace, command: str) -> dict:
+    n = len(suite.episodes)
+    print(f"{command}\n{suite.name}, {n} episodes: the references", file=sys.stderr, flush=True)
+    refs = references(suite)
+    data = {"command": command, "key": key, "references": refs,
+            "policies": {} if data is None else data["policies"]}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, json.dumps(data, indent=1) + "\n")
+    for spec in specs:
+        print(f"{PROG}: {spec.name}", file=sys.stderr, flush=True)
+        data["policies"][spec.name] = policy_entry(spec, suite)
+        write_atomic(path, json.dumps(data, indent=1) + "\n")
+    print_table(data)
+    print(f"{PROG}: {path}", file=sys.stderr)
+    return data
+
+
+def rate(values: list) -> float:
+    return float(np.mean([bool(v) for v in values]))
+
+
+def print_table(data: dict) -> None:
+    refs, policies = data["references"], data["policies"]
+    n = data["key"]["episodes"]
+    solved = sum(v is not None for v in refs["oracle"])
+    print(f"{data['key']['suite']}, {n} episodes: reachable (certified; the rest unresolved)")
+    print(f"  truth from the start        {100 * rate(truth_start(refs, n)):5.1f} %  (continuity "
+          f"{100 * rate(refs['start']):.1f} %, oracle solved {solved})")
+    print(f"  truth from the first fix    {100 * rate(refs['first_fix']):5.1f} %")
+    print(f"  side relaxation (a={refs['side_fraction']:g})  {100 * rate(refs['side']):5.1f} %"
+          "  (upper bracket, estimate)")
+    lower = policies.get(LOWER_BRACKET)
+    print(f"{'policy':<22}{'success':>9}{'mission':>9}{'reach@fix':>11}{'physics':>9}"
+          f"{'inform.':>9}{'pre-fix':>9}{'post-fix':>9}")
+    for name, p in policies.items():
+        split = gap_split(refs, lower, p["reachable_at_fix"], p["success"])
+        cells = [f"{100 * rate(p['success']):9.1f}", f"{100 * rate(p['mission_success']):9.1f}",
+                 f"{100 * rate(p['reachable_at_fix']):11.1f}"]
+        cells += ["        —" if v is None else f"{100 * v:9.1f}" for v in split.values()]
+        print(f"{name:<22}{''.join(cells)}")
+    sys.stdout.flush()
+
+
+def main(argv: list[str] | None = None) -> dict:
+    return command_main(PROG, build_parser(), argv, validate, run,
+                        lambda args: "the policies finished so far are kept in the results file")
+
+
+if __name__ == "__main__":
+    main()

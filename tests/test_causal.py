@@ -1,0 +1,162 @@
+"""eval.causal: the causal references of a flight suite (branches of an episode, reachability
+from the start, the first fix and the side relaxation, a policy's reach at its own fix, the gap
+split, the cached results and the flight report's section)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from chute_env.envs.core import Descents
+from eval import causal
+from eval.policies import resolve_policy
+from eval.suites import load_suite
+
+
+def _suite(tmp_path, offsets, env=None, name="mine"):
+    path = tmp_path / f"{name}.json"
+    path.write_text(json.dumps({"name": name, "env": env or {"navigation": "flight-v2"},
+                                "episodes": [{"offset_m": y} for y in offsets]}))
+    return load_suite(str(path))
+
+
+def test_a_restored_snapshot_flies_on_bit_for_bit():
+    suite = load_suite("preset:flight-v2", 3, 10_000_000)
+    settings = causal.settings_of(suite)
+    original = Descents(settings, 3)
+    for i, conditions in enumerate(suite.episodes):
+        original.load(i, conditions)
+    actions = np.random.default_rng(1).uniform(-1.0, 1.0, (250, 3))
+    for k in range(80):
+        original.step(actions[k])
+    branch = Descents(settings, 3)
+    for i in range(3):  # into other slots, in reverse
+        branch.restore(2 - i, original.snapshot(i))
+    for k in range(80, 250):
+        original.step(actions[k])
+        branch.step(actions[k][::-1])
+    for name in Descents.SLOT_ARRAYS:
+        assert np.array_equal(getattr(original, name), getattr(branch, name)[::-1],
+                              equal_nan=True), name
+
+
+def test_a_snapshot_refuses_other_settings():
+    v2 = causal.settings_of(load_suite("preset:flight-v2", 1, 10_000_000))
+    v1 = causal.settings_of(load_suite("preset:flight", 1, 10_000_000))
+    core = Descents(v2, 1)
+    core.load(0, load_suite("preset:flight-v2", 1, 10_000_000).episodes[0])
+    with pytest.raises(ValueError, match="other settings"):
+        Descents(v1, 1).restore(0, core.snapshot(0))
+
+
+def test_references_of_hand_made_episodes(tmp_path):
+    # on the target: reachable from anywhere; 300 m off in calm air: from the start and, with
+    # the side known, before the fix; 5 km off: beyond any full-thrust descent
+    suite = _suite(tmp_path, [0.0, 300.0, -5000.0])
+    refs = causal.references(suite)
+    assert refs["start"] == [1, 1, 0]
+    assert refs["first_fix"][0] == 1 and refs["first_fix"][2] == 0
+    assert refs["side"][:2] == [1, 1] and refs["side"][2] == 0
+    assert refs["oracle"] == [None, None, None]  # no oracle results for a file of our own
+    # the best fraction is the most reaching one of every fraction tried
+    counts = {f: sum(v) for f, v in refs["side_by_fraction"].items()}
+    assert sum(refs["side"]) == max(counts.values())
+    assert set(refs["side_by_fraction"]) == {f"{f:g}" for f in causal.SIDE_FRACTIONS}
+
+
+def test_side_fractions_fly_as_pulses_whose_mean_is_the_level():
+    """A pulsed thruster's minimum on-time swallows a partial-period command: the open-loop
+    level is flown as whole pulses, so a small level still moves the hand-over, in proportion."""
+    suite = load_suite("flight-heldout-v2").first(4)
+    settings = causal.settings_of(suite)
+    shift = {}
+    for level in (0.0, 0.1, 0.2):
+        snaps = causal.open_loop_fix_snapshots(settings, suite.episodes, lambda i, v=level: v)
+        shift[level] = causal.hand_over_offsets(snaps, lambda i: 0.0)
+    one, two = shift[0.1] - shift[0.0], shift[0.2] - shift[0.0]
+    assert np.all(one > 10.0)  # toward +y, metres at least
+    assert np.allclose(two, 2.0 * one, rtol=0.25)
+
+
+def test_zero_reaches_at_its_own_fix_what_the_first_fix_reference_does():
+    suite = load_suite("flight-heldout-v2").first(12)
+    refs = causal.references(suite)
+    entry = causal.policy_entry(resolve_policy("zero"), suite)
+    assert entry["reachable_at_fix"] == refs["first_fix"]
+    assert entry["token"] == "law:zero" and len(entry["success"]) == 12
+    # a policy cannot be certified reachable at its fix where the truth is not from the start
+    pid = causal.policy_entry(resolve_policy("pid"), suite)
+    assert all(s or not p for s, p in zip(refs["start"], pid["reachable_at_fix"]))
+
+
+def test_the_gap_split_sums_to_the_failures():
+    refs = {"start": [1, 1, 1, 0], "oracle": [None, None, None, 1], "first_fix": [1, 0, 0, 0]}
+    lower = {"reachable_at_fix": [1, 1, 0, 0]}
+    split = causal.gap_split(refs, lower, own=[1, 0, 0, 0], success=[0, 0, 0, 0])
+    assert split == pytest.approx({"physics": 0.0, "information": 0.5, "before_fix": 0.25,
+                                   "after_fix": 0.25})
+    assert sum(split.values()) == pytest.approx(1.0 - 0.0)
+    split = causal.gap_split(refs, None, own=[1, 1, 0, 0], success=[1, 1, 1, 0])
+    assert split["information"] is None and split["before_fix"] is None
+    assert split["after_fix"] == pytest.approx(-0.25)  # lands what the test does not certify
+
+
+def test_command_writes_results_a_report_reads(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "results"
+    data = causal.main(["--suite", "flight-heldout-v2", "--episodes", "6", "--policies",
+                        "zero,flight_law", "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert "truth from the start" in printed and "flight_law" in printed
+    assert set(data["policies"]) == {"zero", "flight_law"}
+    stored = json.loads((out / "flight-heldout-v2.json").read_text())
+    assert stored["key"]["episodes"] == 6 and stored["references"] == data["references"]
+    # a second run for one policy keeps the other's entry
+    causal.main(["--suite", "flight-heldout-v2", "--episodes", "6", "--policies", "zero",
+                 "--out", str(out)])
+    assert set(json.loads((out / "flight-heldout-v2.json").read_text())["policies"]) == {
+        "zero", "flight_law"}
+    # the report's summary reads it for these episodes and their first ones, not more
+    suite = load_suite("flight-heldout-v2").first(4)
+    monkeypatch.setattr(causal, "RESULTS_DIR", out)
+    specs = [resolve_policy("zero"), resolve_policy("flight_law"), resolve_policy("pid")]
+    rows = {s.name: [{"success": bool(v)} for v in data["policies"].get(
+        s.name, {"success": [0] * 6})["success"][:4]] for s in specs}
+    summary = causal.report_summary(suite, specs, rows)
+    assert summary["available"] and summary["episodes"] == 4
+    assert summary["policies"]["pid"] is None  # not cached
+    split = summary["policies"]["zero"]["split"]
+    success = np.mean(data["policies"]["zero"]["success"][:4])
+    assert sum(split.values()) == pytest.approx(1.0 - success)
+    assert not causal.report_summary(load_suite("flight-heldout-v2").first(7), specs,
+                                     rows)["available"]
+    assert causal.report_summary(load_suite("train-heldout").first(2), specs, rows)[
+        "note"].startswith("Not a flight suite")
+
+
+def test_a_file_not_ours_is_left_as_it_is(tmp_path, refused):
+    out = tmp_path / "results"
+    out.mkdir()
+    foreign = out / "flight-heldout-v2.json"
+    foreign.write_text('{"mine": 1}')
+    message = refused(causal.main, ["--suite", "flight-heldout-v2", "--episodes", "2",
+                                    "--out", str(out)])
+    assert "not a results file" in message and foreign.read_text() == '{"mine": 1}'
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["--suite", "flight-heldout-v2", "--episodes", "0"], "--episodes"),
+    (["--suite", "flight-heldout-v2", "--episodes", "x"], "--episodes"),
+    (["--suite", "nope"], "--suite"),
+    (["--suite", "preset:flight-v2"], "--suite"),
+    (["--suite", "train-heldout"], "flight suite"),
+    (["--suite", "flight-heldout-v2", "--policies", ","], "--policies"),
+    (["--suite", "flight-heldout-v2", "--policies", "nope"], "--policies"),
+    (["--suite", "flight-heldout-v2", "--policies", "test_user_policy:HoldStill"],
+     "user policy"),
+    (["--suite", "flight-heldout-v2", "--shipped", "--out", "x"], "--shipped"),
+    (["--suite", "flight-heldout-v2", "--out", "eval/causal_results"], "--out"),
+])
+def test_bad_input_is_refused_in_one_line(argv, option, refused):
+    assert option in refused(causal.main, argv)
