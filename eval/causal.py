@@ -362,7 +362,8 @@ def report_summary(suite: Suite, specs: list[PolicySpec], by_name: dict[str, lis
            "references": {"start": reach(truth_start(refs, n)),
                           "first_fix": reach(refs["first_fix"]),
                           "side": reach(refs["side"]), "side_fraction": refs["side_fraction"]},
-           "lower_bracket": LOWER_BRACKET if lower is not None else None, "policies": {}}
+           "lower_bracket": LOWER_BRACKET, "lower_bracket_cached": lower is not None,
+           "policies": {}}
     for spec in specs:
         entry = data["policies"].get(spec.name)
         success = [int(bool(r["success"])) for r in by_name[spec.name]]

@@ -160,3 +160,20 @@ def test_a_file_not_ours_is_left_as_it_is(tmp_path, refused):
 ])
 def test_bad_input_is_refused_in_one_line(argv, option, refused):
     assert option in refused(causal.main, argv)
+
+
+@pytest.mark.parametrize("path", sorted(causal.RESULTS_DIR.glob("*.json")), ids=lambda p: p.stem)
+def test_the_shipped_results_are_current(path):
+    """Each shipped results file is keyed by its suite as it is now (else the reports would
+    silently lose it), and its figures hang together."""
+    count = json.loads(path.read_text())["key"]["episodes"]
+    data = causal.cached(load_suite(path.stem).first(count))
+    assert data is not None, f"{path} is stale: python -m eval.causal --suite {path.stem} --shipped"
+    refs, n = data["references"], data["key"]["episodes"]
+    assert all(len(v) == n for k, v in refs.items() if isinstance(v, list))
+    assert data["policies"]["zero"]["reachable_at_fix"] == refs["first_fix"]
+    # nothing reaches more at a fix than the truth from the start allows
+    start = causal.truth_start(refs, n)
+    for name, p in data["policies"].items():
+        assert all(s or not r for s, r in zip(start, p["reachable_at_fix"])), name
+    assert sum(refs["side"]) >= sum(refs["first_fix"])

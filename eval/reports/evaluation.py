@@ -468,7 +468,7 @@ def causal_blocks(names: list[str], summary: dict) -> list:
              reach(refs["side"]), "upper bracket (estimate)"],
             ["truth from the first fix, no thrust before", "the truth after the fix",
              reach(refs["first_fix"]), "reference"]]
-    if lower is not None and c["policies"].get(lower):
+    if c["policies"].get(lower):
         rows.append([f"lower bracket: `{lower}` at its own fix", "what the lander observes",
                      reach(c["policies"][lower]["reachable_at_fix"]),
                      f"achieved (its success: {100 * policies[lower]['success_rate']:.1f} %)"])
@@ -496,8 +496,10 @@ def causal_blocks(names: list[str], summary: dict) -> list:
             "Where each policy's failures come from, in points of the episodes (the four sum "
             "to 100 % − success): physics, 100 % − the truth's reach from the start; "
             f"information, that reach − the reach of `{lower}` at its fix (the stated "
-            "observable-only law); before-fix guidance, that − the policy's own reach at its "
-            "fix; after-fix guidance and estimation, its reach at its fix − its success. "
+            "observable-only law" + ("" if c["lower_bracket_cached"] else
+                                     ": not cached, so these two terms are not split") +
+            "); before-fix guidance, that − the policy's own reach at its fix; after-fix "
+            "guidance and estimation, its reach at its fix − its success. "
             "Estimates: a term is negative where a policy lands episodes the continuity test "
             "does not certify."),
             Table(["policy", "success", "reachable at its own fix", "physics", "information",
