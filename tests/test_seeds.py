@@ -35,10 +35,13 @@ def test_two_seeds_in_parallel_equal_the_same_runs_alone(tmp_path):
     for seed in (4, 5):
         run = json.loads((tmp_path / "runs" / f"ppo_seed{seed}" / "run.json").read_text())
         assert run["seed"] == seed and f"--seed {seed}" in run["command"]
-    # again with --resume: both runs are at their budget, so each resumes and ends at once
-    again = seeds.main(["--algo", "ppo", "--seeds", "4,5", "--out", str(tmp_path / "runs"),
+    # again with --resume: both runs are at their budget, so each resumes and ends at once;
+    # seed 6, not begun, starts afresh
+    again = seeds.main(["--algo", "ppo", "--seeds", "4,5,6", "--out", str(tmp_path / "runs"),
                         "--resume", *TINY])
-    assert again == folders
+    assert again == [*folders, str(tmp_path / "runs" / "ppo_seed6")]
+    run = json.loads((tmp_path / "runs" / "ppo_seed6" / "run.json").read_text())
+    assert run["seed"] == 6 and "--resume" not in run["command"]
 
 
 @pytest.mark.parametrize("args, named", [

@@ -63,7 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_workers(parser, 1, default=1, note="seeds trained at once")
     add_backend(parser)
     parser.add_argument("--resume", action="store_true",
-                        help="continue each seed's run folder from its newest complete checkpoint")
+                        help="continue each seed's run folder from its newest complete "
+                             "checkpoint (a seed with no run folder yet starts afresh)")
     return parser
 
 
@@ -87,8 +88,8 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
-def run_argv(args: argparse.Namespace, seed: int, out: Path) -> list[str]:
-    """The ``python -m train`` arguments of one seed."""
+def run_argv(args: argparse.Namespace, seed: int, out: Path, resume: bool) -> list[str]:
+    """The ``python -m train`` arguments of one seed (``resume``: continue its run folder)."""
     argv = ["--algo", args.algo, "--seed", str(seed), "--out", str(out), "--no-progress"]
     if args.config is not None:
         argv += ["--config", args.config]
@@ -96,7 +97,7 @@ def run_argv(args: argparse.Namespace, seed: int, out: Path) -> list[str]:
         argv += ["--timesteps", str(args.timesteps)]
     for item in args.set:
         argv += ["--set", item]
-    return argv + (["--resume"] if args.resume else [])
+    return argv + (["--resume"] if resume else [])
 
 
 def validate(args: argparse.Namespace) -> tuple:
@@ -118,17 +119,19 @@ def validate(args: argparse.Namespace) -> tuple:
         raise UsageError(f"--algo {args.algo} does not match the config's algo '{config.algo}'")
     check_not_project(Path(args.out))
     jobs = []
-    for seed in seeds:
-        out = Path(args.out) / f"{Path(config_name).stem}_seed{seed}"
-        if args.resume:
-            if not holds_marker(out, RUN):
-                raise UsageError(f"--resume: {out} is not a run folder of python -m train")
-        elif holds_marker(out, RUN):
+    folders = {seed: Path(args.out) / f"{Path(config_name).stem}_seed{seed}" for seed in seeds}
+    if args.resume and not any(holds_marker(out, RUN) for out in folders.values()):
+        raise UsageError(f"--resume: no seed has a run folder of python -m train under "
+                         f"{args.out} ({', '.join(p.name for p in folders.values())}): run "
+                         "them without --resume")
+    for seed, out in folders.items():
+        resume = args.resume and holds_marker(out, RUN)  # a seed not begun starts afresh
+        if not args.resume and holds_marker(out, RUN):
             raise UsageError(f"{out} already holds a run (run.json): continue the seeds with "
                              "--resume, or choose another --out")
-        else:
+        if not resume:
             check_output(out, None, option=f"seed {seed}'s run folder")
-        jobs.append((seed, str(out), run_argv(args, seed, out)))
+        jobs.append((seed, str(out), run_argv(args, seed, out, resume)))
     check_buildable(config)
     return (jobs,)
 
@@ -158,8 +161,9 @@ def run(jobs: list[tuple], args: argparse.Namespace, command: str) -> list[str]:
 def main(argv: list[str] | None = None) -> list[str]:
     """Train every seed; returns the run folders (tests call this directly)."""
     return command_main(PROG, build_parser(), argv, validate, run,
-                        lambda args: "each seed's run folder keeps its checkpoints: continue "
-                                     "them with the same command and --resume")
+                        lambda args: "each seed's run folder keeps its checkpoints: the same "
+                                     "command with --resume continues them and starts the "
+                                     "seeds not begun")
 
 
 if __name__ == "__main__":
