@@ -267,15 +267,33 @@ def vehicle_from_dict(overrides: dict, base: Vehicle | None = None) -> Vehicle:
         except ValueError as error:
             raise ValueError(f"vehicle.{component}: {error}") from None
         for name, value in numbers.items():
-            mpf = getattr(getattr(MPF, component), name)
-            factors = vehicle_factors(component, name)
-            low, high = sorted(factor * mpf for factor in factors)
-            if not low <= value <= high:
-                raise ValueError(f"vehicle.{component}.{name} must be a number in [{low:.6g}, "
-                                 f"{high:.6g}] ({factors[0]:g}-{factors[1]:g} x the MPF's "
-                                 f"{mpf:g}), got {values[name]!r}")
+            check_vehicle_number(component, name, value)
         vehicle = replace(vehicle, **{component: updated})
     return vehicle
+
+
+def check_vehicle_number(component: str, name: str, value: float) -> None:
+    """``vehicle.component.name`` within :func:`vehicle_factors` of the MPF's number; a
+    ValueError naming the field, the value and the range otherwise."""
+    mpf = getattr(getattr(MPF, component), name)
+    factors = vehicle_factors(component, name)
+    low, high = sorted(factor * mpf for factor in factors)
+    if not low <= value <= high:
+        raise ValueError(f"vehicle.{component}.{name} must be a number in [{low:.6g}, "
+                         f"{high:.6g}] ({factors[0]:g}-{factors[1]:g} x the MPF's "
+                         f"{mpf:g}), got {value!r}")
+
+
+def check_vehicle(vehicle: Vehicle) -> None:
+    """Every number of a :class:`Vehicle` object within the ranges a dict override is held to
+    (:func:`vehicle_from_dict`): an object is no way around them."""
+    for component in VEHICLE_COMPONENTS:
+        current = getattr(vehicle, component)
+        for f in fields(current):
+            if f.type in ("float", float):
+                value = getattr(current, f.name)
+                check_number(f"vehicle.{component}.{f.name}", value)
+                check_vehicle_number(component, f.name, value)
 
 
 # The allowed scale factors of a Dispersion.  Mars EDL Monte Carlo spreads are well inside them

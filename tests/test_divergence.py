@@ -7,6 +7,7 @@ ranges tightened to close the divergence refuse their old extremes in one line n
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -200,6 +201,11 @@ def test_starts_below_the_terminal_speed_are_refused_and_at_it_fly():
 ])
 def test_vehicle_overrides_beyond_their_factors_are_refused(override, message):
     assert _message(lambda: MarsParachuteEnv(vehicle=override)) == message
+    # the same numbers in a Vehicle object are held to the same ranges
+    (component, values), = override.items()
+    base = Vehicle()
+    vehicle = replace(base, **{component: replace(getattr(base, component), **values)})
+    assert _message(lambda: MarsParachuteEnv(vehicle=vehicle)) == message
 
 
 @pytest.mark.parametrize("label", ["vehicle.parachute.inertia_kg_m2 x 0.5",
