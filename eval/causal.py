@@ -376,6 +376,27 @@ def report_summary(suite: Suite, specs: list[PolicySpec], by_name: dict[str, lis
     return out
 
 
+def shipped_references(suite: Suite) -> dict | None:
+    """The shipped references of a suite (its first cached episodes): ``episodes`` and, per
+    reference (``start``, ``side``, ``first_fix``, ``lower_bracket`` where cached), the 0/1 list
+    of reached episodes; None when none are shipped."""
+    try:
+        data = read_results(results_path(suite.name))
+    except ValueError:
+        return None
+    if data is None or not isinstance(data["key"].get("episodes"), int):
+        return None
+    n = data["key"]["episodes"]
+    if cached(suite.first(n)) is None:
+        return None
+    refs = data["references"]
+    out = {"episodes": n, "start": truth_start(refs, n), "side": refs["side"],
+           "first_fix": refs["first_fix"]}
+    if LOWER_BRACKET in data["policies"]:
+        out["lower_bracket"] = data["policies"][LOWER_BRACKET]["reachable_at_fix"]
+    return out
+
+
 # --- the command -------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=description(__doc__))

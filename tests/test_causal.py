@@ -177,3 +177,15 @@ def test_the_shipped_results_are_current(path):
     for name, p in data["policies"].items():
         assert all(s or not r for s, r in zip(start, p["reachable_at_fix"])), name
     assert sum(refs["side"]) >= sum(refs["first_fix"])
+
+
+def test_the_readme_table_carries_the_shipped_references():
+    from eval.reports import publish
+
+    published = publish.Published()
+    refs = causal.shipped_references(published.suites["flight-heldout-v2"])
+    rows = publish._causal_rows(published)
+    start = next(r for r in rows if "the truth from t = 0" in r)
+    assert f"| {100 * np.mean(refs['start']):.1f} [" in start
+    assert f"first {refs['episodes']}" in start
+    assert causal.shipped_references(published.suites["train-heldout"]) is None  # ideal env

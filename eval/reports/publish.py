@@ -37,7 +37,7 @@ from agents.catalogue import (
     shipped_agents,
 )
 from agents.run_config import parse_config
-from eval import metrics
+from eval import causal, metrics
 from eval.benchmark import CACHE_NAME, MODEL_FILE, PRETRAINED_DIR
 from eval.benchmark.cache import cache_key, read_cache
 from eval.benchmark.manifest import file_sha256
@@ -130,6 +130,31 @@ def _oracle_row(suite: Suite) -> list[str]:
     return [success.text(100.0), "—", Cell(summary["miss_p50_m"]).text(), "—"]
 
 
+CAUSAL_ROWS = (("start", "the truth from t = 0"),
+               ("side", "the target's side before the fix (upper bracket)"),
+               ("lower_bracket", f"`{causal.LOWER_BRACKET}` at its fix (lower bracket)"),
+               ("first_fix", "the truth from the first fix"))
+
+
+def _causal_rows(published: Published) -> list[str]:
+    """The causal references' rows (``eval.causal``): reachable shares of a flight suite's first
+    cached episodes, in its success column."""
+    refs = {s: causal.shipped_references(published.suites[s]) for s in HEADLINE_SUITES}
+    if not any(refs.values()):
+        return []
+    lines = []
+    for key, what in CAUSAL_ROWS:
+        if not any(r and key in r for r in refs.values()):
+            continue
+        cells = []
+        for suite in HEADLINE_SUITES:
+            r = refs[suite]
+            cells += [_rate(r[key]).text(100.0) if r and key in r else "—", "—", "—", "—"]
+        counts = " / ".join(str(r["episodes"]) for r in refs.values() if r)
+        lines.append(markdown_row([f"reachable: {what}; first {counts}", *cells]))
+    return lines
+
+
 def headline_table(published: Published) -> str:
     """The README's table (see the module docstring)."""
     agents = shipped_agents()
@@ -157,6 +182,7 @@ def headline_table(published: Published) -> str:
         label = f"clairvoyant oracle (reference; first {' / '.join(map(str, solved))} episodes)"
         lines.append(markdown_row([label, *(c for row in oracle
                                             for c in row or ["not solved yet", "—", "—", "—"])]))
+    lines += _causal_rows(published)
     sizes = [len(published.suites[s].episodes) for s in HEADLINE_SUITES]
     note = (f"All {' and '.join(f'{n} episodes of `{s}`' for n, s in zip(sizes, HEADLINE_SUITES))}"
             ", common random numbers; 95 % intervals: Wilson for the rates, a bootstrap for the "
@@ -164,7 +190,9 @@ def headline_table(published: Published) -> str:
             "paper's figure); mission success: a safe separation, the propellant within budget "
             "and the touchdown within 100 m after the lander's divert (docs/mission.md). The "
             "oracle knows each episode's winds in advance: its success is the share of episodes "
-            "any policy could land (a bound, not a policy).")
+            "any policy could land (a bound, not a policy). The reachable rows are the causal "
+            "references (docs/flight.md, `python -m eval.causal`): what could be landed with "
+            "how much information, certified by the continuity test with the truth.")
     pick = markdown_table(["which agent?", "policy", "model card"], [
         [c.question or "", f"`{name}`", f"[agents/{c.shipped}/{CARD_NAME}]"
                                          f"(agents/{c.shipped}/{CARD_NAME})"]
