@@ -9,7 +9,9 @@ It holds two kinds of entries:
   (folders relative to ``agents/``), the shipped one (the folder the name loads), its ``area``
   (``pretrained``: a shipped agent, each the answer to a user's ``question``; ``experiments``: a
   variant, still flyable by name and still benchmarked), the family of its training distribution
-  (``setting``: ``ideal``, ``wide`` or ``flight``) and how the shipped run was selected.
+  (``setting``: ``ideal``, ``wide`` or ``flight``), how the shipped run was selected and,
+  optionally, ``aliases``: the names a shipped agent answers to whatever its configuration is
+  called (``flight_agent``: the agent for the flight setting).
 
 Everything else reads it: the evaluation's policy names and their help text
 (``eval.runner.resolve_policy``), the benchmark's manifest (``python -m eval.benchmark``), the
@@ -66,6 +68,7 @@ class LearnedConfiguration:
     runs: tuple[str, ...]
     shipped: str
     selection: str
+    aliases: tuple[str, ...] = ()
 
     @property
     def folder(self) -> Path:
@@ -107,9 +110,15 @@ def _classical(name: str, entry) -> ClassicalLaw:
 def _learned(name: str, entry) -> LearnedConfiguration:
     where = f"{CATALOGUE_FILE.name}: configuration {name!r}"
     required = {"area", "setting", "summary", "runs", "shipped", "selection"}
-    if not isinstance(entry, dict) or not required <= set(entry) <= required | {"question"}:
+    if not isinstance(entry, dict) or not required <= set(entry) <= required | {"question",
+                                                                                "aliases"}:
         raise CatalogueError(f"{where} must have {sorted(required)} (and a question if "
-                             f"shipped)")
+                             f"shipped; optionally aliases)")
+    aliases = entry.get("aliases", [])
+    if not isinstance(aliases, list) or not all(isinstance(a, str) for a in aliases):
+        raise CatalogueError(f"{where}: aliases must be a list of names")
+    if aliases and entry["area"] != "pretrained":
+        raise CatalogueError(f"{where}: only a shipped agent (area pretrained) has aliases")
     if entry["area"] not in AREAS or entry["setting"] not in SETTINGS:
         raise CatalogueError(f"{where}: area must be one of {list(AREAS)} and setting one of "
                              f"{list(SETTINGS)}")
@@ -128,7 +137,7 @@ def _learned(name: str, entry) -> LearnedConfiguration:
                                 None if question is None else _text(f"{where}: question",
                                                                     question),
                                 tuple(runs), entry["shipped"],
-                                _text(f"{where}: selection", entry["selection"]))
+                                _text(f"{where}: selection", entry["selection"]), tuple(aliases))
 
 
 @lru_cache(maxsize=1)
@@ -136,7 +145,8 @@ def _catalogue() -> tuple[dict[str, ClassicalLaw], dict[str, LearnedConfiguratio
     raw = json.loads(CATALOGUE_FILE.read_text())
     classical = {name: _classical(name, e) for name, e in raw["classical"].items()}
     learned = {name: _learned(name, e) for name, e in raw["configurations"].items()}
-    names = [*classical, *learned, *(a for law in classical.values() for a in law.aliases)]
+    names = [*classical, *learned, *(a for law in classical.values() for a in law.aliases),
+             *(a for c in learned.values() for a in c.aliases)]
     clashes = sorted({n for n in names if names.count(n) > 1})
     if clashes:
         raise CatalogueError(f"{CATALOGUE_FILE.name}: names given twice: {clashes}")
@@ -171,11 +181,12 @@ def headline_policies() -> tuple[str, ...]:
 
 
 def canonical(name: str) -> str:
-    """A policy name as the catalogue spells it: lower case, an alias replaced by its law."""
+    """A policy name as the catalogue spells it: lower case, an alias replaced by its law's or
+    its configuration's name."""
     key = name.strip().lower()
-    for law in classical_laws().values():
-        if key in law.aliases:
-            return law.name
+    for entry in (*classical_laws().values(), *learned_configurations().values()):
+        if key in entry.aliases:
+            return entry.name
     return key
 
 
@@ -241,6 +252,7 @@ def policy_help() -> str:
     laws = "; ".join(
         f"{law.name}" + (f" ({', '.join(law.aliases)})" if law.aliases else "")
         + f": {law.summary}" for law in classical_laws().values())
-    agents = "; ".join(f"{c.name}: {c.summary}" + ("" if c.is_shipped else " (experiment)")
+    agents = "; ".join(f"{c.name}" + (f" ({', '.join(c.aliases)})" if c.aliases else "")
+                       + f": {c.summary}" + ("" if c.is_shipped else " (experiment)")
                        for c in learned_configurations().values())
     return f"classical laws: {laws}. Learned agents: {agents}"

@@ -26,7 +26,7 @@ from agents.catalogue import baseline_for
 
 NO_RESIDUAL = "none"
 # the laws an agent may learn a residual on: those flown without privileged information
-RESIDUAL_LAWS = (NO_RESIDUAL, "pd", "pid", "est", "zem")
+RESIDUAL_LAWS = (NO_RESIDUAL, "pd", "pid", "est", "zem", "zem_gated", "flight_law")
 RESIDUAL_BOUND_RANGE = (0.05, 1.0)  # allowed training.residual_bound, fractions of T_max
 
 
@@ -59,18 +59,18 @@ def add_residual(law_actions: np.ndarray, actions: np.ndarray, bound: float = 1.
 
 class ResidualVecEnv(VecEnvWrapper):
     """A vector env whose actions are added to ``law``'s (``training.residual``; the law named
-    by ``law`` and built for ``control_rate_hz``), its action space ``[-bound, bound]``
+    by ``law`` and built for the env settings ``env_kwargs`` it flies, as the trained agent's
+    law is: ``agents.catalogue.baseline_for``), its action space ``[-bound, bound]``
     (``training.residual_bound``): each step the law predicts from the last
     observations, its state reset where an episode just began (every env after ``reset``, the
     envs that were done after a step: their observation is the next episode's first)."""
 
-    def __init__(self, venv: VecEnv, law: str, control_rate_hz: float, bound: float = 1.0
-                 ) -> None:
+    def __init__(self, venv: VecEnv, law: str, env_kwargs: dict, bound: float = 1.0) -> None:
         check_residual_bound(bound)
         super().__init__(venv, action_space=spaces.Box(-bound, bound, venv.action_space.shape,
                                                        dtype=np.float32))
         self.bound = bound
-        self.law = residual_law(law, {"control_rate_hz": control_rate_hz})
+        self.law = residual_law(law, env_kwargs)
         if self.law is None:
             raise ValueError(f"ResidualVecEnv needs a law of {list(RESIDUAL_LAWS[1:])}, got "
                              f"{law!r}")

@@ -251,3 +251,48 @@ def test_a_policy_that_ends_the_interpreter_ends_the_command_as_documented(tmp_p
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 7, done.stderr
     assert not (tmp_path / "o").exists()
+
+
+# --- the flight agent's alias ----------------------------------------------------------------
+def test_flight_agent_names_the_shipped_flight_agent_whatever_it_is_called(tmp_path, refused):
+    from agents.catalogue import learned_configurations
+
+    answer = next(c for c in learned_configurations().values() if "flight_agent" in c.aliases)
+    assert answer.is_shipped and answer.setting == "flight"
+    for token in ("flight_agent", "FLIGHT_AGENT", " flight_agent "):
+        spec = policies.resolve_policy(token)
+        assert spec.name == answer.name and Path(spec.target) == answer.folder
+    # a run folder may not take the alias either
+    folder = tmp_path / "flight_agent"
+    shutil.copytree(ROOT / "agents" / "pretrained" / "ppo", folder)
+    err = refused(eval_main, ["--policies", str(folder), *FLY, "--out", str(tmp_path / "o")])
+    assert f"the catalogue's policy {answer.name!r}, which it is not" in err
+
+
+@pytest.mark.parametrize("entry, message", [
+    ({"aliases": "flight_agent"}, "aliases must be a list of names"),
+    ({"aliases": [3]}, "aliases must be a list of names"),
+    ({"aliases": ["x"], "area": "experiments"}, "only a shipped agent"),
+    ({"aliases": ["pid"]}, "names given twice"),
+])
+def test_a_configurations_aliases_are_checked(entry, message, tmp_path, monkeypatch):
+    import json
+
+    from agents import catalogue
+
+    raw = json.loads(catalogue.CATALOGUE_FILE.read_text())
+    configuration = raw["configurations"]["ppo_flight"]
+    configuration.update(entry)
+    if configuration["area"] == "experiments":
+        configuration.pop("question")
+        configuration["runs"] = ["experiments/x"]
+        configuration["shipped"] = "experiments/x"
+    path = tmp_path / "catalogue.json"
+    path.write_text(json.dumps(raw))
+    monkeypatch.setattr(catalogue, "CATALOGUE_FILE", path)
+    catalogue._catalogue.cache_clear()
+    try:
+        with pytest.raises(catalogue.CatalogueError, match=message):
+            catalogue._catalogue()
+    finally:
+        catalogue._catalogue.cache_clear()

@@ -651,7 +651,7 @@ def test_residual_vec_env_adds_the_law_and_resets_it_at_each_episode():
     from agents.residual import ResidualVecEnv
 
     kwargs = {"randomization": "train", "control_rate_hz": 2.0}
-    residual = ResidualVecEnv(NativeVecEnv(3, seed=7, **kwargs), "pid", 2.0)
+    residual = ResidualVecEnv(NativeVecEnv(3, seed=7, **kwargs), "pid", kwargs)
     by_hand, law = NativeVecEnv(3, seed=7, **kwargs), PID(control_period_s=0.5)
     obs, ref = residual.reset(), by_hand.reset()
     starts, state, ends = np.ones(3, dtype=bool), None, 0
@@ -663,6 +663,27 @@ def test_residual_vec_env_adds_the_law_and_resets_it_at_each_episode():
         np.testing.assert_array_equal(rewards, ref_rewards)
         ends += int(dones.sum())
     assert ends >= 3
+
+
+def test_a_residual_on_flight_law_flies_the_law_built_for_the_envs_hardware():
+    """training.residual: flight_law is built for the env the agent trains on (its pulsed
+    thrusters, its navigation's fixes: agents.catalogue.baseline_for), as the trained agent's
+    law is: with zero actions the residual env flies exactly that law."""
+    from agents.catalogue import baseline_for
+    from agents.residual import ResidualVecEnv
+
+    kwargs = {"randomization": "flight-v2", "thrusters": "pulsed", "navigation": "flight-v2",
+              "vehicle": {"thrusters": {"isp_s": 217.5}}}
+    residual = ResidualVecEnv(NativeVecEnv(2, seed=5, **kwargs), "flight_law", kwargs)
+    assert residual.law.pulse_density and residual.law.fix_altitude_m < 1e4  # not truth's inf
+    by_hand, law = NativeVecEnv(2, seed=5, **kwargs), baseline_for("flight_law", kwargs)
+    obs, ref = residual.reset(), by_hand.reset()
+    starts, state = np.ones(2, dtype=bool), None
+    for _ in range(120):
+        action, state = law.predict(ref, state, starts)
+        ref, _, starts, _ = by_hand.step(action)
+        obs, _, _, _ = residual.step(np.zeros((2, 1), dtype=np.float32))
+        np.testing.assert_array_equal(obs, ref)
 
 
 def test_a_bounded_residual_corrects_its_law_by_at_most_its_bound():
@@ -679,7 +700,7 @@ def test_a_bounded_residual_corrects_its_law_by_at_most_its_bound():
     np.testing.assert_allclose(add_residual(law, 4 * agent), [[1.0], [1.0], [-1.0], [-0.7]],
                                atol=1e-7)
     kwargs = {"randomization": "train", "control_rate_hz": 2.0}
-    bounded = ResidualVecEnv(NativeVecEnv(2, seed=3, **kwargs), "pd", 2.0, bound=0.25)
+    bounded = ResidualVecEnv(NativeVecEnv(2, seed=3, **kwargs), "pd", kwargs, bound=0.25)
     assert bounded.action_space.high[0] == np.float32(0.25)
     assert bounded.action_space.low[0] == np.float32(-0.25)
     by_hand, pd = NativeVecEnv(2, seed=3, **kwargs), baseline_for("pd", kwargs)

@@ -217,7 +217,7 @@ def trained_steps(budget: int, unit: int) -> int:
 def residual(env, config: Config):
     """``env`` flying the agent's actions added to the config's residual law, or as it is."""
     law = config.training.residual
-    return env if law == NO_RESIDUAL else ResidualVecEnv(env, law, config.env.control_rate_hz,
+    return env if law == NO_RESIDUAL else ResidualVecEnv(env, law, config.env_kwargs(),
                                                          config.training.residual_bound)
 
 

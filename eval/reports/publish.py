@@ -194,8 +194,8 @@ def headline_table(published: Published) -> str:
             "references (docs/flight.md, `python -m eval.causal`): what could be landed with "
             "how much information, certified by the continuity test with the truth.")
     pick = markdown_table(["which agent?", "policy", "model card"], [
-        [c.question or "", f"`{name}`", f"[agents/{c.shipped}/{CARD_NAME}]"
-                                         f"(agents/{c.shipped}/{CARD_NAME})"]
+        [c.question or "", " or ".join(f"`{n}`" for n in (*c.aliases, name)),
+         f"[agents/{c.shipped}/{CARD_NAME}](agents/{c.shipped}/{CARD_NAME})"]
         for name, c in agents.items()])
     return "\n".join([BEGIN, "", *lines, "", note, "", *pick, "", END])
 
