@@ -213,6 +213,7 @@ def summarize(suite: Suite, specs: list[PolicySpec], by_name: dict[str, list[dic
             entry["oracle_relative"] = metrics.oracle_relative(rows, records)
         entries[spec.name] = entry
     best = metrics.best_classical(entries)
+    best_mission = metrics.best_classical(entries, on="mission")
     ranks = metrics.ranking(entries)
     for k, spec in enumerate(specs):
         entry = entries[spec.name]
@@ -233,6 +234,7 @@ def summarize(suite: Suite, specs: list[PolicySpec], by_name: dict[str, list[dic
                   "episodes": len(suite.episodes)},
         "reference": reference,
         "best_classical": best,
+        "best_classical_mission": best_mission,
         "policies": entries,
         "oracle": oracle,
         "causal": causal.report_summary(suite, specs, by_name),
@@ -409,6 +411,9 @@ DEFINITIONS = {
     "best_classical": "the highest success rate among " + ", ".join(
         metrics.CLASSICAL_LAWS) + " flown without privileged information (ties: the "
         "lower mean total propellant)",
+    "best_classical_mission": "the highest mission success rate among the same laws (then "
+                              "success, then the lower mean total propellant): the yardstick "
+                              "of a mission",
     "privileged": "what the policy's env settings give away (observe_wind: the wind); "
                   "privileged policies are ranked apart (rank P1, P2, ...)",
     "rank": "by mission success rate, then higher mean landed mass",

@@ -347,16 +347,24 @@ CLASSICAL_LAWS = comparators()  # agents.catalogue: the non-privileged laws but 
 BAR_NONINFERIORITY = -0.01  # least lower bound of the paired success difference (1 point)
 
 
-def best_classical(entries: dict[str, dict]) -> str | None:
+def best_classical(entries: dict[str, dict], on: str = "success") -> str | None:
     """The best non-privileged classical law among ``entries`` (summary entries with
-    ``success_rate``, ``total_propellant_mean_kg`` and ``privileged``); None when none flew."""
+    ``success_rate``, ``mission_success_rate``, ``total_propellant_mean_kg`` and
+    ``privileged``); None when none flew.  ``on="success"``: the highest success rate within
+    100 m at the hand-over (the benchmark bar's yardstick); ``on="mission"``: the highest
+    mission success rate, then success.  Ties: the lower mean total propellant."""
+    if on not in ("success", "mission"):
+        raise ValueError(f"on must be 'success' or 'mission', got {on!r}")
     laws = [n for n in entries if n in CLASSICAL_LAWS and not entries[n]["privileged"]]
     if not laws:
         return None
 
     def key(name: str) -> tuple:
-        propellant = entries[name]["total_propellant_mean_kg"]
-        return -entries[name]["success_rate"], math.inf if propellant is None else propellant
+        e = entries[name]
+        propellant = e["total_propellant_mean_kg"]
+        rates = ((-e["mission_success_rate"],) if on == "mission" else ()) + (
+            -e["success_rate"],)
+        return *rates, math.inf if propellant is None else propellant
 
     return min(laws, key=key)
 

@@ -358,6 +358,13 @@ def test_best_classical_and_privileged_ranking():
                "ff_pid": _entry(0.97, 7.0, ["wind observation"]), "ppo": _entry(0.96, 9.0)}
     assert metrics.best_classical(entries) == "zem"  # tie on success: less propellant
     assert metrics.best_classical({"ppo": _entry(0.9, 1.0)}) is None
+    # on the mission: the most missions (pd, privileged laws and agents aside), then success
+    missions = {**entries, "pd": _entry(0.6, 5.0, mission_rate=0.97),
+                "pid": _entry(0.95, 8.0, mission_rate=0.97)}
+    assert metrics.best_classical(missions, on="mission") == "pid"
+    assert metrics.best_classical(entries, on="mission") == "zem"
+    with pytest.raises(ValueError, match="on must be"):
+        metrics.best_classical(entries, on="miss")
     ranks = metrics.ranking(entries)
     assert ranks == {"ppo": "1", "zem": "2", "pid": "3", "pd": "4", "mpc_wind": "P1",
                      "ff_pid": "P2"}

@@ -32,7 +32,8 @@ episodes the oracle can land (:func:`oracle_coverage`; counted from the cached p
 success and the oracle results shipped when the table is built), then the across-seed mean
 with its Student-t 95 % interval (:func:`t_interval`), the seed-to-seed standard deviation
 (:func:`seed_sd`), the median seed's figures (:func:`median_index`) and the best classical law
-flown without privileged information on that suite (``eval.metrics.best_classical``); then the
+flown without privileged information on that suite (``eval.metrics.best_classical``, on the
+success and, where another law, on the mission); then the
 aggregates over runs as rliable (Agarwal et al., *Deep RL at the Edge of the Statistical
 Precipice*, NeurIPS 2021) defines them: the interquartile mean of the per-(run, suite) scores
 (:func:`iqm`) with a stratified-bootstrap 95 % interval, the strata being the suites

@@ -98,7 +98,8 @@ def _algo(path: Path) -> str | None:
 # a manifest's keys; the catalogue (agents/catalogue.json, the default manifest) also lists the
 # classical laws and says of each configuration what agents.catalogue reads
 MANIFEST_KEYS = ("description", "configurations", "classical")
-CONFIGURATION_KEYS = ("runs", "shipped", "selection", "area", "setting", "summary", "question")
+CONFIGURATION_KEYS = ("runs", "shipped", "selection", "area", "setting", "summary", "question",
+                      "aliases")
 
 
 def load_manifest(path: str | Path) -> list[Configuration]:

@@ -85,8 +85,10 @@ def build_tables(plan: Plan, entries: dict) -> dict:
                                    "ci95": t_interval(values), "sd": seed_sd(values)}
             median = median_index([r["success_rate"] for r in rows])
             classical = {f"{s.name}": entry(f"law:{s.name}", suite) for s in plan.classical}
-            best = metrics.best_classical({n: {**e["figures"], "privileged": e["privileged"]}
-                                           for n, e in classical.items()})
+            laws = {n: {**e["figures"], "privileged": e["privileged"]}
+                    for n, e in classical.items()}
+            best = metrics.best_classical(laws)
+            best_mission = metrics.best_classical(laws, on="mission")
             # eval.api's marking of the suite against the runs' training distribution: the
             # shipped run's (the runs share a configuration); "unmarked" where the summary has
             # no such field
@@ -100,6 +102,8 @@ def build_tables(plan: Plan, entries: dict) -> dict:
                 "statistics": statistics, "median": {**rows[median], "run": median},
                 "best_classical": None if best is None else _figures_row(
                     best, None, classical[best]["figures"]),
+                "best_classical_mission": None if best_mission is None else _figures_row(
+                    best_mission, None, classical[best_mission]["figures"]),
                 "distribution": "unmarked" if "unmarked" in markings else shipped,
                 "outside": any(isinstance(m, dict) and not m["in_distribution"]
                                for m in markings)})

@@ -63,7 +63,9 @@ def markdown(tables: dict) -> str:
              "seed-to-seed standard deviation (ddof 1), the median seed (by success rate; the "
              "lower middle run for an even number of seeds) and the best classical law flown "
              "without privileged information on that suite (`eval.metrics.best_classical`: "
-             "the highest success rate, ties by the lower mean total propellant).  The targets "
+             "the highest success rate, ties by the lower mean total propellant), and the best "
+             "on the mission where it is another law (the highest mission success rate, then "
+             "success).  The targets "
              "are to hold for the median seed, not only for the shipped one, which is chosen on "
              "validation episodes (`python -m eval --suite preset:train --seed 10000000` or "
              "above), never on a frozen suite.", ""]
@@ -114,10 +116,15 @@ def markdown(tables: dict) -> str:
             m = s["median"]
             lines.append(markdown_row([f"median seed (`{m['label'].removesuffix(' (shipped)')}`)",
                                str(m["seed"]), *(_cell(k, m[k]) for k in FIGURES)]))
-            b = s["best_classical"]
-            best = f"`{b['label']}`" if b else "none flown"
-            lines.append(markdown_row([f"best classical: {best}", "", *(
-                (_cell(k, b[k]) for k in FIGURES) if b else ["—"] * len(FIGURES))]))
+            for key, what in (("best_classical", "best classical"),
+                              ("best_classical_mission", "best classical on the mission")):
+                b = s.get(key)
+                if key != "best_classical" and (b is None or b["label"] == (
+                        s["best_classical"] or {}).get("label")):
+                    continue  # the same law: one row
+                best = f"`{b['label']}`" if b else "none flown"
+                lines.append(markdown_row([f"{what}: {best}", "", *(
+                    (_cell(k, b[k]) for k in FIGURES) if b else ["—"] * len(FIGURES))]))
             lines.append("")
     lines += ["## Aggregates over runs", "",
               "The interquartile mean (IQM: the mean of the middle 50 % of the pooled "

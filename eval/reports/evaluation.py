@@ -350,7 +350,10 @@ def mission_blocks(names: list[str], summary: dict) -> list:
         f"pays where it lands more missions than `zero`, or the same missions on more landed "
         f"mass. Rank: by mission success, then landed mass; policies with privileged "
         f"information are ranked apart (P1, P2, ...). Hand-over miss: the paper's figure at "
-        f"1000 m (the footprint is one-dimensional, so p50 / p95 are not a CEP)."),
+        f"1000 m (the footprint is one-dimensional, so p50 / p95 are not a CEP)."
+        + (f" The best classical law on the mission: {summary['best_classical_mission']} (the "
+           f"yardstick a learned agent's mission is measured against)."
+           if summary.get("best_classical_mission") else "")),
         Table(["rank", "policy", "mission success [95 % CI]", "vs zero",
                "landed mass mean [kg]", "touchdown miss p50 / p95 [m]",
                "hand-over success (≤ 100 m)", "success on reachable",
