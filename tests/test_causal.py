@@ -189,3 +189,22 @@ def test_the_readme_table_carries_the_shipped_references():
     assert f"| {100 * np.mean(refs['start']):.1f} [" in start
     assert f"first {refs['episodes']}" in start
     assert causal.shipped_references(published.suites["train-heldout"]) is None  # ideal env
+
+
+@pytest.mark.parametrize("path", sorted(causal.RESULTS_DIR.glob("*.json")), ids=lambda p: p.stem)
+def test_the_shipped_results_agree_with_the_benchmark(path):
+    """Each cached policy's success and mission success, episode by episode, are the shipped
+    benchmark's on the same episodes: neither cache is stale against the other."""
+    from eval.benchmark.cache import cache_key, read_cache
+    from eval.reports.publish import CACHE
+
+    entries = read_cache(CACHE)
+    suite = load_suite(path.stem)
+    data = json.loads(path.read_text())
+    n = data["key"]["episodes"]
+    for name, p in data["policies"].items():
+        key = cache_key(p["token"], suite, len(suite.episodes))
+        assert key in entries, (name, key)
+        flown = entries[key]["per_episode"]
+        assert p["success"] == flown["success"][:n], name
+        assert p["mission_success"] == flown["mission_success"][:n], name
