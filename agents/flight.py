@@ -20,8 +20,14 @@ phases, switched per env row:
    model with the estimated wind), with a thrust window that closes before the hand-over: the
    blocks whose time to go is below ``coast_s`` + ``taper_s`` carry a weight falling linearly to
    zero at ``coast_s``, so the command tapers off and the payload's swing settles before the
-   separation (the separation-safety limits of ``chute_env.mission``); and within the tank: no
-   thrust once ``tank_kg`` less ``reserve_kg`` has been burned (the law integrates its own
+   separation (the separation-safety limits of ``chute_env.mission``).  Two exceptions keep
+   late gusts corrected: the window never falls below ``coast_floor`` (a fraction of the
+   thrust, in [0, 1]; 0: a full coast), and a row whose predicted miss lies beyond
+   ``coast_miss_m`` and within ``coast_miss_max_m`` keeps the whole window (no taper, no coast)
+   while it does: a miss outside the 100 m radius that thrust can still bring in, where a miss
+   beyond the band is left to the lander's divert and the coast keeps the separation safe
+   (defaults 60 m and 200 m; ``coast_miss_m=inf``: the window alone).  And within the tank:
+   no thrust once ``tank_kg`` less ``reserve_kg`` has been burned (the law integrates its own
    commands at ``isp_s``).
 
 The canopy is optional in the observation (flight-v2 leaves it out): a row whose canopy reads
@@ -77,6 +83,8 @@ class FlightLaw(EstimatingGuidance):
     def __init__(self, prior_weight: float = 1.0,
                  prefix_thrust_n: float = 500.0, prefix_propellant_kg: float = 4.0,
                  divert_gain: float = 1.0, coast_s: float = 6.0, taper_s: float = 10.0,
+                 coast_floor: float = 0.0, coast_miss_m: float = 60.0,
+                 coast_miss_max_m: float = 200.0,
                  slew_n_s: float = 250.0, altitude_gain: float = 0.1,
                  pulse_density: bool = True,
                  tank_kg: float = DEFAULT_TANK_KG, reserve_kg: float = 0.5,
@@ -100,11 +108,17 @@ class FlightLaw(EstimatingGuidance):
                             ("isp_s", isp_s)):
             check_number(name, value, 0.0, low_open=True)
         check_number("altitude_gain", altitude_gain, 0.0, 1.0, low_open=True)
-        for name, value in (("fix_altitude_m", fix_altitude_m), ("slew_n_s", slew_n_s)):
+        check_number("coast_floor", coast_floor, 0.0, 1.0)
+        for name, value in (("fix_altitude_m", fix_altitude_m), ("slew_n_s", slew_n_s),
+                            ("coast_miss_m", coast_miss_m),
+                            ("coast_miss_max_m", coast_miss_max_m)):
             if not (isinstance(value, float) and value == math.inf):  # inf: none to wait for
                 check_number(f"{name} (or inf)", value, 0.0, low_open=True)
         if not isinstance(pulse_density, bool):
             raise ValueError(f"pulse_density must be True or False, got {pulse_density!r}")
+        if coast_miss_m != math.inf and not coast_miss_max_m > coast_miss_m:
+            raise ValueError(f"coast_miss_max_m must be above coast_miss_m ({coast_miss_m!r} m), "
+                             f"got {coast_miss_max_m!r}")
         if not reserve_kg < tank_kg:
             raise ValueError(f"reserve_kg must be below tank_kg ({tank_kg!r} kg), got "
                              f"{reserve_kg!r}")
@@ -114,6 +128,9 @@ class FlightLaw(EstimatingGuidance):
         self.divert_gain = float(divert_gain)
         self.coast_s = float(coast_s)
         self.taper_s = float(taper_s)
+        self.coast_floor = float(coast_floor)
+        self.coast_miss_m = float(coast_miss_m)
+        self.coast_miss_max_m = float(coast_miss_max_m)
         self.slew_n_s = float(slew_n_s)
         self.pulse_density = bool(pulse_density)
         self.altitude_gain = float(altitude_gain)
@@ -126,24 +143,30 @@ class FlightLaw(EstimatingGuidance):
         self._predictor = MissPredictor(self._descent, self.control_period_s, plan_step_s)
         self.plan_step_s = float(plan_step_s)
 
-    def window(self, time_to_go_s: np.ndarray) -> np.ndarray:
-        """The thrust window: 1 above coast_s + taper_s to go, falling linearly to 0 at
-        coast_s."""
+    def window(self, time_to_go_s: np.ndarray, open_: np.ndarray | bool = False) -> np.ndarray:
+        """The thrust window: 1 above coast_s + taper_s to go, falling linearly to coast_floor
+        at coast_s; 1 throughout where ``open_`` (a row, broadcast against the times to go)."""
         if self.taper_s > 0.0:
-            return np.clip((time_to_go_s - self.coast_s) / self.taper_s, 0.0, 1.0)
-        return (time_to_go_s > self.coast_s).astype(float)
+            ramp = np.clip((time_to_go_s - self.coast_s) / self.taper_s, 0.0, 1.0)
+        else:
+            ramp = (time_to_go_s > self.coast_s).astype(float)
+        ramp = self.coast_floor + (1.0 - self.coast_floor) * ramp
+        return np.where(open_, 1.0, ramp)
 
-    def _divert_n(self, obs: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """The first block of the least-energy history that nulls the predicted miss, each block
-        weighted by the thrust window at its middle."""
+    def _divert_n(self, obs: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(the first block of the least-energy history that nulls the predicted miss, each
+        block weighted by the thrust window at its middle; whether the row's window is held
+        open: its predicted miss beyond coast_miss_m and within coast_miss_max_m)."""
         zem, g, dt = self._predictor.predict(obs, x)
+        open_ = (np.abs(zem) > self.coast_miss_m) & (np.abs(zem) <= self.coast_miss_max_m)
         block_end_s = np.cumsum(dt, axis=1)
         left_s = self._descent.time_to_go_s(obs)[:, None] - (block_end_s - 0.5 * dt)
-        window = np.where(dt > 0, self.window(left_s), 0.0)
+        window = np.where(dt > 0, self.window(left_s, open_[:, None]), 0.0)
         weight = np.divide(window * g, dt, out=np.zeros_like(g), where=dt > 0)
         energy = np.sum(g * weight, axis=1)
         return np.where(energy > 1e-12,
-                        -self.divert_gain * zem * weight[:, 0] / np.maximum(energy, 1e-12), 0.0)
+                        -self.divert_gain * zem * weight[:, 0] / np.maximum(energy, 1e-12),
+                        0.0), open_
 
     def command(self, obs, x, extra, start):
         extra = np.where(start[:, None], 0.0, extra)
@@ -164,10 +187,11 @@ class FlightLaw(EstimatingGuidance):
         # before the fix: the divert on the estimate with its position (the prior) weighted
         leaning = x.copy()
         leaning[:, 0] = np.where(fixed, x[:, 0], self.prior_weight * x[:, 0])
-        limit = self.max_thrust_n * self.window(self._descent.time_to_go_s(smooth))
+        divert, open_ = self._divert_n(smooth, leaning)
+        limit = self.max_thrust_n * self.window(self._descent.time_to_go_s(smooth), open_)
         limit = np.where(fixed, limit, np.where(burned < self.prefix_propellant_kg,
                                                 np.minimum(limit, self.prefix_thrust_n), 0.0))
-        thrust = np.clip(self._divert_n(smooth, leaning), -limit, limit)
+        thrust = np.clip(divert, -limit, limit)
         thrust = np.where(burned < self.tank_kg - self.reserve_kg, thrust, 0.0)
         step = self.slew_n_s * dt  # no step in the command: the payload's swing is not kicked
         thrust = np.clip(thrust, extra[:, LAST_THRUST] - step, extra[:, LAST_THRUST] + step)

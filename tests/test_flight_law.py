@@ -190,6 +190,39 @@ def test_the_window_closes_before_the_handover():
     assert np.all(commands == 0.0) and np.all(wanted == 0.0)
 
 
+def test_the_coast_keeps_its_floor_of_authority():
+    law = F.FlightLaw(coast_s=5.0, taper_s=10.0, coast_floor=0.2, slew_n_s=1e6)
+    np.testing.assert_allclose(law.window(np.array([20.0, 10.0, 5.0, 1.0])),
+                               [1.0, 0.6, 0.2, 0.2])
+    # a row held open has the whole window
+    np.testing.assert_allclose(law.window(np.array([5.0, 1.0]), np.array([True, False])),
+                               [1.0, 0.2])
+    _, wanted, _ = _fly(law, _far_off(altitude_m=1150.0), 3)  # inside the coast, 800 m off
+    assert np.all(np.abs(wanted[1:]) > 0.0) and np.abs(wanted).max() <= 0.2 * 500.0 + 1e-6
+
+
+def test_a_predicted_miss_in_the_band_holds_the_window_open():
+    """Inside the coast (about 2 s above the hand-over): 120 m off, beyond coast_miss_m (60 m)
+    and within coast_miss_max_m (200 m), the window stays open and the law thrusts; 20 m off
+    (inside the radius) and 800 m off (out of reach: the lander's divert takes it) it coasts;
+    with no upper bound the 800 m row thrusts in full, and with coast_miss_m=inf none does
+    (the window alone)."""
+    def at(offset_m: float) -> np.ndarray:
+        return _far_off(altitude_m=1150.0, offset_m=offset_m)
+
+    law = F.FlightLaw(slew_n_s=1e6)
+    assert (law.coast_miss_m, law.coast_miss_max_m) == (60.0, 200.0)
+    _, wanted, _ = _fly(law, at(120.0), 3)
+    assert np.all(wanted[1:] < -1.0)
+    for offset_m in (20.0, 800.0):
+        commands, wanted, _ = _fly(law, at(offset_m), 3)
+        assert np.all(commands == 0.0) and np.all(wanted == 0.0)
+    _, wanted, _ = _fly(F.FlightLaw(coast_miss_max_m=math.inf, slew_n_s=1e6), at(800.0), 3)
+    assert np.all(wanted[1:] == pytest.approx(-law.max_thrust_n, rel=1e-9))
+    commands, wanted, _ = _fly(F.FlightLaw(coast_miss_m=math.inf, slew_n_s=1e6), at(120.0), 3)
+    assert np.all(commands == 0.0) and np.all(wanted == 0.0)
+
+
 def test_no_thrust_past_the_tank():
     law = F.FlightLaw(tank_kg=1.0, reserve_kg=0.2, slew_n_s=1e6, prefix_propellant_kg=10.0)
     obs = _far_off()
@@ -204,7 +237,10 @@ def test_no_thrust_past_the_tank():
     ("coast_s", float("inf")), ("taper_s", -2.0), ("reserve_kg", float("nan")),
     ("slew_n_s", 0.0), ("slew_n_s", float("nan")), ("altitude_gain", 0.0),
     ("altitude_gain", 1.5), ("divert_gain", 0.0), ("tank_kg", -3.0), ("isp_s", float("inf")),
-    ("fix_altitude_m", 0.0), ("fix_fallback_m", -1.0), ("fix_gate_m", 0.0)])
+    ("fix_altitude_m", 0.0), ("fix_fallback_m", -1.0), ("fix_gate_m", 0.0),
+    ("coast_floor", -0.1), ("coast_floor", 1.5), ("coast_floor", float("nan")),
+    ("coast_miss_m", 0.0), ("coast_miss_m", float("nan")), ("coast_miss_m", -5.0),
+    ("coast_miss_max_m", 0.0), ("coast_miss_max_m", float("-inf"))])
 def test_bad_arguments_are_refused_by_name(field, value):
     with pytest.raises(ValueError, match=field):
         F.FlightLaw(**{field: value})
@@ -213,8 +249,8 @@ def test_bad_arguments_are_refused_by_name(field, value):
 @pytest.mark.slow
 def test_whole_period_pulses_keep_the_payload_fit_for_separation():
     """On 48 validation episodes of flight-v2, the pulse-density modulation raises flight_law's
-    mission success by at least 10 points over the thrusters' own PWM (measured: 79.2 % against
-    60.4 %, the difference in separation safety) and leaves its success within 5 points (50.0 %
+    mission success by at least 10 points over the thrusters' own PWM (measured: 77.1 % against
+    54.2 %, the difference in separation safety) and leaves its success within 5 points (54.2 %
     both)."""
     from train.tune_law import score
 
@@ -234,6 +270,23 @@ def test_the_tuning_ranks_by_the_smallest_margin_over_the_pid(monkeypatch, capsy
     assert "[pid] flight-v2: success" in printed and "best: [" in printed
     assert tune_law.configurations({"a": (1, 2), "b": (3,)}) == [{"a": 1, "b": 3},
                                                                  {"a": 2, "b": 3}]
+
+
+def test_the_tuning_flies_candidates_with_paired_intervals(capsys):
+    from train import tune_law
+
+    tune_law.main(["--episodes", "2", "--candidates", '[{}, {"coast_miss_m": 100.0}]'])
+    printed = capsys.readouterr().out
+    assert "2 configurations x 2 settings x 2 validation episodes" in printed
+    assert "flight-v2 success" in printed and "smallest low" in printed and "best: [" in printed
+
+
+@pytest.mark.parametrize("text", ["x", "{}", "[]", "[1]", '[{"bogus": 1}]',
+                                  '[{"coast_floor": 2.0}]'])
+def test_the_tuning_refuses_bad_candidates(text, refused):
+    from train import tune_law
+
+    assert "--candidates" in refused(tune_law.main, ["--episodes", "2", "--candidates", text])
 
 
 @pytest.mark.parametrize("episodes", ["0", "-3", "20000", "x", "1.5"])
@@ -277,7 +330,9 @@ def test_bad_construction_is_refused_by_name_before_any_long_work(law, kwargs, f
 
 @pytest.mark.parametrize("kwargs, field", [
     ({"pulse_density": "no"}, "pulse_density"), ({"pulse_density": 1}, "pulse_density"),
-    ({"reserve_kg": 20.0, "tank_kg": 12.0}, "reserve_kg")])
+    ({"reserve_kg": 20.0, "tank_kg": 12.0}, "reserve_kg"),
+    ({"coast_miss_m": 100.0, "coast_miss_max_m": 50.0}, "coast_miss_max_m"),
+    ({"coast_miss_m": 100.0, "coast_miss_max_m": 100.0}, "coast_miss_max_m")])
 def test_flight_laws_own_arguments_are_checked_together(kwargs, field):
     with pytest.raises(ValueError, match=field):
         F.FlightLaw(**kwargs)

@@ -5,19 +5,24 @@ Every configuration of a grid flies the same validation episodes of the two flig
 ``preset:flight-v2`` from base seed 10,000,000 and ``preset:flight`` from base seed 11,000,000
 (``eval.suites.VALIDATION_SEED`` and above; no frozen suite), each flown with its own env
 (``eval.suites.PRESET_ENV``).  It prints, per configuration and setting, the success within
-100 m at the hand-over, the mission success and the mean parachute propellant, and ranks the
-configurations by their smallest margin over the PID flown on the same episodes: the least of
-the four differences (success and mission success, on each setting), the figures ``flight_law``
-must beat the PID on; ties by the sum of the four.  The grid, the episodes and the count of
-configurations are the tuning budget ``agents/catalogue.json`` states.
+100 m at the hand-over, the mission success and the mean parachute propellant, and the four
+paired differences from the PID flown on the same episodes (success and mission success, on
+each setting: the figures ``flight_law`` must beat the PID on) with their 95 % bootstrap
+intervals (``eval.stats.mean_interval`` of the per-episode differences).  It ranks the
+configurations by the smallest lower bound of the four intervals, ties by the sum of the four
+differences.  ``--candidates`` flies a JSON list of configurations in place of the grid (the
+selection among a few finalists on more episodes).  The grid or the candidates, the episodes
+and the count of configurations are the tuning budget ``agents/catalogue.json`` states.
 
     python -m train.tune_law --episodes 200
+    python -m train.tune_law --episodes 1000 --candidates '[{}, {"coast_miss_m": 100.0}]'
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
+import json
 import sys
 import time
 
@@ -29,6 +34,7 @@ from chute_env.envs.vector import MarsParachuteVectorEnv
 from chute_env.mission import powered_descent
 from eval import mission
 from eval.runner import fly
+from eval.stats import mean_interval
 from eval.suites import PRESET_ENV, VALIDATION_SEED, load_suite
 
 SETTINGS = (("flight-v2", VALIDATION_SEED), ("flight", VALIDATION_SEED + 1_000_000))
@@ -54,6 +60,13 @@ def configurations(grid: dict[str, tuple]) -> list[dict]:
 def score(law, setting: str, base_seed: int, episodes: int) -> dict:
     """Success, mission success and mean propellant of ``law`` (a classical law's object) on
     ``episodes`` validation episodes of the preset ``setting`` (drawn from ``base_seed``)."""
+    figures = episode_figures(law, setting, base_seed, episodes)
+    return {key: float(np.mean(values)) for key, values in figures.items()}
+
+
+def episode_figures(law, setting: str, base_seed: int, episodes: int) -> dict:
+    """:func:`score`'s figures per episode: arrays of success and mission success (0/1) and of
+    the propellant [kg], in the order of the episodes."""
     suite = load_suite(f"preset:{setting}", episodes, base_seed)
     # one slot per episode (up to TUNING_WIDTH): the law's rows are independent, so the figures
     # are the evaluation's, and the per-step cost of its predictor is shared by the whole batch
@@ -64,9 +77,40 @@ def score(law, setting: str, base_seed: int, episodes: int) -> dict:
     env.close()
     loaded = [c.thrusters.propellant_kg for c in suite.episodes]
     mission.add_mission_figures(rows, powered_descent(suite.env.get("powered_descent")), loaded)
-    return {"success": float(np.mean([r["success"] for r in rows])),
-            "mission_success": float(np.mean([bool(r["mission_success"]) for r in rows])),
-            "propellant_kg": float(np.mean([r["fuel_kg"] for r in rows]))}
+    return {"success": np.array([float(bool(r["success"])) for r in rows]),
+            "mission_success": np.array([float(bool(r["mission_success"])) for r in rows]),
+            "propellant_kg": np.array([float(r["fuel_kg"]) for r in rows])}
+
+
+def margins(figures: dict, pid: dict) -> list[tuple[str, float, float, float]]:
+    """The four paired differences from the PID: (name, mean, 95 % low, 95 % high), success and
+    mission success on each setting (``figures`` and ``pid``: :func:`episode_figures` per
+    setting, flown on the same episodes)."""
+    out = []
+    for k, setting in enumerate(figures):
+        for j, key in enumerate(KEYS):
+            d = figures[setting][key] - pid[setting][key]
+            low, high = mean_interval(d, k * len(KEYS) + j)
+            out.append((f"{setting} {key}", float(d.mean()), low, high))
+    return out
+
+
+def candidates(text: str) -> list[dict]:
+    """``--candidates``: a JSON list of FlightLaw keyword dicts (each built once to check it)."""
+    try:
+        configs = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise ValueError(f"--candidates must be a JSON list of objects: {error}") from None
+    if not isinstance(configs, list) or not configs or not all(
+            isinstance(c, dict) for c in configs):
+        raise ValueError(f"--candidates must be a non-empty JSON list of objects, got {text!r}"
+                         [:300])
+    for config in configs:
+        try:
+            FlightLaw(**config)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"--candidates: {error}") from None
+    return configs
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -75,34 +119,43 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--episodes", type=int, default=200,
                         help=f"validation episodes per setting (1 to {MAX_EPISODES:,}). "
                              "Default: 200")
+    parser.add_argument("--candidates", default=None, metavar="JSON",
+                        help="a JSON list of FlightLaw keyword dicts to fly in place of the "
+                             "grid, e.g. '[{}, {\"coast_miss_m\": 100.0}]'")
     args = parser.parse_args(argv)
     if not 1 <= args.episodes <= MAX_EPISODES:
         parser.error(f"--episodes must be a whole number from 1 to {MAX_EPISODES:,}, "
                      f"got {args.episodes}")
-    grid = configurations(GRID)
+    try:
+        grid = configurations(GRID) if args.candidates is None else candidates(args.candidates)
+    except ValueError as error:
+        parser.error(str(error))
     print(f"{len(grid)} configurations x {len(SETTINGS)} settings x {args.episodes} validation "
           f"episodes", flush=True)
-    pid = {setting: score(make_baseline("pid"), setting, seed, args.episodes)
+    pid = {setting: episode_figures(make_baseline("pid"), setting, seed, args.episodes)
            for setting, seed in SETTINGS}
     print(f"[pid] {cells(pid)}", flush=True)
     results = []
     for k, config in enumerate(grid):
         start = time.perf_counter()
-        figures = {setting: score(FlightLaw(**config), setting, seed, args.episodes)
+        figures = {setting: episode_figures(FlightLaw(**config), setting, seed, args.episodes)
                    for setting, seed in SETTINGS}
-        margins = [figures[s][key] - pid[s][key] for s in figures for key in KEYS]
-        results.append((min(margins), sum(margins), -k, config))
-        print(f"[{k}] {config}  {cells(figures)}  smallest margin over pid "
-              f"{100 * min(margins):+.1f} points ({time.perf_counter() - start:.0f} s)",
-              flush=True)
+        paired = margins(figures, pid)
+        lows = [low for _, _, low, _ in paired]
+        results.append((min(lows), sum(m for _, m, _, _ in paired), -k, config))
+        print(f"[{k}] {config}  {cells(figures)}  over pid: " + ", ".join(
+            f"{name} {100 * m:+.1f} [{100 * low:+.1f}, {100 * high:+.1f}]"
+            for name, m, low, high in paired) + f"; smallest low {100 * min(lows):+.1f} points "
+            f"({time.perf_counter() - start:.0f} s)", flush=True)
     best = max(results)
-    print(f"best: [{-best[2]}] {best[3]} (smallest margin over pid {100 * best[0]:+.1f} "
-          f"points, sum {100 * best[1]:+.1f})")
+    print(f"best: [{-best[2]}] {best[3]} (smallest lower bound over pid {100 * best[0]:+.1f} "
+          f"points, sum of the differences {100 * best[1]:+.1f})")
 
 
 def cells(figures: dict) -> str:
-    return "  ".join(f"{s}: success {f['success']:.3f} mission {f['mission_success']:.3f} "
-                     f"propellant {f['propellant_kg']:.2f} kg" for s, f in figures.items())
+    return "  ".join(f"{s}: success {np.mean(f['success']):.3f} mission "
+                     f"{np.mean(f['mission_success']):.3f} propellant "
+                     f"{np.mean(f['propellant_kg']):.2f} kg" for s, f in figures.items())
 
 
 if __name__ == "__main__":
