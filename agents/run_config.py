@@ -87,6 +87,9 @@ class EnvSection:
     navigation: str = "truth"  # or "flight"
     observe_propellant: bool = False
     reward: str = "paper"  # or "mission" (chute_env.mission: the touchdown through the divert)
+    # overrides of the MPF vehicle's numbers (chute_env.params.vehicle_from_dict), e.g. the
+    # flight-v2 thrusters' Isp: {thrusters: {isp_s: 217.5}}
+    vehicle: dict = field(default_factory=dict)
     num_envs: int = 8
 
 
@@ -142,7 +145,7 @@ class Config:
     def env_kwargs(self) -> dict:
         kwargs = asdict(self.env)
         kwargs.pop("num_envs")
-        for key in ("reward_weights", "navigation_noise"):
+        for key in ("reward_weights", "navigation_noise", "vehicle"):
             kwargs[key] = kwargs[key] or None
         return kwargs
 

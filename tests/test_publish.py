@@ -32,8 +32,10 @@ def test_the_readme_and_every_card_are_as_generated(generated):
 def test_the_readme_is_short_and_names_every_shipped_agent():
     text = publish.README.read_text()
     assert len(text.encode()) <= README_LIMIT_BYTES
-    for name in shipped_agents():
-        assert f"| `{name}` |" in text
+    for name, c in shipped_agents().items():  # in the which-agent table, after its aliases
+        assert f"`{name}` |" in text
+        for alias in c.aliases:
+            assert f"| `{alias}` or " in text
 
 
 def test_check_names_a_stale_file_and_writes_nothing(tmp_path, monkeypatch, capsys, generated):

@@ -686,6 +686,26 @@ def test_a_residual_on_flight_law_flies_the_law_built_for_the_envs_hardware():
         np.testing.assert_array_equal(obs, ref)
 
 
+@pytest.mark.parametrize("config, algo", [("ppo_flight_mission.yaml", "ppo"),
+                                          ("recurrent_ppo_flight_mission.yaml",
+                                           "recurrent_ppo")])
+def test_the_flight_mission_configs_train_and_fly_on_flight_law(tmp_path, config, algo):
+    """The flight-v2 mission configs: a residual on flight_law built for flight-v2's hardware
+    (its thrusters' Isp from env.vehicle, pulses, its navigation's fixes), on the mission
+    reward; the trained agent loads with the same law."""
+    out = tiny_run(tmp_path, algo, timesteps=256, extra=["--config", config])
+    agent = LearnedAgent(out)
+    assert agent.env_kwargs["reward"] == "mission"
+    assert agent.env_kwargs["vehicle"] == {"thrusters": {"isp_s": 217.5}}
+    law = agent.residual_on
+    assert type(law).__name__ == "FlightLaw" and law.pulse_density and law.isp_s > 0
+    assert law.fix_altitude_m < 1e4 and agent.residual_bound == 0.25
+    env = gym.make("MarsParachute-v0", **agent.env_kwargs)
+    obs, _ = env.reset(seed=3)
+    action, _ = agent.predict(obs, None, np.ones(1, dtype=bool), deterministic=True)
+    assert -1.0 <= float(np.ravel(action)[0]) <= 1.0
+
+
 def test_a_bounded_residual_corrects_its_law_by_at_most_its_bound():
     """training.residual_bound: the agent's part of the sum is clipped to ±bound before the sum
     is clipped to [-1, 1], in add_residual and in ResidualVecEnv, whose action space it is (at

@@ -112,7 +112,7 @@ def vec_env_wrappers(config: Config) -> list[dict[str, dict]]:
         bound = ({"bound": config.training.residual_bound}
                  if config.training.bounded_residual else {})
         wrappers.append({RESIDUAL: {"law": config.training.residual,
-                                    "control_rate_hz": config.env.control_rate_hz, **bound}})
+                                    "env_kwargs": config.env_kwargs(), **bound}})
     if config.training.action_bound != 1.0:
         wrappers.append({WIDE_ACTIONS: {"bound": config.training.action_bound}})
     frames = getattr(config.training, "frame_stack", 1)

@@ -44,6 +44,7 @@ MarsParachute-v0:
     navigation: truth
     observe_propellant: false
     reward: paper
+    vehicle: null
   monitor_kwargs: dict(info_keywords=('miss_distance_m', 'fuel_kg', 'payload_excursion_deg', 'is_success'))
   learning_rate: 0.0003
   n_steps: 512

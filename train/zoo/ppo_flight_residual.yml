@@ -50,11 +50,24 @@ MarsParachute-v0:
     navigation: flight
     observe_propellant: false
     reward: paper
+    vehicle: null
   monitor_kwargs: dict(info_keywords=('miss_distance_m', 'fuel_kg', 'payload_excursion_deg', 'is_success'))
   vec_env_wrapper:
   - agents.residual.ResidualVecEnv:
       law: pid
-      control_rate_hz: 5.0
+      env_kwargs:
+        randomization: flight
+        control_rate_hz: 5.0
+        observe_wind: false
+        reward_weights:
+          success: 4.0
+          propellant: 0.2
+        navigation_noise: null
+        thrusters: pulsed
+        navigation: flight
+        observe_propellant: false
+        reward: paper
+        vehicle: null
   learning_rate: 0.0003
   n_steps: 512
   batch_size: 512

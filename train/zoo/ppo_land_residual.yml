@@ -50,11 +50,25 @@ MarsParachute-v0:
     navigation: truth
     observe_propellant: false
     reward: paper
+    vehicle: null
   monitor_kwargs: dict(info_keywords=('miss_distance_m', 'fuel_kg', 'payload_excursion_deg', 'is_success'))
   vec_env_wrapper:
   - agents.residual.ResidualVecEnv:
       law: zem
-      control_rate_hz: 5.0
+      env_kwargs:
+        randomization: train
+        control_rate_hz: 5.0
+        observe_wind: false
+        reward_weights:
+          miss: 10.0
+          success: 10.0
+          propellant: 0.2
+        navigation_noise: null
+        thrusters: ideal
+        navigation: truth
+        observe_propellant: false
+        reward: paper
+        vehicle: null
       bound: 0.25
   learning_rate: 0.0003
   n_steps: 512

@@ -47,6 +47,7 @@ MarsParachute-v0:
     navigation: truth
     observe_propellant: false
     reward: paper
+    vehicle: null
   monitor_kwargs: dict(info_keywords=('miss_distance_m', 'fuel_kg', 'payload_excursion_deg', 'is_success'))
   vec_env_wrapper:
   - stable_baselines3.common.vec_env.VecFrameStack:

@@ -46,6 +46,7 @@ MarsParachute-v0:
     navigation: truth
     observe_propellant: false
     reward: paper
+    vehicle: null
   monitor_kwargs: dict(info_keywords=('miss_distance_m', 'fuel_kg', 'payload_excursion_deg', 'is_success'))
   vec_env_wrapper:
   - chute_env.envs.sb3.WideActionVecEnv:
