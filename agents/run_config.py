@@ -269,7 +269,7 @@ def _refuse_number_text(value: Any, path: str = "") -> None:
 def parse_config(raw: Any) -> Config:
     if not isinstance(raw, dict):
         raise ConfigError(f"a config must be a mapping with sections algo, env, training, "
-                          f"algorithm; got {raw!r}")
+                          f"algorithm; got a YAML {type(raw).__name__}")
     _refuse_number_text(raw)
     unknown = set(raw) - {"algo", "env", "training", "algorithm"}
     if unknown:

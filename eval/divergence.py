@@ -17,6 +17,7 @@ failure or refusal and the counts (exit status 1 if any); writes nothing.
 
 from __future__ import annotations
 
+import argparse
 import itertools
 import math
 import sys
@@ -44,6 +45,7 @@ from chute_env.simulator import (
     terminal_speed_m_s,
 )
 from chute_env.wind import DRYDEN_LIMIT_M_S, GUST_LIMIT_M_S, SINE_LIMIT_M_S, VERTICAL_LIMIT_M_S
+from eval.commandline import command_main, description
 
 PATTERNS = ("zero", "plus", "minus", "alternate")
 THRUSTERS = ("ideal", "pulsed")
@@ -310,7 +312,14 @@ def grid() -> list[Case]:
     return single_cases() + corner_cases() + settings_cases() + vehicle_cases()
 
 
-def main() -> int:
+PROG = "python -m eval.divergence"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    return argparse.ArgumentParser(prog=PROG, description=description(__doc__))
+
+
+def run(args: argparse.Namespace, command: str) -> int:
     """Fly the grid; print each failure and each case the validators refuse (the grid's bounds
     out of date), and the counts; 1 if any."""
     cases, flights, refused = grid(), [], 0
@@ -331,6 +340,13 @@ def main() -> int:
     print(f"{len(cases)} cases, {len(flights)} flights: {failed} numerical failures, "
           f"{refused} cases refused")
     return 1 if failed or refused else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The command (it takes no options: ``--help`` describes it, anything else is refused
+    before any flight)."""
+    return command_main(PROG, build_parser(), argv, lambda args: (), run,
+                        lambda args: "nothing was written")
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ policy itself is built inside the worker that flies it.
 
 from __future__ import annotations
 
+import inspect
 import signal
 import threading
 from collections.abc import Iterable
@@ -269,6 +270,14 @@ def _load_user_policy(target: str):
         raise ValueError(f"policy {target!r}: env_kwargs must be a dict, got "
                          f"{type(env_kwargs).__name__}")
     env_kwargs = {k: v for k, v in env_kwargs.items() if k != "randomization"}
+    from chute_env.envs.core import env_settings
+
+    known = set(inspect.signature(env_settings).parameters)
+    unknown = sorted(str(k) for k in env_kwargs if k not in known)
+    if unknown:
+        raise ValueError(f"policy {target!r}: env_kwargs {unknown} are not MarsParachute-v0 "
+                         f"settings; it may set only {list(POLICY_SETTINGS)} (how the policy "
+                         "is flown)"[:400])
     task = sorted(str(k) for k in env_kwargs if k not in POLICY_SETTINGS)
     if task:
         raise ValueError(f"policy {target!r}: env_kwargs may set only {list(POLICY_SETTINGS)} "
@@ -335,10 +344,14 @@ def _probe(target: str, policy, env_kwargs: dict, limit_s: float) -> None:
         raise ValueError(f"policy {target!r}: predict() must return (actions, state) like "
                          f"SB3, got {type(out).__name__}")
     actions = np.asarray(out[0])
-    if actions.shape != (BATCH_WIDTH, 1) or not np.issubdtype(actions.dtype, np.number):
+    if actions.shape != (BATCH_WIDTH, 1):
         raise ValueError(f"policy {target!r}: predict() on {BATCH_WIDTH} observations must "
-                         f"return actions of shape ({BATCH_WIDTH}, 1), got {actions.shape} "
-                         f"{actions.dtype}")
+                         f"return actions of shape ({BATCH_WIDTH}, 1), got {actions.shape}")
+    real = (np.issubdtype(actions.dtype, np.integer) or np.issubdtype(actions.dtype, np.floating)
+            ) and actions.dtype != np.bool_
+    if not real:
+        raise ValueError(f"policy {target!r}: predict() must return real numbers (floats), "
+                         f"got actions of dtype {actions.dtype}")
     if not np.all(np.isfinite(actions)):
         raise ValueError(f"policy {target!r}: predict() returned non-finite actions")
 
@@ -364,16 +377,23 @@ def _user_spec(target: str, predict_limit_s: float) -> PolicySpec:
 
 def resolve_policies(tokens: Iterable[str], predict_limit_s: float | None = None
                      ) -> list[PolicySpec]:
-    """Specs for a list of names (``headline``: ``agents.catalogue.headline_policies()``);
-    duplicate display names get a ``#2`` suffix."""
+    """Specs for a list of names (``headline``: ``agents.catalogue.headline_policies()``); a
+    policy named again (the same law, run folder or user policy, however spelt) is flown once,
+    and different policies that would show the same name get a ``#2`` suffix."""
     from agents.catalogue import HEADLINE, headline_policies
 
     specs: list[PolicySpec] = []
     seen: dict[str, int] = {}
+    flown: set[tuple[str, str]] = set()
     expanded = [name for token in tokens for name in (
         headline_policies() if token.strip().lower() == HEADLINE else (token,))]
     for token in expanded:
         spec = resolve_policy(token, predict_limit_s)
+        identity = (spec.kind, str(Path(spec.target).resolve()) if spec.kind == "learned"
+                    else spec.target)
+        if identity in flown:
+            continue
+        flown.add(identity)
         count = seen.get(spec.name, 0) + 1
         seen[spec.name] = count
         if count > 1:

@@ -408,7 +408,7 @@ def parse_suite(data, name: str, source: str) -> Suite:
                          "flight-v2's navigation conditions: the suite's 'env' needs navigation "
                          "'flight-v2'", with_navigation[0], "navigation")
     suite = Suite(meta.get("name", name), episodes, labels, version,
-                  str(meta.get("description", "")), meta.get("generator") or {}, source, env)
+                  meta.get("description", ""), meta.get("generator") or {}, source, env)
     check_suite(suite, source)
     stated = meta.get("sha256")
     if stated is not None and stated != suite.sha256:
@@ -418,9 +418,20 @@ def parse_suite(data, name: str, source: str) -> Suite:
 
 
 def check_suite(suite: Suite, where: str) -> None:
-    """A suite's ``name`` (:data:`SUITE_NAME_PATTERN`) and its ``labels`` (one string per
-    episode); :class:`SuiteError` prefixed with ``where``.  An ad-hoc suite is named by its
-    token, preset:NAME or draw:NAME."""
+    """A suite's fields of the right kinds, its ``name`` (:data:`SUITE_NAME_PATTERN`) and its
+    ``labels`` (one string per episode); :class:`SuiteError` prefixed with ``where``.  An
+    ad-hoc suite is named by its token, preset:NAME or draw:NAME."""
+    for key, kind, what in (("source", str, "a string"), ("description", str, "a string"),
+                            ("generator", dict, "an object"), ("env", dict, "an object"),
+                            ("episodes", list, "a list of conditions")):
+        value = getattr(suite, key)
+        if not isinstance(value, kind):
+            raise SuiteError(f"{where}: '{key}' must be {what}, got {type(value).__name__}")
+    if not suite.episodes or not all(isinstance(c, Conditions) for c in suite.episodes):
+        raise SuiteError(f"{where}: 'episodes' must be a non-empty list of "
+                         "chute_env.conditions.Conditions")
+    if isinstance(suite.version, bool) or not isinstance(suite.version, int):
+        raise SuiteError(f"{where}: 'version' must be an integer, got {suite.version!r}")
     name = suite.name
     if is_ad_hoc(suite) and name == suite.source:
         name = name.split(":", 1)[1]

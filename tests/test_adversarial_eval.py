@@ -58,6 +58,16 @@ def test_evaluate_checks_a_suite_object_as_a_suite_file():
         (replace(paper, name="../../evil", source=""), "'name' must be 1-100 letters"),
         (replace(paper, labels=paper.labels[:3]), "'labels' must be a list of 11 strings"),
         (replace(paper, name="mine"), "source 'named' is a frozen suite's"),
+        (replace(paper, name="mine", source=5), "'source' must be a string, got int"),
+        (replace(paper, name="mine", source="", episodes=None),
+         "'episodes' must be a list of conditions, got NoneType"),
+        (replace(paper, name="mine", source="", episodes=[{"offset_m": 0.0}] * 11),
+         "non-empty list of chute_env.conditions.Conditions"),
+        (replace(paper, name="mine", source="", description=5),
+         "'description' must be a string, got int"),
+        (replace(paper, name="mine", source="", generator=[1]),
+         "'generator' must be an object, got list"),
+        (replace(paper, name="mine", source="", version="1"), "'version' must be an integer"),
     ]
     for suite, message in cases:
         with pytest.raises(ValueError, match=message):
@@ -296,3 +306,16 @@ def test_a_configurations_aliases_are_checked(entry, message, tmp_path, monkeypa
             catalogue._catalogue()
     finally:
         catalogue._catalogue.cache_clear()
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("description", 5, "'description' must be a string, got int"),
+    ("generator", [1], "'generator' must be an object, got list"),
+])
+def test_a_suite_files_fields_have_their_kinds(tmp_path, key, value, message):
+    import json
+
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({"name": "mine", key: value, "episodes": [{"offset_m": 0.0}]}))
+    with pytest.raises(SuiteError, match=message):
+        load_suite(str(path))

@@ -234,3 +234,12 @@ def test_an_mpf_step_limit_is_its_hanging_one():
     for vehicle in (Vehicle(), Vehicle().with_risers(0.0, 5.0)):
         assert stable_step_limit_s(vehicle) == hanging_step_limit_s(vehicle)
     assert stable_step_limit_s(Vehicle()) == pytest.approx(0.023062, abs=1e-6)
+
+
+def test_the_command_describes_itself_and_refuses_an_option_before_flying(capsys, refused):
+    from eval import divergence
+
+    with pytest.raises(SystemExit) as stop:
+        divergence.main(["--help"])
+    assert stop.value.code == 0 and "the env flown at the bounds" in capsys.readouterr().out
+    assert "unrecognized arguments: --bogus" in refused(divergence.main, ["--bogus"])

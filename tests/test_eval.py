@@ -9,6 +9,7 @@ import math
 import os
 import pickle
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -423,13 +424,19 @@ def test_ray_backend_matches_local(heldout):
     assert remote == local
 
 
-def test_policy_resolution(learned_run):
+def test_policy_resolution(learned_run, tmp_path):
     ff = policies.resolve_policy("ff")
     assert ff.env_kwargs == {"observe_wind": True} and ff.target == "ff_pid"
     learned = policies.resolve_policy(str(learned_run))
     assert learned.kind == "learned" and learned.env_kwargs["control_rate_hz"] == 5.0
     assert "randomization" not in learned.env_kwargs and learned.trained_on == "train"
-    assert [s.name for s in policies.resolve_policies(["pd", "pd"])] == ["pd", "pd#2"]
+    # the same policy named again is flown once; two policies showing one name are told apart
+    assert [s.name for s in policies.resolve_policies(["pd", "PD", " pd", "pd"])] == ["pd"]
+    twin = tmp_path / "twin" / learned_run.name
+    shutil.copytree(learned_run, twin)
+    assert [s.name for s in policies.resolve_policies(
+        [str(learned_run), str(learned_run) + "/", str(twin)])] == [
+        learned_run.name, f"{learned_run.name}#2"]
     with pytest.raises(ValueError, match="unknown policy"):
         policies.resolve_policy("nonsense")
 

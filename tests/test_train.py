@@ -429,9 +429,9 @@ def test_a_config_starts_from_its_base_and_replaces_key_by_key(tmp_path):
      "its base chain comes back to a file: c.yaml -> d.yaml -> c.yaml$"),
     ({"c.yaml": "base: c.yaml\n"}, "comes back to a file: c.yaml -> c.yaml$"),
     ({"c.yaml": "base: d.yaml\n", "d.yaml": "[1, 2]\n"},
-     r"its base 'd.yaml' .*: is not a config mapping \(got \[1, 2\]\)$"),
-    ({"c.yaml": "base: d.yaml\n", "d.yaml": ""}, r"is not a config mapping \(got \{\}\)$"),
-    ({"c.yaml": "base: d.yaml\n", "d.yaml": "0\n"}, r"is not a config mapping \(got 0\)$"),
+     r"its base 'd.yaml' .*: is not a config mapping \(a YAML list\)$"),
+    ({"c.yaml": "base: d.yaml\n", "d.yaml": ""}, r"is not a config mapping \(an empty mapping\)$"),
+    ({"c.yaml": "base: d.yaml\n", "d.yaml": "0\n"}, r"is not a config mapping \(a YAML int\)$"),
     ({"c.yaml": "base: d.yaml\n", "d.yaml": "false\n"}, "is not a config mapping"),
     ({"c.yaml": "base: d.yaml\n", "d.yaml": "algo: ppo\nenv: [\n"},
      r"its base 'd.yaml' .* is not valid YAML: "),
@@ -776,7 +776,7 @@ def test_a_residual_agent_trains_loads_and_flies_on_its_law(tmp_path):
     assert "PPO agent (a residual on pid)" in resolve_policy(str(out)).description
     config = load_config(out / "config.yaml")
     assert zoo.vec_env_wrappers(config)[0] == {
-        zoo.RESIDUAL: {"law": "pid", "control_rate_hz": 5.0}}
+        zoo.RESIDUAL: {"law": "pid", "env_kwargs": config.env_kwargs()}}
     assert zoo.hyperparams(config)["vec_env_wrapper"] == zoo.vec_env_wrappers(config)
 
 
@@ -803,7 +803,7 @@ def test_a_bounded_residual_agent_acts_within_its_bound(tmp_path):
     assert "a residual on zem, within ±0.25 T_max" in resolve_policy(str(out)).description
     config = load_config(out / "config.yaml")
     assert zoo.vec_env_wrappers(config)[0] == {
-        zoo.RESIDUAL: {"law": "zem", "control_rate_hz": 5.0, "bound": 0.25}}
+        zoo.RESIDUAL: {"law": "zem", "env_kwargs": config.env_kwargs(), "bound": 0.25}}
     raw = yaml.safe_load((out / "config.yaml").read_text())
     raw["training"]["residual_bound"] = 0.5
     _rewrite_config(out, yaml.safe_dump(raw))
@@ -1095,3 +1095,45 @@ def test_a_run_interrupted_while_it_builds_its_model_starts_afresh(tmp_path, mon
     main(argv)
     assert "starting it afresh" in capsys.readouterr().err
     assert json.loads((out / "run.json").read_text())["timesteps_done"] == 256
+
+
+# --- the fourth adversarial pass: train's refusals ---------------------------------------------
+def test_a_config_of_another_algorithm_is_named_first(tmp_path, refused):
+    """A SAC config under --algo ppo fails on its algorithm, not on a check of its own values
+    (a small --timesteps below SAC's learning_starts)."""
+    err = refused(main, ["--algo", "ppo", "--config", "sac.yaml", "--timesteps", "64",
+                         "--out", str(tmp_path / "x")])
+    assert "--algo ppo does not match the config's algo 'sac'" in err
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("setting, named", [
+    (["--set", "training.eval_seed=2000000"], "training.eval_seed = 2000000"),
+    (["--set", "training.eval_seed=1999999"], "training.eval_seed = 1999999"),  # its 2nd slot
+    (["--set", "training.eval_seed=6000500"], "flight-heldout"),
+    (["--seed", "7000000"], "--seed = 7000000"),
+    (["--seed", "1999999"], "--seed = 1999999"),  # sub-env 1 on train-heldout's first
+])
+def test_training_and_its_evaluation_stay_off_the_frozen_suites_seeds(setting, named, tmp_path,
+                                                                     refused):
+    err = refused(main, ["--algo", "ppo", "--timesteps", "64", "--out", str(tmp_path / "x"),
+                         *TINY, *TINY_ALGO["ppo"], *setting])
+    assert named in err and "frozen suite" in err and "validation seeds" in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_base_that_is_not_a_config_is_not_echoed(tmp_path, refused):
+    secret = tmp_path / "secret.txt"
+    secret.write_text("root:x:0:0:the contents of a file:/root\n")
+    config = tmp_path / "c.yaml"
+    config.write_text(f"base: {secret}\n")
+    err = refused(main, ["--algo", "ppo", "--config", str(config), "--out", str(tmp_path / "x")])
+    assert "is not a config mapping (a YAML str)" in err and "root:x" not in err
+
+
+def test_resume_names_a_truncated_run_record(tmp_path, refused):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "run.json").write_text('{"command": "python -m train --al')
+    err = refused(main, ["--algo", "ppo", "--resume", "--out", str(out)])
+    assert "its run.json is not a readable run record" in err

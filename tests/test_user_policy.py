@@ -103,6 +103,22 @@ hangs_later, hangs_at_once = HangsLater(), HangsAtOnce()
 wrong_shape, no_tuple, raises = WrongShape(), NoTuple(), Raises()
 bad_env_kwargs = HoldStill()
 bad_env_kwargs.env_kwargs = {"control_rate_hz": -1.0}
+unknown_env_kwargs = HoldStill()
+unknown_env_kwargs.env_kwargs = {"bogus": 1}
+
+
+class ActsIn:
+    """Actions of the right shape and the wrong kind."""
+
+    def __init__(self, dtype) -> None:
+        self.dtype = dtype
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return np.zeros((len(observation), 1), dtype=self.dtype), state
+
+
+text_actions, complex_actions, bool_actions, object_actions = (
+    ActsIn(str), ActsIn(complex), ActsIn(bool), ActsIn(object))
 TASK_SETTINGS = {"success_radius_m": 10000.0, "handover_altitude_m": 2000.0,
                  "canopy_altitude_m": 3000.0, "descent_speed_m_s": 0.0, "vehicle": None,
                  "time_limit_s": 10.0, "thrusters": "pulsed", "navigation": "flight",
@@ -154,6 +170,11 @@ def test_declared_env_settings_and_privilege():
     ("not_callable", "no predict"),
     ("missing", "no attribute 'missing'"),
     ("bad_env_kwargs", "env_kwargs"),
+    ("unknown_env_kwargs", r"env_kwargs \['bogus'\] are not MarsParachute-v0 settings"),
+    ("text_actions", "must return real numbers .*got actions of dtype <U1"),
+    ("complex_actions", "must return real numbers .*dtype complex128"),
+    ("bool_actions", "must return real numbers .*dtype bool"),
+    ("object_actions", "must return real numbers .*dtype object"),
     ("NeedsArguments", r"the class NeedsArguments could not be instantiated with no arguments "
                        r"\(NeedsArguments\(\)\): TypeError: .*gain"),
     ("NoPredict", "the class NoPredict has no predict"),

@@ -32,7 +32,7 @@ from eval.commandline import (
     run_main,
 )
 from eval.options import whole_number
-from train.config import CONFIG_DIR, load_config
+from train.config import CONFIG_DIR, check_seed_streams, load_config
 from train.run_record import SEED_RANGE, run_record
 
 PROG = "python -m train"
@@ -112,10 +112,11 @@ def _train(args: argparse.Namespace, argv: list[str]) -> Path:
         if restart is None:
             check_output(args.out, None)
         config = load_config(f"{args.algo}.yaml" if args.config is None else args.config,
-                             overrides)
+                             overrides, algo=args.algo)
         seed, checkpoint = 0 if args.seed is None else args.seed, None
     if config.algo != args.algo:
         raise UsageError(f"--algo {args.algo} does not match the config's algo '{config.algo}'")
+    check_seed_streams(config, seed)
     steps = check_buildable(config)
     if checkpoint is not None and steps < checkpoint.steps:
         raise UsageError(f"training.total_timesteps must train at least {checkpoint.steps} steps "
@@ -141,7 +142,9 @@ def _resumable(args: argparse.Namespace, overrides: list[str]) -> tuple:
 
     out = args.out
     if not holds_marker(out, RUN):
-        raise UsageError(f"--resume: --out {out} is not a run folder of {PROG} (no run.json)")
+        what = ("its run.json is not a readable run record of this command"
+                if (Path(out) / "run.json").exists() else "no run.json")
+        raise UsageError(f"--resume: --out {out} is not a run folder of {PROG} ({what})")
     run_seed = run_record(out)["seed"]
     saved = load_config(out / "config.yaml")
     try:

@@ -43,11 +43,17 @@ def apply_overrides(raw: dict, overrides: list[str]) -> dict:
     return raw
 
 
-def load_config(path: str | Path, overrides: list[str] | None = None) -> Config:
+def load_config(path: str | Path, overrides: list[str] | None = None,
+                algo: str | None = None) -> Config:
+    """The config at ``path`` (or of that name in ``train/configs``) with its bases and the
+    ``--set`` ``overrides``; ``algo``: the command's ``--algo``, checked against the config's
+    before anything else (a config of another algorithm fails its own checks otherwise)."""
     if not str(path).strip():
         raise ConfigError("--config is empty: give a config file (e.g. ppo.yaml)")
     path = _located(Path(path))
     raw, bases = _resolved(path, f"config {path}")
+    if algo is not None and isinstance(raw, dict) and raw.get("algo", algo) != algo:
+        raise ConfigError(f"--algo {algo} does not match the config's algo {raw['algo']!r}")
     try:
         return parse_config(apply_overrides(raw, overrides or []))
     except ConfigError as error:
@@ -55,6 +61,31 @@ def load_config(path: str | Path, overrides: list[str] | None = None) -> Config:
             raise
         chain = " -> ".join(str(base) for base in bases)
         raise ConfigError(f"{error} (config {path}, with its bases {chain})") from None
+
+
+EVALUATION_SLOTS = 16  # train.run.run_episodes: the evaluation env's slots, seeds eval_seed + i
+
+
+def check_seed_streams(config: Config, seed: int) -> None:
+    """Training (sub-env i seeded ``seed + i``) and its evaluation (slot i seeded
+    ``training.eval_seed + i``) stay off the frozen suites' seeds (``eval.suites``: their
+    episodes are drawn from base seed + k), so no model is trained or chosen on a test episode:
+    :class:`ConfigError` naming the setting otherwise."""
+    from eval.suites import DRAWN_SUITES, VALIDATION_SEED
+
+    slots = min(EVALUATION_SLOTS, config.training.eval_episodes)
+    for what, first, count in (("--seed", seed, config.env.num_envs),
+                               ("training.eval_seed", config.training.eval_seed, slots)):
+        last = first + count - 1
+        for name, frozen in DRAWN_SUITES.items():
+            frozen_last = frozen.base_seed + frozen.count - 1
+            if first <= frozen_last and frozen.base_seed <= last:
+                raise ConfigError(
+                    f"{what} = {first} seeds {count} streams ({first:,}-{last:,}), which draw "
+                    f"episodes of the frozen suite {name} (seeds {frozen.base_seed:,}-"
+                    f"{frozen_last:,}): a model is never trained or chosen on test episodes; "
+                    f"use validation seeds ({VALIDATION_SEED:,} and above) or seeds below "
+                    f"{min(f.base_seed for f in DRAWN_SUITES.values()) - count + 1:,}")
 
 
 MAX_BASES = 8  # base: chains longer than this are refused (a loop in all likelihood)
@@ -121,7 +152,9 @@ def _resolved(path: Path, what: str, chain: tuple[Path, ...] = ()) -> tuple[Any,
                  + ("" if base_path.parent == CONFIG_DIR else f" and in {CONFIG_DIR}") + ")")
     merged, bases = _resolved(base_path, base_what, chain)
     if not isinstance(merged, dict) or not merged:
-        raise ConfigError(f"{base_what}: is not a config mapping (got {merged!r})")
+        kind = "an empty mapping" if isinstance(merged, dict) else (
+            f"a YAML {type(merged).__name__}")
+        raise ConfigError(f"{base_what}: is not a config mapping ({kind})")
     merged = copy.deepcopy(merged)
     for section, value in raw.items():
         if value is None and isinstance(merged.get(section), dict):

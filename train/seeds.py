@@ -104,7 +104,7 @@ def validate(args: argparse.Namespace) -> tuple:
     """The (seed, run folder, train argv) jobs; :class:`UsageError` for anything refused."""
     from agents.run_config import MAX_TIMESTEPS
     from train.cli import RUN
-    from train.config import load_config
+    from train.config import check_seed_streams, load_config
     from train.run import check_buildable
 
     seeds = parse_seeds(args.seeds)
@@ -114,9 +114,9 @@ def validate(args: argparse.Namespace) -> tuple:
         check_range("--timesteps", args.timesteps, 1, MAX_TIMESTEPS)
         overrides.append(f"training.total_timesteps={args.timesteps}")
     config_name = f"{args.algo}.yaml" if args.config is None else args.config
-    config = load_config(config_name, overrides)
-    if config.algo != args.algo:
-        raise UsageError(f"--algo {args.algo} does not match the config's algo '{config.algo}'")
+    config = load_config(config_name, overrides, algo=args.algo)
+    for seed in seeds:
+        check_seed_streams(config, seed)
     check_not_project(Path(args.out))
     jobs = []
     folders = {seed: Path(args.out) / f"{Path(config_name).stem}_seed{seed}" for seed in seeds}
