@@ -56,6 +56,7 @@ import numpy as np
 import chute_env
 from agents.catalogue import HEADLINE
 from chute_env.envs.core import BODY_NAMES, STATE_KEYS, Descents, EnvSettings, env_settings
+from chute_env.hardware import FLIGHT_NAVIGATION
 from chute_env.physics import episode as E
 from chute_env.physics import layout as L
 from chute_env.physics import navigation as N
@@ -81,7 +82,6 @@ RESULTS_DIR = PROJECT_ROOT / "eval" / "causal_results"
 DEFAULT_OUT = PROJECT_ROOT / "reports" / "causal_results"
 FORMAT = 1
 DEFAULT_EPISODES = 300
-FLIGHT_NAVIGATION = ("flight", "flight-v2")
 SIDE_FRACTIONS = (0.05, 0.1, 0.2, 0.3, 0.5, 1.0)  # of T_max, toward the target before the fix
 LOWER_BRACKET = "flight_law"  # the stated observable-only law
 QUIET = Conditions()  # the nominal episode, in a slot whose episode has ended

@@ -47,6 +47,7 @@ from eval.commandline import (
     claim_output,
     command_main,
     description,
+    parse_json,
     powered_descent_option,
     staged_output,
 )
@@ -96,8 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="comma-separated pinpoint radii [m], each in (0, 10000]. Default: "
                              f"{DEFAULT_RADII}")
     add_seed(parser)
-    add_powered_descent(parser, note="the sweep sets divert_acceleration_m_s2 and "
-                        "pinpoint_radius_m")
+    add_powered_descent(parser, note="but divert_acceleration_m_s2 and pinpoint_radius_m, "
+                        "which the sweep sets")
     add_workers(parser, LOCAL_WORKERS_PER_CPU)
     add_backend(parser)
     add_policy_timeout(parser)
@@ -123,6 +124,9 @@ def _numbers(option: str, text: str, high: float) -> list[float]:
     return sorted(set(values))
 
 
+SWEPT = ("divert_acceleration_m_s2", "pinpoint_radius_m")  # the PoweredDescent fields swept
+
+
 def validate(args: argparse.Namespace) -> tuple:
     if args.episodes is not None:
         check_range("--episodes", args.episodes, 1)
@@ -131,12 +135,19 @@ def validate(args: argparse.Namespace) -> tuple:
     authorities = _numbers("--authorities", args.authorities, 100.0)
     radii = _numbers("--radii", args.radii, 10000.0)
     descent = powered_descent_option(args.powered_descent)
+    swept = [key for key in SWEPT if key in parse_json(args.powered_descent or "{}")]
+    if swept:
+        raise UsageError(f"--powered-descent must not set {', '.join(swept)}: the sweep sets "
+                         "them (--authorities, --radii)")
     check_output(args.out, OUTPUT)
     try:
         suite = command_suite(args.suite, args.episodes, args.seed, DEFAULT_EPISODES)
     except SuiteError as error:
         raise UsageError(f"--suite {args.suite}: {error}") from None
     specs = parse_policies(args)
+    if all(spec.name == UNGUIDED for spec in specs):
+        raise UsageError(f"--policies must name a guided policy besides {UNGUIDED}: the "
+                         f"crossover compares the best guided one with {UNGUIDED}")
     claim_output(args.out)
     return suite, specs, authorities, radii, descent
 
@@ -232,7 +243,7 @@ def run(suite, specs, authorities: list[float], radii: list[float], descent: Pow
     out.update(command=command, suite={"name": suite.name, "sha256": suite.sha256,
                                        "episodes": len(suite.episodes)},
                powered_descent=descent.to_dict(), own_authority_m_s2=own,
-               swept=["divert_acceleration_m_s2", "pinpoint_radius_m"])
+               swept=list(SWEPT))
     with staged_output(args.out, OUTPUT) as staging:
         (staging / "crossover.json").write_text(json.dumps(out, indent=2) + "\n")
         write_csv(staging / "crossover.csv", out)

@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from agents.catalogue import UNGUIDED
-from chute_env.hardware import NavigationConditions, NavigationSensors
+from chute_env.hardware import FLIGHT_NAVIGATION, NavigationConditions, NavigationSensors
 from eval import api, reachable
 from eval.commandline import (
     OutputKind,
@@ -201,6 +201,11 @@ def validate(args: argparse.Namespace) -> tuple:
     specs = parse_policies(args)
     try:
         suite = command_suite(args.suite, args.episodes, args.seed, DEFAULT_EPISODES)
+        navigation = suite.env.get("navigation")
+        if navigation not in FLIGHT_NAVIGATION:
+            raise SuiteError(f"the sweep is of the flight setting: it needs a flight suite "
+                             f"(navigation {' or '.join(FLIGHT_NAVIGATION)}), this one "
+                             f"flies navigation={navigation!r}")
         variants = [[f.apply(renamed(suite, f, v), v) for v in f.values] for f in factors]
         for variant in (v for row in variants for v in row):
             check_suite(variant, "suite")

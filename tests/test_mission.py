@@ -615,6 +615,20 @@ def test_crossover_refuses_bad_input(option, value, tmp_path, capsys):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.parametrize("argv, named", [
+    (["--policies", "zero"], "must name a guided policy besides zero"),
+    (["--policies", "zero,ZERO"], "must name a guided policy besides zero"),
+    (["--policies", "pd", "--powered-descent", '{"divert_acceleration_m_s2": 2.0}'],
+     "must not set divert_acceleration_m_s2: the sweep sets them"),
+    (["--policies", "pd", "--powered-descent", '{"pinpoint_radius_m": 50}'],
+     "must not set pinpoint_radius_m"),
+])
+def test_crossover_refuses_what_it_cannot_honour(argv, named, tmp_path, refused):
+    err = refused(crossover.main, [*argv, "--suite", "paper", "--out", str(tmp_path / "x"),
+                                   "--no-progress"])
+    assert named in err and not (tmp_path / "x").exists()
+
+
 @pytest.mark.parametrize("value, match", [
     ("{", "must be a JSON object"), ("[1]", "must be a JSON object"),
     ('{"max_tilt_deg": 100}', "powered_descent.max_tilt_deg"),

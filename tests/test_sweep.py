@@ -95,7 +95,8 @@ def test_a_small_sweep_writes_its_tables(tmp_path):
     (["--factors", "nope"], "--factors"), (["--factors", ","], "--factors"),
     (["--episodes", "0"], "--episodes"), (["--policies", ","], "--policies"),
     (["--policies", "nope"], "--policies"), (["--suite", "nope"], "--suite"),
-    (["--suite", "paper", "--factors", "prior_sigma_m"], "prior"),
+    (["--suite", "paper", "--factors", "prior_sigma_m"], "needs a flight suite"),
+    (["--suite", "paper", "--factors", "max_thrust_n"], "needs a flight suite"),
     (["--suite", "flight-heldout-v2", "--episodes", "5000"], "--episodes")])
 def test_bad_input_is_refused_in_one_line(argv, option, refused, tmp_path):
     assert option in refused(sweep.main, [*argv, "--out", str(tmp_path / "o")])
