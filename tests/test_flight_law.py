@@ -289,7 +289,7 @@ def test_the_tuning_refuses_bad_candidates(text, refused):
     assert "--candidates" in refused(tune_law.main, ["--episodes", "2", "--candidates", text])
 
 
-@pytest.mark.parametrize("episodes", ["0", "-3", "20000", "x", "1.5"])
+@pytest.mark.parametrize("episodes", ["0", "-3", "20000", "x", "1.5", "1_0"])
 def test_the_tuning_refuses_a_bad_count(episodes, refused):
     from train import tune_law
 

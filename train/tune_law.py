@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import sys
 import time
 
 import numpy as np
@@ -33,6 +32,8 @@ from agents.flight import FlightLaw
 from chute_env.envs.vector import MarsParachuteVectorEnv
 from chute_env.mission import powered_descent
 from eval import mission
+from eval.commandline import UsageError, check_range, command_main
+from eval.options import whole_number
 from eval.runner import fly
 from eval.stats import mean_interval
 from eval.suites import PRESET_ENV, VALIDATION_SEED, load_suite
@@ -113,23 +114,29 @@ def candidates(text: str) -> list[dict]:
     return configs
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m train.tune_law",
-                                     description=__doc__.split("\n\n")[0])
-    parser.add_argument("--episodes", type=int, default=200,
+PROG = "python -m train.tune_law"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
+    parser.add_argument("--episodes", type=whole_number, default=200,
                         help=f"validation episodes per setting (1 to {MAX_EPISODES:,}). "
                              "Default: 200")
     parser.add_argument("--candidates", default=None, metavar="JSON",
                         help="a JSON list of FlightLaw keyword dicts to fly in place of the "
                              "grid, e.g. '[{}, {\"coast_miss_m\": 100.0}]'")
-    args = parser.parse_args(argv)
-    if not 1 <= args.episodes <= MAX_EPISODES:
-        parser.error(f"--episodes must be a whole number from 1 to {MAX_EPISODES:,}, "
-                     f"got {args.episodes}")
+    return parser
+
+
+def validate(args: argparse.Namespace) -> tuple[list[dict]]:
+    check_range("--episodes", args.episodes, 1, MAX_EPISODES)
     try:
-        grid = configurations(GRID) if args.candidates is None else candidates(args.candidates)
+        return (configurations(GRID) if args.candidates is None else candidates(args.candidates),)
     except ValueError as error:
-        parser.error(str(error))
+        raise UsageError(str(error)) from None
+
+
+def run(grid: list[dict], args: argparse.Namespace, command: str) -> None:
     print(f"{len(grid)} configurations x {len(SETTINGS)} settings x {args.episodes} validation "
           f"episodes", flush=True)
     pid = {setting: episode_figures(make_baseline("pid"), setting, seed, args.episodes)
@@ -152,6 +159,13 @@ def main(argv: list[str] | None = None) -> None:
           f"points, sum of the differences {100 * best[1]:+.1f})")
 
 
+def main(argv: list[str] | None = None) -> None:
+    """Fly the grid (or the candidates) and rank it; it writes nothing, so an interruption
+    loses only the printed lines not yet flown."""
+    command_main(PROG, build_parser(), argv, validate, run,
+                 lambda args: "it writes nothing; the configurations printed are flown")
+
+
 def cells(figures: dict) -> str:
     return "  ".join(f"{s}: success {np.mean(f['success']):.3f} mission "
                      f"{np.mean(f['mission_success']):.3f} propellant "
@@ -159,7 +173,4 @@ def cells(figures: dict) -> str:
 
 
 if __name__ == "__main__":
-    try:
-        main()
-    except KeyboardInterrupt:
-        sys.exit(130)
+    main()
