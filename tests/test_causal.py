@@ -177,6 +177,14 @@ def test_the_shipped_results_are_current(path):
     for name, p in data["policies"].items():
         assert all(s or not r for s, r in zip(start, p["reachable_at_fix"])), name
     assert sum(refs["side"]) >= sum(refs["first_fix"])
+    # the oracle's landings as shipped now (a newer oracle solve makes the file stale)
+    from eval.oracle.results import flown_records
+
+    records = flown_records(load_suite(path.stem).first(n)) or {}
+    assert refs["oracle"] == [None if i not in records else int(
+        records[i]["oracle_miss_m"] <= data["key"]["radius_m"]) for i in range(n)], (
+        f"{path} predates the shipped oracle results: python -m eval.causal --suite "
+        f"{path.stem} --shipped")
 
 
 def test_the_readme_table_carries_the_shipped_references():
