@@ -43,6 +43,7 @@ POLICY_NAMES = {"ppo": "MlpPolicy", "sac": "MlpPolicy", "recurrent_ppo": "MlpLst
                 "tqc": "MlpPolicy"}
 OFF_POLICY = ("sac", "tqc")  # a replay buffer (checkpointed with the model)
 INF = math.inf
+SELECT_ON = ("success", "mission")  # training.select_on: what the best model is chosen on
 MAX_TIMESTEPS = 10**10  # about 50 days of a core at today's ~2,300 env steps/s
 MAX_EVAL_EPISODES = 100_000  # a validation evaluation of minutes, not days
 MAX_TORCH_THREADS = 256  # torch's thread pool aborts the process far above the cores it has
@@ -113,6 +114,11 @@ class TrainingSection:
     # the largest correction a residual agent adds to its law's action, a fraction of T_max
     # (agents.residual); 1 = full authority
     residual_bound: float = 1.0
+    # what the best model is chosen on: "success" (the success rate within 100 m at the
+    # hand-over, then the mean reward) or "mission" (the mission success rate, then the success
+    # rate, then the mean reward; train.run's evaluation then flies the preset's validation
+    # episodes from eval_seed and scores their touchdowns)
+    select_on: str = "success"
     torch_threads: int = 1
 
     @property
@@ -308,6 +314,9 @@ def _check_env(config: Config) -> None:
                           "bounds a residual agent's corrections: it needs a training.residual "
                           f"law (got {config.training.residual!r}) and training.action_bound 1 "
                           f"(got {config.training.action_bound:g})")
+    if config.training.select_on not in SELECT_ON:
+        raise ConfigError(f"'training.select_on' must be one of {list(SELECT_ON)}, got "
+                          f"{config.training.select_on!r}")
     low, high = ACTION_BOUND_RANGE
     if not low <= config.training.action_bound <= high:
         raise ConfigError(f"'training.action_bound' must be in [{low:g}, {high:g}], got "

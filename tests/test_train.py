@@ -694,6 +694,8 @@ def test_the_flight_mission_configs_train_and_fly_on_flight_law(tmp_path, config
     (its thrusters' Isp from env.vehicle, pulses, its navigation's fixes), on the mission
     reward; the trained agent loads with the same law."""
     out = tiny_run(tmp_path, algo, timesteps=256, extra=["--config", config])
+    rows = list(csv.DictReader(open(out / "evaluations.csv")))
+    assert rows and 0.0 <= float(rows[0]["mission_success_rate"]) <= 1.0  # chosen on it
     agent = LearnedAgent(out)
     assert agent.env_kwargs["reward"] == "mission"
     assert agent.env_kwargs["vehicle"] == {"thrusters": {"isp_s": 217.5}}
@@ -1137,3 +1139,38 @@ def test_resume_names_a_truncated_run_record(tmp_path, refused):
     (out / "run.json").write_text('{"command": "python -m train --al')
     err = refused(main, ["--algo", "ppo", "--resume", "--out", str(out)])
     assert "its run.json is not a readable run record" in err
+
+
+def test_the_best_model_is_chosen_on_what_the_config_says():
+    """training.select_on: the success rate then the reward, or the mission success rate then
+    the success rate then the reward (the CSV's text rows score as the live summary does)."""
+    from train.run import evaluation_fields, selection_score
+
+    success, mission = (parse_config({"algo": "ppo", "training": {"select_on": on}})
+                        for on in ("success", "mission"))
+    a = {"success_rate": 0.9, "mean_reward": 1.0, "mission_success_rate": 0.5}
+    b = {"success_rate": "0.8", "mean_reward": "2.0", "mission_success_rate": "0.6"}
+    assert selection_score(success, a) > selection_score(success, b)
+    assert selection_score(mission, b) > selection_score(mission, a)
+    assert "mission_success_rate" not in evaluation_fields(success)
+    assert evaluation_fields(mission)[-1] == "mission_success_rate"
+
+
+@pytest.mark.parametrize("value, message", [
+    ("missions", "'training.select_on' must be one of \\['success', 'mission'\\]"),
+    (3, "training.select_on"),
+])
+def test_select_on_is_checked(value, message):
+    with pytest.raises(ConfigError, match=message):
+        parse_config({"algo": "ppo", "training": {"select_on": value}})
+
+
+def test_a_mission_choice_keeps_its_validation_episodes_off_the_frozen_seeds(tmp_path, refused):
+    """Chosen on the mission, episode k of the evaluation is drawn from eval_seed + k: all of
+    them must miss the frozen suites' seeds."""
+    err = refused(main, ["--algo", "ppo", "--timesteps", "64", "--out", str(tmp_path / "x"),
+                         *TINY, *TINY_ALGO["ppo"], "--set", "training.select_on=mission",
+                         "--set", "training.eval_episodes=100",
+                         "--set", "training.eval_seed=1999950"])
+    assert "training.eval_seed = 1999950 seeds 100 streams" in err
+

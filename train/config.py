@@ -68,12 +68,14 @@ EVALUATION_SLOTS = 16  # train.run.run_episodes: the evaluation env's slots, see
 
 def check_seed_streams(config: Config, seed: int) -> None:
     """Training (sub-env i seeded ``seed + i``) and its evaluation (slot i seeded
-    ``training.eval_seed + i``) stay off the frozen suites' seeds (``eval.suites``: their
+    ``training.eval_seed + i``; chosen on the mission, episode k drawn from ``eval_seed + k``)
+    stay off the frozen suites' seeds (``eval.suites``: their
     episodes are drawn from base seed + k), so no model is trained or chosen on a test episode:
     :class:`ConfigError` naming the setting otherwise."""
     from eval.suites import DRAWN_SUITES, VALIDATION_SEED
 
-    slots = min(EVALUATION_SLOTS, config.training.eval_episodes)
+    slots = (config.training.eval_episodes if config.training.select_on == "mission"  # its
+             else min(EVALUATION_SLOTS, config.training.eval_episodes))  # episodes' own seeds
     for what, first, count in (("--seed", seed, config.env.num_envs),
                                ("training.eval_seed", config.training.eval_seed, slots)):
         last = first + count - 1

@@ -29,6 +29,7 @@ import os
 import shlex
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import torch
@@ -93,30 +94,73 @@ def run_episodes(policy, env_kwargs: dict, episodes: int, seed: int,
     return results
 
 
+def run_mission_episodes(policy, env_kwargs: dict, episodes: int, seed: int,
+                         num_envs: int = 16) -> list[dict]:
+    """The preset's episodes ``seed``, ``seed + 1``, ... (``eval.suites``' ``preset:NAME``, the
+    randomisation of ``env_kwargs``), flown by ``eval.runner.fly`` with ``env_kwargs``: each
+    row with its touchdown's mission figures (``eval.mission``, the episode's own tank)."""
+    from chute_env.mission import powered_descent
+    from eval import mission
+    from eval.suites import load_suite
+
+    suite = load_suite(f"preset:{env_kwargs['randomization']}", episodes, seed)
+    env = MarsParachuteVectorEnv(num_envs=min(num_envs, episodes), **env_kwargs)
+    obs, _ = env.reset(seed=seed)
+    rows, _ = fly(policy, env, obs, list(enumerate(suite.episodes)))
+    env.close()
+    flown = SimpleNamespace(env_kwargs=env_kwargs)  # what the tank depends on
+    mission.add_mission_figures(rows, powered_descent(env_kwargs.get("powered_descent")),
+                                mission.loaded_propellant_kg(flown, suite))
+    return rows
+
+
 def summarize(rows: list[dict]) -> dict:
     """The evaluation's figures (:data:`EVAL_FIELDS`): ``eval.metrics.summarize``'s (a numerical
-    failure is a failure in the success rate and left out of the others) and the mean return."""
+    failure is a failure in the success rate and left out of the others) and the mean return;
+    with the rows' mission figures, the mission success rate."""
     figures = metrics.summarize(rows)
-    return {"mean_reward": float(np.mean(metrics.column(rows, "return"))),
-            **{key: figures[key] for key in EVAL_FIELDS[2:]}}
+    out = {"mean_reward": float(np.mean(metrics.column(rows, "return"))),
+           **{key: figures[key] for key in EVAL_FIELDS[2:]}}
+    if rows and "mission_success" in rows[0]:
+        out["mission_success_rate"] = float(np.mean([bool(r["mission_success"])
+                                                     for r in rows]))
+    return out
+
+
+def evaluation_fields(config: Config) -> tuple[str, ...]:
+    """The columns of evaluations.csv: :data:`EVAL_FIELDS`, and the mission success rate for a
+    run chosen on the mission."""
+    return EVAL_FIELDS + (("mission_success_rate",) if config.training.select_on == "mission"
+                          else ())
+
+
+def selection_score(config: Config, figures: dict) -> tuple[float, ...]:
+    """What the best model maximises (``training.select_on``): (success rate, mean reward), or
+    (mission success rate, success rate, mean reward)."""
+    score = (float(figures["success_rate"]), float(figures["mean_reward"]))
+    if config.training.select_on == "mission":
+        return (float(figures["mission_success_rate"]), *score)
+    return score
 
 
 class EvaluationCallback(BaseCallback):
     """Every ``eval_freq`` timesteps: deterministic episodes on held-out seeds, a row of
-    evaluations.csv, TensorBoard scalars, and best-model saving (success rate, then reward)."""
+    evaluations.csv, TensorBoard scalars, and best-model saving (:func:`selection_score`)."""
 
     def __init__(self, out: Path, env_kwargs: dict, config: Config) -> None:
         super().__init__()
         self.out, self.env_kwargs, self.config = out, env_kwargs, config
         self.training = config.training
         self.csv_path = out / "evaluations.csv"
-        self.best: tuple[float, float] = (-np.inf, -np.inf)
+        self.fields = evaluation_fields(config)
+        self.best: tuple[float, ...] = (-np.inf,) * (3 if "mission_success_rate" in self.fields
+                                                     else 2)
         self.next_eval = 0
         self.evaluated: set[int] = set()
         if self.csv_path.exists():  # resumed run: keep the history and the best so far
             rows = list(csv.DictReader(open(self.csv_path)))
             for row in rows:
-                self.best = max(self.best, (float(row["success_rate"]), float(row["mean_reward"])))
+                self.best = max(self.best, selection_score(config, row))
                 self.evaluated.add(int(float(row["timesteps"])))
 
     def _on_training_start(self) -> None:
@@ -135,21 +179,21 @@ class EvaluationCallback(BaseCallback):
         return True
 
     def evaluate(self) -> dict:
+        flown = (run_mission_episodes if self.training.select_on == "mission"
+                 else run_episodes)
         summary = {"timesteps": self.num_timesteps,
-                   **summarize(run_episodes(TrainingPolicy(self.model, self.config),
-                                            self.env_kwargs,
-                                            self.training.eval_episodes,
-                                            self.training.eval_seed))}
+                   **summarize(flown(TrainingPolicy(self.model, self.config), self.env_kwargs,
+                                     self.training.eval_episodes, self.training.eval_seed))}
         new_file = not self.csv_path.exists()
         with open(self.csv_path, "a", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=EVAL_FIELDS)
+            writer = csv.DictWriter(handle, fieldnames=self.fields, extrasaction="ignore")
             if new_file:
                 writer.writeheader()
             writer.writerow(summary)
         for key, value in summary.items():
             if key != "timesteps" and value is not None:
                 self.logger.record(f"eval/{key}", value)
-        score = (summary["success_rate"], summary["mean_reward"])
+        score = selection_score(self.config, summary)
         if score > self.best:
             self.best = score
             save_model(self.model, self.out, "best_model.zip", "best_vecnormalize.pkl")

@@ -69,7 +69,7 @@ ZOO_ALGOS = {"ppo": ("ppo", "MlpPolicy"), "sac": ("sac", "MlpPolicy"),
 # until it is mapped, instead of being left out of the zoo files unsaid
 TRAINING_KEYS = {"total_timesteps", "eval_freq", "eval_episodes", "eval_seed", "checkpoint_freq",
                  "normalize_observations", "normalize_reward", "action_bound", "frame_stack",
-                 "residual", "residual_bound", "torch_threads"}
+                 "residual", "residual_bound", "select_on", "torch_threads"}
 
 
 def config_names() -> list[str]:
@@ -191,8 +191,11 @@ def unmatched(config: Config) -> list[str]:
     return [
         f"training.eval_seed {training.eval_seed}: ours draws the evaluation episodes from "
         "held-out seeds; the RL Zoo seeds its evaluation env with the training seed (--seed)",
-        "the best model: ours has the highest evaluation success rate (then mean reward), the "
-        "RL Zoo's the highest mean reward",
+        ("the best model: ours has the highest evaluation mission success rate (then success "
+         "rate, then mean reward), the RL Zoo's the highest mean reward"
+         if training.select_on == "mission" else
+         "the best model: ours has the highest evaluation success rate (then mean reward), the "
+         "RL Zoo's the highest mean reward"),
         "checkpoints: ours hold the model, its VecNormalize statistics"
         + (" and the replay buffer"
            if issubclass(ALGORITHMS[config.algo], OffPolicyAlgorithm) else "")

@@ -13,6 +13,8 @@ env:
   reward_weights: {}
 training:
   total_timesteps: 1000000
+  select_on: mission          # the best model: the most missions on validation episodes
+  eval_episodes: 200
   residual: flight_law
   residual_bound: 0.25
 algorithm:

@@ -4,7 +4,7 @@
 #
 # Train with RL Zoo (pip install -e '.[zoo]'), from the repository root:
 #   python -m rl_zoo3.train --algo ppo_lstm --env MarsParachute-v0 --gym-packages chute_env \
-#       -conf train/zoo/recurrent_ppo_flight_mission.yml --eval-freq 100000 --eval-episodes 100 \
+#       -conf train/zoo/recurrent_ppo_flight_mission.yml --eval-freq 100000 --eval-episodes 200 \
 #       --eval-env-kwargs "randomization:'flight-v2'" "thrusters:'pulsed'" \
 #       "navigation:'flight-v2'" "reward:'mission'" "vehicle:{'thrusters': {'isp_s': 217.5}}" \
 #       --save-freq 200000 --num-threads 1 --device cpu --seed 0 --log-folder runs/zoo
@@ -21,8 +21,8 @@
 # No RL Zoo equivalent:
 # - training.eval_seed 10000000: ours draws the evaluation episodes from held-out seeds; the RL
 #   Zoo seeds its evaluation env with the training seed (--seed)
-# - the best model: ours has the highest evaluation success rate (then mean reward), the RL Zoo's
-#   the highest mean reward
+# - the best model: ours has the highest evaluation mission success rate (then success rate, then
+#   mean reward), the RL Zoo's the highest mean reward
 # - checkpoints: ours hold the model, its VecNormalize statistics (python -m train --resume); the
 #   RL Zoo's (--save-freq) the model alone
 #
