@@ -5,7 +5,10 @@ deterministic=True) -> (action, state)`` like an SB3 policy, so the same evaluat
 and the learned agents (e.g. ``stable_baselines3.common.evaluation.evaluate_policy``):
 
 * ``observation``: one observation, shape (obs_dim,), or a batch, shape (n, obs_dim), as
-  MarsParachute-v0 emits it (scaled; ``chute_env.envs.spec``);
+  MarsParachute-v0 emits it (scaled; ``chute_env.envs.spec``); another size or a non-finite
+  value is refused (obs_dim: a law's ``observation_size``, 10, or 11 for a law that reads the
+  wind; a law for an env that observes more is built by ``agents.catalogue.baseline_for``,
+  which sets it, or told ``law.observation_size = env.observation_space.shape[0]``);
 * returns actions of shape (1,) or (n, 1), float32 in [-1, 1] (action = T / 500 N, the nominal
   T_max; the env clips and scales by the episode's T_max), and a ``state``: None for the
   memoryless agents; for the PID, the integrators, an array of shape (n,) [m s] (one per env,
@@ -28,6 +31,7 @@ only with the env option ``observe_wind=True``).
 
 from __future__ import annotations
 
+import functools
 import inspect
 import math
 
@@ -42,6 +46,7 @@ from agents.gains import (
     default_pid_gains,
     wind_feedforward_n_per_m_s,
 )
+from agents.policy import check_observation
 from chute_env.envs.core import env_settings
 from chute_env.envs.spec import OBS_SCALE, WIND_SCALE
 from chute_env.params import Vehicle, pack
@@ -62,13 +67,42 @@ WIND_INDEX = len(OBS_SCALE)  # obs[10] with observe_wind=True
 DEFAULT_INTEGRAL_SPEED_GATE_M_S = 0.5
 
 
+def check_vehicle(vehicle: object) -> Vehicle | None:
+    """The one check of a law's ``vehicle`` argument: a ``chute_env.params.Vehicle`` or None
+    (the MPF vehicle), else ValueError naming what was given."""
+    if vehicle is not None and not isinstance(vehicle, Vehicle):
+        raise ValueError(f"vehicle must be a chute_env.params.Vehicle or None, got "
+                         f"{type(vehicle).__name__}")
+    return vehicle
+
+
 def _batch(observation: np.ndarray) -> tuple[np.ndarray, bool]:
+    """A checked observation (:meth:`Baseline.predict` checks it first: ``check_observation``)
+    as a batch (n, obs_dim), and whether it was one observation."""
     obs = np.asarray(observation, dtype=np.float64)
     if obs.ndim == 1:
         return obs[None, :], True
     if obs.ndim == 2:
         return obs, False
     raise ValueError(f"observation must have shape (obs_dim,) or (n, obs_dim), got {obs.shape}")
+
+
+def _checked_predict(predict):
+    """``predict`` with its observation checked first (shape and finiteness,
+    :func:`agents.policy.check_observation`), so that every law's ``predict`` refuses the same
+    inputs with the same message, whichever class defines it."""
+    if getattr(predict, "_checks_observation", False):
+        return predict
+
+    @functools.wraps(predict)
+    def checked(self, observation, *args, **kwargs):
+        check_observation(observation, self.observation_size, (
+            ": it reads the wind at obs[10], make the env with observe_wind=True"
+            if self.env_kwargs.get("observe_wind") else ""))
+        return predict(self, observation, *args, **kwargs)
+
+    checked._checks_observation = True
+    return checked
 
 
 class Baseline:
@@ -80,9 +114,29 @@ class Baseline:
     stateful = False
     env_kwargs: dict = {}
 
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if "predict" in cls.__dict__:  # every law's predict checks its observation first
+            cls.predict = _checked_predict(cls.__dict__["predict"])
+
     def __init__(self, max_thrust_n: float = NOMINAL_MAX_THRUST_N) -> None:
         self.max_thrust_n = float(check_number("max_thrust_n", max_thrust_n, 0.0,
                                                low_open=True))
+
+    @property
+    def observation_size(self) -> int:
+        """The size of the observations :meth:`predict` takes: MarsParachute-v0's with this
+        law's ``env_kwargs`` (10, 11 with ``observe_wind``), unless set to the size of the env it
+        flies (``agents.catalogue.baseline_for`` sets it from the env's settings)."""
+        size = vars(self).get("_observation_size")
+        if size is None:
+            return len(OBS_SCALE) + int(bool(self.env_kwargs.get("observe_wind")))
+        return size
+
+    @observation_size.setter
+    def observation_size(self, size: int) -> None:
+        self._observation_size = check_number("observation_size", size, len(OBS_SCALE),
+                                              len(OBS_SCALE) + 2, integer=True)
 
     def thrust_n(self, obs: np.ndarray) -> np.ndarray:
         """Commanded lateral thrust [N] for a batch of observations (n, obs_dim)."""
@@ -92,10 +146,13 @@ class Baseline:
         action = np.clip(thrust_n / self.max_thrust_n, -1.0, 1.0).astype(np.float32)[:, None]
         return action[0] if single else action
 
+    @_checked_predict
     def predict(self, observation: np.ndarray, state: np.ndarray | None = None,
                 episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
-        """SB3 ``BasePolicy.predict``: (actions (1,) or (n, 1) float32 in [-1, 1], state)."""
+        """SB3 ``BasePolicy.predict``: (actions (1,) or (n, 1) float32 in [-1, 1], state).
+        An observation of another size than :attr:`observation_size`, or not finite, is refused
+        (ValueError), in every law (``agents.policy.check_observation``)."""
         obs, single = _batch(observation)
         return self._actions(self.thrust_n(obs), single), None
 
@@ -124,7 +181,12 @@ class PD(Baseline):
                  max_thrust_n: float = NOMINAL_MAX_THRUST_N,
                  vehicle: Vehicle | None = None) -> None:
         super().__init__(max_thrust_n)
-        gains = default_pd_gains(vehicle) if kp_n_m is None or kd_n_s_m is None else None
+        check_vehicle(vehicle)
+        given = {"kp_n_m": kp_n_m, "kd_n_s_m": kd_n_s_m}
+        for name, value in given.items():
+            if value is not None:
+                check_number(name, value, 0.0)
+        gains = default_pd_gains(vehicle) if None in given.values() else None
         self.kp_n_m = float(gains.kp_n_m if kp_n_m is None else kp_n_m)
         self.kd_n_s_m = float(gains.kd_n_s_m if kd_n_s_m is None else kd_n_s_m)
 
@@ -167,18 +229,24 @@ class PID(Baseline):
                  integral_gate_m_s: float = DEFAULT_INTEGRAL_SPEED_GATE_M_S,
                  integral_band_m: float = math.inf) -> None:
         super().__init__(max_thrust_n)
-        if not (math.isfinite(control_period_s) and control_period_s > 0.0):
-            raise ValueError(f"control_period_s must be > 0, got {control_period_s!r}")
-        given = (kp_n_m, kd_n_s_m, ki_n_m_s)
-        gains = default_pid_gains(vehicle, integral_pole_rad_s) if None in given else None
+        check_vehicle(vehicle)
+        check_number("control_period_s", control_period_s, 0.0, low_open=True)
+        check_number("integral_pole_rad_s", integral_pole_rad_s, 0.0, low_open=True)
+        check_number("integral_gate_m_s", integral_gate_m_s, 0.0, low_open=True)
+        if not (isinstance(integral_band_m, float) and integral_band_m == math.inf):
+            # math.inf: no band (the default)
+            check_number("integral_band_m (or math.inf: no band)", integral_band_m, 0.0,
+                         low_open=True)
+        given = {"kp_n_m": kp_n_m, "kd_n_s_m": kd_n_s_m, "ki_n_m_s": ki_n_m_s}
+        for name, value in given.items():
+            if value is not None:
+                check_number(name, value, 0.0)
+        gains = (default_pid_gains(vehicle, integral_pole_rad_s) if None in given.values()
+                 else None)
         self.kp_n_m = float(gains.kp_n_m if kp_n_m is None else kp_n_m)
         self.kd_n_s_m = float(gains.kd_n_s_m if kd_n_s_m is None else kd_n_s_m)
         self.ki_n_m_s = float(gains.ki_n_m_s if ki_n_m_s is None else ki_n_m_s)
         self.control_period_s = float(control_period_s)
-        for name, value in (("integral_gate_m_s", integral_gate_m_s),
-                            ("integral_band_m", integral_band_m)):
-            if not value > 0.0:
-                raise ValueError(f"{name} must be > 0, got {value!r}")
         self.integral_gate_m_s = float(integral_gate_m_s)
         self.integral_band_m = float(integral_band_m)
 
@@ -241,7 +309,10 @@ class WindFeedForward:
     def __init__(self, vehicle: Vehicle | None = None,
                  handover_altitude_m: float = DEFAULT_HANDOVER_ALTITUDE_M,
                  n_per_m_s: float | None = None) -> None:
-        vehicle = vehicle or Vehicle()
+        vehicle = check_vehicle(vehicle) or Vehicle()
+        check_number("handover_altitude_m", handover_altitude_m, 0.0)
+        if n_per_m_s is not None:  # either sign: the default is negative (-22.3 N/(m/s))
+            check_number("feedforward_n_per_m_s", n_per_m_s)
         point = LinearisationPoint()
         self.n_per_m_s = float(wind_feedforward_n_per_m_s(vehicle, point)
                                if n_per_m_s is None else n_per_m_s)

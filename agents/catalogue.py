@@ -28,15 +28,12 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from chute_env.validation import check_number
-
 AGENTS_DIR = Path(__file__).parent
 CATALOGUE_FILE = AGENTS_DIR / "catalogue.json"
 AREAS = ("pretrained", "experiments")
 SETTINGS = ("ideal", "wide", "flight")
 UNGUIDED = "zero"  # no thrust on the parachute, then the lander's divert: the row to beat
 HEADLINE = "headline"  # the --policies keyword of headline_policies()
-CONTROL_RATE_RANGE_HZ = (0.1, 1000.0)  # MarsParachute-v0's control_rate_hz range
 
 
 @dataclass(frozen=True)
@@ -190,8 +187,14 @@ def canonical(name: str) -> str:
     return key
 
 
+def _check_law_name(name: object) -> None:
+    if not isinstance(name, str):
+        raise ValueError(f"a classical law's name must be a string, got {type(name).__name__}")
+
+
 def make_baseline(name: str, **kw):
     """A classical law by name or alias (keyword arguments go to its constructor)."""
+    _check_law_name(name)
     laws = classical_laws()
     key = canonical(name)
     if key not in laws:
@@ -202,15 +205,20 @@ def make_baseline(name: str, **kw):
 
 
 def baseline_for(name: str, env_kwargs: dict):
-    """A classical law by name (:func:`make_baseline`) built for the env settings it flies with:
-    a law with a control period takes their ``control_rate_hz`` (else the env default's); a law
-    that knows where the terrain-relative fixes begin (``fix_altitude_m``) takes their
-    ``navigation_sensors``' ``fix_below_altitude_m`` (infinity with ``navigation="truth"``:
-    the position is known from the start); a law that can modulate its pulses
-    (``pulse_density``) does so on the pulsed thrusters only; and a law with a thrust level
-    takes their ``vehicle``'s ``thrusters.max_thrust_n`` (the hardware its designers fly)."""
-    if not isinstance(name, str):
-        raise ValueError(f"a classical law's name must be a string, got {type(name).__name__}")
+    """A classical law by name (:func:`make_baseline`) built for the env settings it flies with,
+    once the env's own validation (``chute_env.envs.core.env_settings``, with the law's own
+    ``env_kwargs`` beneath them) has taken them, so that a law is never built for settings
+    the env refuses (its message names the setting): a law with a control period takes their
+    ``control_rate_hz`` (else the env default's); a law that knows where the terrain-relative
+    fixes begin (``fix_altitude_m``) takes their ``navigation_sensors``'
+    ``fix_below_altitude_m`` (infinity with ``navigation="truth"``: the position is known from
+    the start); a law that can modulate its pulses (``pulse_density``) does so on the pulsed
+    thrusters only; a law with a thrust level takes their ``vehicle``'s
+    ``thrusters.max_thrust_n`` (the hardware its designers fly); and every law takes their
+    observation size (its ``predict`` refuses another)."""
+    from chute_env.envs.core import env_settings
+
+    _check_law_name(name)
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"env_kwargs must be a dict of MarsParachute-v0 settings, got "
                          f"{type(env_kwargs).__name__}")
@@ -218,32 +226,27 @@ def baseline_for(name: str, env_kwargs: dict):
     laws = classical_laws()
     if key not in laws:
         return make_baseline(key)
-    parameters = inspect.signature(laws[key].law_class()).parameters
+    unknown = sorted(map(str, set(env_kwargs) - set(inspect.signature(env_settings).parameters)))
+    if unknown:  # the env itself raises Python's TypeError for an unknown keyword
+        raise ValueError(f"env_kwargs: unknown MarsParachute-v0 setting(s) {unknown}"[:300])
+    law_class = laws[key].law_class()
+    settings = env_settings(**{**getattr(law_class, "env_kwargs", {}), **env_kwargs})
+    parameters = inspect.signature(law_class).parameters
     kw = {}
     if "control_rate_hz" in env_kwargs and "control_period_s" in parameters:
-        rate = check_number("env_kwargs control_rate_hz", env_kwargs["control_rate_hz"],
-                            *CONTROL_RATE_RANGE_HZ)
-        kw["control_period_s"] = 1.0 / float(rate)
+        kw["control_period_s"] = settings.control_period_s
     if "fix_altitude_m" in parameters:
-        sensors = env_kwargs.get("navigation_sensors")
-        fix_m = (sensors.get("fix_below_altitude_m") if isinstance(sensors, dict)
-                 else getattr(sensors, "fix_below_altitude_m", None))
-        if env_kwargs.get("navigation", "truth") == "truth":
+        if settings.navigation == "truth":
             kw["fix_altitude_m"] = math.inf  # the position is known from the start
-        elif fix_m is not None:
-            kw["fix_altitude_m"] = check_number(
-                "env_kwargs navigation_sensors.fix_below_altitude_m", fix_m, 0.0, low_open=True)
+        elif env_kwargs.get("navigation_sensors") is not None:
+            kw["fix_altitude_m"] = settings.navigation_sensors.fix_below_altitude_m
     if "pulse_density" in parameters:
-        kw["pulse_density"] = env_kwargs.get("thrusters") == "pulsed"
-    vehicle = env_kwargs.get("vehicle")
-    thrusters = vehicle.get("thrusters") if isinstance(vehicle, dict) else getattr(
-        vehicle, "thrusters", None)
-    thrust_n = (thrusters.get("max_thrust_n") if isinstance(thrusters, dict)
-                else getattr(thrusters, "max_thrust_n", None))
-    if thrust_n is not None and "max_thrust_n" in parameters:
-        kw["max_thrust_n"] = check_number("env_kwargs vehicle.thrusters.max_thrust_n", thrust_n,
-                                          0.0, low_open=True)
-    return make_baseline(key, **kw)
+        kw["pulse_density"] = settings.thrusters == "pulsed"
+    if env_kwargs.get("vehicle") is not None and "max_thrust_n" in parameters:
+        kw["max_thrust_n"] = settings.vehicle.thrusters.max_thrust_n
+    law = make_baseline(key, **kw)
+    law.observation_size = settings.observation_size
+    return law
 
 
 def policy_help() -> str:

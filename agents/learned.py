@@ -31,6 +31,7 @@ from chute_env.extras import requires_extra
 with requires_extra("eval"):  # a learned agent loads with SB3 (torch) and its YAML config
     from agents.run_config import ALGORITHMS, ConfigError, load_yaml, parse_config
 
+from agents.policy import check_observation
 from agents.residual import add_residual, residual_law
 
 STATS_FILES = {"best": "best_vecnormalize.pkl", "final": "vecnormalize.pkl"}
@@ -78,9 +79,18 @@ class ModelPolicy:
     def normalizer(self):
         return self._normalizer
 
+    @property
+    def observation_size(self) -> int | None:
+        """The size of one env observation (the model's input over ``frame_stack``), or None
+        where the model declares no observation space."""
+        shape = getattr(getattr(self.model, "observation_space", None), "shape", None)
+        return shape[0] // self.frame_stack if shape else None
+
     def predict(self, observation: np.ndarray, state: Any = None,
                 episode_start: np.ndarray | None = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        if self.observation_size is not None:  # the laws' check (agents.policy)
+            check_observation(observation, self.observation_size)
         raw = obs = np.asarray(observation, dtype=np.float32)
         history, recurrent, law_state = state if state is not None else (None, None, None)
         if self.frame_stack > 1:

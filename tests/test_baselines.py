@@ -3,6 +3,8 @@ anti-windup, the wind feed-forward, and vectorised evaluation with Stable-Baseli
 
 from __future__ import annotations
 
+import re
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -30,10 +32,11 @@ def observation(y_m: float = 0.0, vy_m_s: float = 0.0, z_above_m: float = 0.0,
 @pytest.mark.parametrize("name", ["zero", "pd", "pid", "ff_pid"])
 def test_predict_shapes_single_and_batch(name):
     agent = make_baseline(name)
-    single = observation(120.0, -3.0, wind_m_s=4.0)
+    windy = agent.observation_size > OBS_DIM  # ff_pid observes the wind (observe_wind=True)
+    single = observation(120.0, -3.0, wind_m_s=4.0 if windy else None)
     action, state = agent.predict(single)
     assert action.shape == (1,) and action.dtype == np.float32
-    batch = np.stack([observation(y, v, wind_m_s=w) for y, v, w in
+    batch = np.stack([observation(y, v, wind_m_s=w if windy else None) for y, v, w in
                       ((100.0, 0.0, 0.0), (-900.0, 5.0, 3.0), (5000.0, 0.0, -10.0))])
     actions, states = agent.predict(batch, None, np.ones(3, bool), deterministic=True)
     assert actions.shape == (3, 1) and actions.dtype == np.float32
@@ -181,3 +184,215 @@ def test_pd_through_the_env_corrects_an_offset():
         done = terminated or truncated
     env.close()
     assert terminated and info["miss_distance_m"] < 10.0
+
+
+# --- bad input: every law's arguments, its observation, its name and its env settings ---------
+NOT_NUMBERS = [float("nan"), float("inf"), -float("inf"), "1", [1.0], None, True, 2 + 0j]
+GAINS = [(B.PD, "kp_n_m"), (B.PD, "kd_n_s_m"), (B.PID, "kp_n_m"), (B.PID, "kd_n_s_m"),
+         (B.PID, "ki_n_m_s"), (B.FeedForwardPID, "kp_n_m"), (B.FeedForwardPID, "ki_n_m_s")]
+
+
+def _pd_or_pid_kwargs(law, field, value):
+    """The three explicit gains (so the default design is not computed), one replaced."""
+    gains = {"kp_n_m": 5.0, "kd_n_s_m": 50.0}
+    if law is not B.PD:
+        gains["ki_n_m_s"] = 0.1
+    return {**gains, field: value}
+
+
+@pytest.mark.parametrize("value", [v for v in NOT_NUMBERS if v is not None] + [-1.0, -1e-9],
+                         ids=repr)
+@pytest.mark.parametrize("law, field", GAINS, ids=lambda x: getattr(x, "__name__", x))
+def test_a_bad_gain_is_refused_by_name(law, field, value):
+    with pytest.raises(ValueError, match=rf"^{field} must be a finite number >= 0, got "):
+        law(**_pd_or_pid_kwargs(law, field, value))
+
+
+@pytest.mark.parametrize("law, field", GAINS, ids=lambda x: getattr(x, "__name__", x))
+def test_a_zero_or_given_gain_is_taken_as_given(law, field):
+    agent = law(**_pd_or_pid_kwargs(law, field, 0))
+    assert getattr(agent, field) == 0.0 and isinstance(getattr(agent, field), float)
+
+
+@pytest.mark.parametrize("value", NOT_NUMBERS + [0.0, -0.1, np.array([1.0, 2.0])], ids=repr)
+@pytest.mark.parametrize("law, field", [
+    (B.PID, "control_period_s"), (B.PID, "integral_pole_rad_s"), (B.PID, "integral_gate_m_s"),
+    (B.PID, "integral_band_m"), (B.PD, "max_thrust_n"), (B.Zero, "max_thrust_n"),
+    (B.FeedForwardPID, "control_period_s")], ids=lambda x: getattr(x, "__name__", x))
+def test_a_bad_positive_number_is_refused_by_name(law, field, value):
+    if field == "integral_band_m" and isinstance(value, float) and value == float("inf"):
+        pytest.skip("math.inf: no band (the default)")
+    with pytest.raises(ValueError, match=rf"^{field}.* must be a finite number > 0"):
+        law(**{field: value})
+
+
+@pytest.mark.parametrize("value", [v for v in NOT_NUMBERS if v is not None], ids=repr)
+@pytest.mark.parametrize("field", ["feedforward_n_per_m_s", "handover_altitude_m"])
+def test_the_feedforward_numbers_are_checked_by_name(field, value):
+    with pytest.raises(ValueError, match=rf"^{field} must be a finite number"):
+        B.FeedForwardPID(**{field: value})
+
+
+def test_the_default_designs_are_unchanged_by_the_checks():
+    pid = B.PID()
+    assert (pid.kp_n_m, pid.kd_n_s_m, pid.ki_n_m_s) == pytest.approx((5.31, 53.0, 0.133),
+                                                                     rel=5e-3)
+    assert B.PID(integral_band_m=float("inf")).integral_band_m == float("inf")
+    assert B.FeedForwardPID(feedforward_n_per_m_s=-5.0).feedforward_n_per_m_s == -5.0
+
+
+@pytest.mark.parametrize("vehicle", ["x", {}, 5, [1], object()],
+                         ids=["str", "dict", "int", "list", "object"])
+@pytest.mark.parametrize("law", [B.PD, B.PID, B.FeedForwardPID], ids=lambda c: c.__name__)
+def test_a_vehicle_of_the_wrong_kind_is_refused(law, vehicle):
+    with pytest.raises(ValueError, match=rf"^vehicle must be a chute_env.params.Vehicle or None, "
+                                         rf"got {type(vehicle).__name__}$"):
+        law(vehicle=vehicle)
+
+
+def test_the_laws_share_one_vehicle_check():
+    from agents import flight, guidance
+
+    for law in (B.PD, B.PID, guidance.ZEMGuidance, flight.FlightLaw):
+        with pytest.raises(ValueError, match="^vehicle must be a chute_env.params.Vehicle or "
+                                             "None, got str$"):
+            law(vehicle="mpf")
+
+
+@pytest.mark.parametrize("name", [5, None, 1.5, ["pd"], b"pd"], ids=repr)
+def test_make_baseline_refuses_a_name_that_is_not_a_string(name):
+    from agents.catalogue import baseline_for
+
+    message = rf"^a classical law's name must be a string, got {type(name).__name__}$"
+    with pytest.raises(ValueError, match=message):
+        make_baseline(name)
+    with pytest.raises(ValueError, match=message):
+        baseline_for(name, {})
+
+
+def _law_observation(agent, n=None):
+    obs = observation(120.0, -3.0, 500.0, wind_m_s=2.0)[:agent.observation_size]
+    return obs if n is None else np.stack([obs] * n)
+
+
+LAWS = ["zero", "pd", "pid", "ff_pid", "est", "zem", "zem_gated", "mpc", "mpc_wind",
+        "flight_law"]
+
+
+def test_the_laws_listed_here_are_the_catalogues():
+    from agents.catalogue import classical_laws
+
+    assert LAWS == list(classical_laws())
+
+
+@pytest.mark.parametrize("name", LAWS)
+def test_every_law_refuses_an_observation_of_the_wrong_size(name):
+    agent = make_baseline(name)
+    size = agent.observation_size
+    assert size == OBS_DIM + (name in ("ff_pid", "mpc_wind"))  # the wind at obs[10]
+    good = _law_observation(agent)
+    for bad in (good[:3], np.concatenate([good, good]), good[:-1], np.append(good, 0.0),
+                np.stack([good[:3]] * 2), np.float32(0.5), np.zeros((2, 3, size))):
+        hint = (": it reads the wind at obs[10], make the env with observe_wind=True"
+                if size > OBS_DIM else "")
+        expected = rf"^observation must have shape \({size},\) or \(n, {size}\), got " + (
+            re.escape(str(np.shape(bad)) + hint) + "$")
+        with pytest.raises(ValueError, match=expected):
+            agent.predict(bad)
+    assert agent.predict(good)[0].shape == (1,)
+    assert agent.predict(_law_observation(agent, 2))[0].shape == (2, 1)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("name", LAWS)
+def test_every_law_refuses_an_observation_that_is_not_finite(name, bad):
+    agent = make_baseline(name)
+    obs = _law_observation(agent, 3)
+    obs[1, 2] = bad
+    with pytest.raises(ValueError, match=rf"^observation must be finite, got {bad!r} at index "
+                                         r"\(1, 2\)$"):
+        agent.predict(obs)
+
+
+@pytest.mark.parametrize("name", ["pd", "zem"])
+@pytest.mark.parametrize("bad", [["a"] * OBS_DIM, [True] * OBS_DIM, [1j] * OBS_DIM], ids=repr)
+def test_every_law_refuses_an_observation_that_is_not_real_numbers(name, bad):
+    with pytest.raises(ValueError, match="^observation must be real numbers, got dtype "):
+        make_baseline(name).predict(np.array(bad))
+
+
+def test_baseline_for_gives_a_law_the_size_of_the_env_it_flies():
+    from agents.catalogue import baseline_for
+
+    env = gym.make("MarsParachute-v0", observe_wind=True)
+    obs, _ = env.reset(seed=0)
+    pd = baseline_for("pd", {"observe_wind": True})
+    assert pd.observation_size == env.observation_space.shape[0] == OBS_DIM + 1
+    assert pd.predict(obs)[0] == B.PD().predict(obs[:OBS_DIM])[0]
+    assert baseline_for("ff_pid", {}).observation_size == OBS_DIM + 1  # its own env_kwargs
+    with pytest.raises(ValueError, match=r"shape \(11,\) or \(n, 11\), got \(10,\)"):
+        pd.predict(obs[:OBS_DIM])
+
+
+@pytest.mark.parametrize("name, env_kwargs, message", [
+    ("flight_law", {"navigation": "bogus"},
+     "navigation must be one of ['truth', 'flight', 'flight-v2'], got 'bogus'"),
+    ("flight_law", {"navigation": "flight-v2", "navigation_sensors": "x"},
+     "navigation_sensors must be a NavigationSensors, a dict or None, got 'x'"),
+    ("pd", {"vehicle": "x"}, "vehicle must be a chute_env.params.Vehicle, a dict of overrides"),
+    ("pd", {"vehicle": {"thrusters": {"max_thrust_n": 1e-300}}}, "max_thrust_n"),
+    ("pid", {"control_rate_hz": float("nan")}, "control_rate_hz must be a number in [0.1, 1000]"),
+    ("zero", {"observe_wind": 1}, "observe_wind must be True or False, got 1"),
+    ("pid", {"randomization": "hurricane"}, "randomization must be a Randomization or one of"),
+    ("est", {"observe_propellant": True}, "observe_propellant needs thrusters='pulsed'"),
+    ("pd", {"reward_weights": {"miss": 1e308}},
+     "reward_weights.miss must be a number in [0, 1000000], got 1e+308")])
+def test_baseline_for_refuses_what_the_env_refuses_with_its_message(name, env_kwargs, message):
+    from agents.catalogue import baseline_for
+    from chute_env.envs.core import env_settings
+
+    with pytest.raises((ValueError, TypeError), match=re.escape(message)) as env_refusal:
+        env_settings(**env_kwargs)
+    with pytest.raises(ValueError, match=re.escape(message)) as refusal:
+        baseline_for(name, env_kwargs)
+    assert str(refusal.value) == str(env_refusal.value)
+
+
+@pytest.mark.parametrize("env_kwargs", [{"bogus": 1}, {"max_episode_steps": 5, "navigation":
+                                                       "truth"}, {1: 2}], ids=repr)
+def test_baseline_for_refuses_a_setting_the_env_does_not_have(env_kwargs):
+    from agents.catalogue import baseline_for
+
+    unknown = sorted(str(k) for k in env_kwargs if k != "navigation")
+    with pytest.raises(ValueError, match=re.escape(
+            f"env_kwargs: unknown MarsParachute-v0 setting(s) {unknown}")):
+        baseline_for("zem", env_kwargs)
+
+
+class _FakeModel:
+    """The little of an SB3 model that ModelPolicy uses: its observation space and predict."""
+
+    def __init__(self, size: int) -> None:
+        self.observation_space = gym.spaces.Box(-10.0, 10.0, (size,), np.float32)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        return np.zeros((np.asarray(obs).reshape(-1, self.observation_space.shape[0]).shape[0],
+                         1), np.float32), state
+
+
+@pytest.mark.parametrize("frame_stack", [1, 3])
+def test_a_learned_agent_checks_its_observation_as_the_laws_do(frame_stack):
+    from agents.learned import ModelPolicy
+
+    agent = ModelPolicy(_FakeModel(OBS_DIM * frame_stack), frame_stack)
+    assert agent.observation_size == OBS_DIM
+    good = observation(120.0, -3.0)
+    assert agent.predict(np.stack([good] * 2), None, np.ones(2, bool))[0].shape == (2, 1)
+    with pytest.raises(ValueError, match=r"^observation must have shape \(10,\) or \(n, 10\), "
+                                         r"got \(3,\)$"):
+        agent.predict(good[:3])
+    bad = good.copy()
+    bad[4] = np.nan
+    with pytest.raises(ValueError, match=r"^observation must be finite, got nan at index "
+                                         r"\(4,\)$"):
+        agent.predict(bad)

@@ -558,6 +558,20 @@ BAD_KWARGS = [
     ({"randomization": "hurricane"}, "randomization"),
     ({"reward_weights": {"progres": 1.0}}, "reward_weights"),
     ({"reward_weights": {"miss": -1.0}}, "reward_weights.miss"),
+    ({"reward_weights": {"miss": 1e308}},
+     "reward_weights.miss must be a number in [0, 1000000], got 1e+308"),
+    ({"reward_weights": {"propellant": 1.0000001e6}},
+     "reward_weights.propellant must be a number in [0, 1000000], got 1000000.1"),
+    ({"reward_weights": {"attitude": float("inf")}},
+     "reward_weights.attitude must be a number in [0, 1000000], got inf"),
+    ({"reward_weights": {"success": float("nan")}},
+     "reward_weights.success must be a number in [0, 1000000], got nan"),
+    ({"reward_weights": {"progress": "1"}},
+     "reward_weights.progress must be a number in [0, 1000000], got '1'"),
+    ({"reward_weights": {"lateral_speed": [1.0]}},
+     "reward_weights.lateral_speed must be a number in [0, 1000000], got [1.0]"),
+    ({"reward_weights": {"miss": True}},
+     "reward_weights.miss must be a number in [0, 1000000], got True"),
     ({"reward_weights": 3}, "reward_weights"),
     ({"navigation_noise": {"position_m": -1.0}}, "navigation_noise.position_m"),
     ({"navigation_noise": {"rate_rad_s": float("nan")}}, "navigation_noise.rate_rad_s"),
@@ -751,6 +765,16 @@ def test_reward_weights_scale_their_terms():
                 assert b[4]["reward_terms"][name] == pytest.approx(
                     ratio * a[4]["reward_terms"][name], rel=1e-12, abs=1e-15)
     assert successes == {False, True}  # every terminal term exercised
+
+
+def test_the_largest_reward_weights_keep_every_reward_finite():
+    from chute_env.envs.spec import MAX_REWARD_WEIGHT
+
+    weights = dict.fromkeys(RewardWeights().to_dict(), MAX_REWARD_WEIGHT)
+    env = MarsParachuteEnv(randomization=STRESS, reward_weights=weights)
+    _, _, steps = run_episode(env, random_policy(5), seed=5)
+    rewards = [step[1] for step in steps]
+    assert all(math.isfinite(r) for r in rewards) and min(rewards) < -1e6
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

@@ -100,6 +100,34 @@ def test_bad_seed_list_raises():
         venv.reset(seed=[1, 2])
 
 
+@pytest.mark.parametrize("seed", [1.5, True, False, "a", b"1", math.nan, [1], (1, 2, 3)],
+                         ids=repr)
+def test_a_seed_of_the_wrong_kind_gets_the_seed_message(seed):
+    venv = MarsParachuteVectorEnv(num_envs=2)
+    with pytest.raises(ValueError, match=r"^seed must be None, an int or a list of 2 seeds, "
+                                         r"got "):
+        venv.reset(seed=seed)
+    obs, _ = venv.reset(seed=[3, 4])  # a list of the right length still seeds each slot
+    assert obs.shape == (2, venv.single_observation_space.shape[0])
+
+
+@pytest.mark.parametrize("index", [2, 3, -1, 1.5, 1.0, "0", None, True, False, [0],
+                                   np.float64(0.0), 2**70], ids=repr)
+def test_reset_at_refuses_an_index_outside_the_slots(index):
+    venv = MarsParachuteVectorEnv(num_envs=2)
+    venv.reset(seed=0)
+    before = venv.core.obs.copy()
+    with pytest.raises(ValueError, match=r"^index must be an integer in \[0, 1\], got "):
+        venv.reset_at(index)
+    assert same(venv.core.obs, before)  # no slot was touched
+
+
+def test_reset_at_takes_numpy_integers():
+    venv = MarsParachuteVectorEnv(num_envs=2)
+    venv.reset(seed=0)
+    assert venv.reset_at(np.int64(1), seed=9).shape == venv.single_observation_space.shape
+
+
 @pytest.mark.parametrize("bad", [
     np.array([[0.0], [np.nan], [0.0], [0.0]], np.float32),
     np.array([[np.inf], [0.0], [0.0], [0.0]], np.float32),

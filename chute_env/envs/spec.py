@@ -78,6 +78,11 @@ class NavigationNoise:
                         + [self.attitude_rad] * 3 + [self.rate_rad_s] * 3)
 
 
+# A reward weight's largest value: far above any a training uses (10), and low enough that no
+# episode's reward can overflow to infinity (a miss of 1e5 km costs 1e12 at this weight)
+MAX_REWARD_WEIGHT = 1.0e6
+
+
 @dataclass(frozen=True)
 class RewardWeights:
     """Weights of the reward terms (see the env docstring, section Rewards)."""
@@ -90,7 +95,7 @@ class RewardWeights:
     attitude: float = 0.05  # per rad^2 s of attitude excursion, summed over the three bodies
 
     def __post_init__(self) -> None:
-        check_fields(self, "reward_weights", 0.0)
+        check_fields(self, "reward_weights", 0.0, MAX_REWARD_WEIGHT)
 
     def to_dict(self) -> dict:
         return asdict(self)

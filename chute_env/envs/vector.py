@@ -113,8 +113,13 @@ class MarsParachuteVectorEnv(VectorEnv):
                  options: dict | Conditions | None = None) -> np.ndarray:
         """Start a new episode in slot ``index`` only (its own seed and conditions, e.g. one
         episode of a scenario suite); returns that slot's first observation."""
+        if not (isinstance(index, (int, np.integer)) and not isinstance(index, bool)
+                and 0 <= index < self.num_envs):
+            raise ValueError(f"index must be an integer in [0, {self.num_envs - 1}], got "
+                             f"{index!r}"[:300])
         if not self._started:
             raise ResetNeeded("reset() the vector env before reset_at()")
+        index = int(index)
         self._start(index, seed, options)
         return self.core.obs[index].copy()
 
@@ -169,7 +174,10 @@ def _seeds(seed, n: int) -> list[int | None]:
         return [None] * n
     if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
         return [int(seed) + i for i in range(n)]
-    seeds = list(seed)
-    if len(seeds) != n:
-        raise ValueError(f"seed must be None, an int or a list of {n} seeds, got {seed!r}")
+    try:  # a float, a bool or a string is no list of seeds
+        seeds = None if isinstance(seed, (str, bytes)) else list(seed)
+    except TypeError:
+        seeds = None
+    if seeds is None or len(seeds) != n:
+        raise ValueError(f"seed must be None, an int or a list of {n} seeds, got {seed!r}"[:300])
     return seeds
