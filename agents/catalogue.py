@@ -181,7 +181,9 @@ def canonical(name: str) -> str:
     """A policy name as the catalogue spells it: lower case, an alias replaced by its law's or
     its configuration's name."""
     key = name.strip().lower()
-    for entry in (*classical_laws().values(), *learned_configurations().values()):
+    entries: list[ClassicalLaw | LearnedConfiguration] = [
+        *classical_laws().values(), *learned_configurations().values()]
+    for entry in entries:
         if key in entry.aliases:
             return entry.name
     return key

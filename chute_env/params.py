@@ -284,18 +284,6 @@ def check_vehicle_number(component: str, name: str, value: float) -> None:
                          f"{mpf:g}), got {value!r}")
 
 
-def check_vehicle(vehicle: Vehicle) -> None:
-    """Every number of a :class:`Vehicle` object within the ranges a dict override is held to
-    (:func:`vehicle_from_dict`): an object is no way around them."""
-    for component in VEHICLE_COMPONENTS:
-        current = getattr(vehicle, component)
-        for f in fields(current):
-            if f.type in ("float", float):
-                value = getattr(current, f.name)
-                check_number(f"vehicle.{component}.{f.name}", value)
-                check_vehicle_number(component, f.name, value)
-
-
 # The allowed scale factors of a Dispersion.  Mars EDL Monte Carlo spreads are well inside them
 # (density and C_D +-10-15 %, mass +-2-3 % at 3 sigma: chute_env.distributions).  Measured
 # (python -m eval.divergence, issue 31 item 7): a mass below 0.8 stiffens the riser modes (as

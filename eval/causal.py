@@ -48,7 +48,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -107,20 +107,20 @@ def ended(core: Descents) -> np.ndarray:
     return core.outcome[:, E.TERMINATED] | core.outcome[:, E.TRUNCATED]
 
 
-def hand_over_offsets(snapshots: list[Snapshot | None], command: Callable[[int], float]
+def hand_over_offsets(snapshots: Sequence[Snapshot | None], command: Callable[[int], float]
                       ) -> np.ndarray:
     """The hand-over offsets [m] of the snapshots' episodes flown on from them at the constant
     command ``command(i)`` (in [-1, 1]) each; NaN for a missing snapshot or an episode with no
     hand-over (cut off or failed)."""
     offsets = np.full(len(snapshots), np.nan)
-    present = [i for i, s in enumerate(snapshots) if s is not None]
+    present = {i: s for i, s in enumerate(snapshots) if s is not None}
     by_settings: dict[EnvSettings, list[int]] = {}
-    for i in present:
-        by_settings.setdefault(snapshots[i]["settings"], []).append(i)
+    for i, snapshot in present.items():
+        by_settings.setdefault(snapshot["settings"], []).append(i)
     for settings, indices in by_settings.items():
         core = Descents(settings, len(indices))
         for slot, i in enumerate(indices):
-            core.restore(slot, snapshots[i])
+            core.restore(slot, present[i])
         actions = np.array([command(i) for i in indices], dtype=float)
         running = ~ended(core)
         while running.any():
@@ -134,11 +134,16 @@ def hand_over_offsets(snapshots: list[Snapshot | None], command: Callable[[int],
     return offsets
 
 
-def continuity(snapshots: list[Snapshot | None], radius_m: float = SUCCESS_RADIUS_M
+def constant(level: float) -> Callable[[int], float]:
+    """The same command for every episode."""
+    return lambda i: level
+
+
+def continuity(snapshots: Sequence[Snapshot | None], radius_m: float = SUCCESS_RADIUS_M
                ) -> np.ndarray:
     """Per snapshot: reachable by continuity from it (the target within ``radius_m`` of the
     interval between the full-thrust hand-over offsets toward +y and -y); False for None."""
-    plus, minus = (hand_over_offsets(snapshots, lambda i, d=d: d) for d in (1.0, -1.0))
+    plus, minus = (hand_over_offsets(snapshots, constant(d)) for d in (1.0, -1.0))
     low, high = np.fmin(plus, minus), np.fmax(plus, minus)
     return (low - radius_m <= 0.0) & (0.0 <= high + radius_m)  # NaN compares False
 
@@ -229,13 +234,15 @@ def references(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
     records = flown_records(suite) or {}
     oracle = [None if i not in records else int(records[i]["oracle_miss_m"] <= radius_m)
               for i in range(len(episodes))]
-    first_fix = continuity(open_loop_fix_snapshots(settings, episodes, lambda i: 0.0), radius_m)
-    unguided = hand_over_offsets(start_snapshots(settings, episodes), lambda i: 0.0)
+    first_fix = continuity(open_loop_fix_snapshots(settings, episodes, constant(0.0)), radius_m)
+    unguided = hand_over_offsets(start_snapshots(settings, episodes), constant(0.0))
     toward = -np.sign(np.nan_to_num(unguided))  # the one bit: the side of the target
     side_by = {}
     for fraction in SIDE_FRACTIONS:
-        snaps = open_loop_fix_snapshots(settings, episodes,
-                                        lambda i, f=fraction: f * toward[i])
+        def level(i: int, f: float = fraction) -> float:
+            return float(f * toward[i])
+
+        snaps = open_loop_fix_snapshots(settings, episodes, level)
         side_by[f"{fraction:g}"] = [int(v) for v in continuity(snaps, radius_m)]
     best = max(side_by, key=lambda f: (sum(side_by[f]), -float(f)))
     return {"start": [int(v) for v in start], "oracle": oracle,
@@ -357,22 +364,23 @@ def report_summary(suite: Suite, specs: list[PolicySpec], by_name: dict[str, lis
         k = int(sum(bool(v) for v in values[:n]))
         return {"rate": k / n, "ci95": list(wilson_interval(k, n))}
 
+    summaries: dict[str, dict | None] = {}
     out = {"available": True, "episodes": n, "command": command,
            "oracle_solved": sum(v is not None for v in refs["oracle"][:n]),
            "references": {"start": reach(truth_start(refs, n)),
                           "first_fix": reach(refs["first_fix"]),
                           "side": reach(refs["side"]), "side_fraction": refs["side_fraction"]},
            "lower_bracket": LOWER_BRACKET, "lower_bracket_cached": lower is not None,
-           "policies": {}}
+           "policies": summaries}
     for spec in specs:
         entry = data["policies"].get(spec.name)
         success = [int(bool(r["success"])) for r in by_name[spec.name]]
         if entry is None or entry["token"] != policy_token(spec):
-            out["policies"][spec.name] = None
+            summaries[spec.name] = None
             continue
-        out["policies"][spec.name] = {"reachable_at_fix": reach(entry["reachable_at_fix"]),
-                                      "split": gap_split(refs, lower, entry["reachable_at_fix"],
-                                                         success)}
+        summaries[spec.name] = {"reachable_at_fix": reach(entry["reachable_at_fix"]),
+                                "split": gap_split(refs, lower, entry["reachable_at_fix"],
+                                                   success)}
     return out
 
 

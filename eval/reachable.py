@@ -42,14 +42,14 @@ def snapshots(suite: Suite, start: str) -> list:
     settings = causal.settings_of(suite)
     if start == "start":
         return causal.start_snapshots(settings, suite.episodes)
-    return causal.open_loop_fix_snapshots(settings, suite.episodes, lambda i: 0.0)
+    return causal.open_loop_fix_snapshots(settings, suite.episodes, causal.constant(0.0))
 
 
 def hand_over_offsets(suite: Suite, start: str, direction: float) -> np.ndarray:
     """The hand-over offsets [m] of the suite's episodes flown at full thrust ``direction``
     (+1 or -1) from ``start`` (``"start"`` or ``"first fix"``); NaN for an episode with no
     hand-over (cut off or failed)."""
-    return causal.hand_over_offsets(snapshots(suite, start), lambda i: direction)
+    return causal.hand_over_offsets(snapshots(suite, start), causal.constant(direction))
 
 
 def reachable(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:

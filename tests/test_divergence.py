@@ -201,11 +201,17 @@ def test_starts_below_the_terminal_speed_are_refused_and_at_it_fly():
 ])
 def test_vehicle_overrides_beyond_their_factors_are_refused(override, message):
     assert _message(lambda: MarsParachuteEnv(vehicle=override)) == message
-    # the same numbers in a Vehicle object are held to the same ranges
-    (component, values), = override.items()
-    base = Vehicle()
-    vehicle = replace(base, **{component: replace(getattr(base, component), **values)})
-    assert _message(lambda: MarsParachuteEnv(vehicle=vehicle)) == message
+
+
+def test_a_vehicle_object_is_a_model_variant_of_its_own():
+    """The factor ranges hold for the dict overrides that suites and commands take; a Vehicle
+    object is the paper's own variants too (Table 5: no upper riser), checked by its fields."""
+    paper = Vehicle().with_risers(0.0, 5.0)
+    MarsParachuteEnv(vehicle=paper).reset(seed=0)
+    assert "upper_length_m must be a number in [3.5, 10]" in _message(
+        lambda: MarsParachuteEnv(vehicle={"risers": {"upper_length_m": 0.0}}))
+    with pytest.raises(ValueError, match="Parachute"):
+        replace(Vehicle().parachute, cd0=float("nan"))
 
 
 @pytest.mark.parametrize("label", ["vehicle.parachute.inertia_kg_m2 x 0.5",

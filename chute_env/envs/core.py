@@ -41,7 +41,6 @@ from chute_env.mission import MISSION_MASS_SCALE_KG, PoweredDescent, Touchdown
 from chute_env.params import (
     STANDARD_GRAVITY_M_S2,
     Vehicle,
-    check_vehicle,
     pack,
     vehicle_from_dict,
 )
@@ -159,8 +158,6 @@ def env_settings(randomization: str | Randomization | None = "train",
     if vehicle is not None and not isinstance(vehicle, Vehicle):
         raise ValueError("vehicle must be a chute_env.params.Vehicle, a dict of overrides "
                          f"(chute_env.params.vehicle_from_dict) or None, got {vehicle!r}")
-    if vehicle is not None:
-        check_vehicle(vehicle)
     vehicle = vehicle or Vehicle()
     floor = terminal_speed_m_s(vehicle, canopy)
     if speed < floor:  # below it the chain falls with slack risers and diverges (issue 31)

@@ -17,7 +17,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from agents.baselines import PD, Baseline
-from agents.catalogue import make_baseline
+from agents.catalogue import baseline_for, make_baseline
 from agents.gains import (
     PDGains,
     PIDGains,
@@ -205,9 +205,9 @@ def largest_wind_m_s(agent_name: str, rate_hz: float, low: float = WIND_SEARCH_M
 
 
 def _agent(name: str, rate_hz: float) -> Baseline:
-    if name in ("pid", "ff_pid"):
-        return make_baseline(name, control_period_s=1.0 / rate_hz)
-    return make_baseline(name)
+    """The classical law built for the wind-observing env it flies here (its control rate, its
+    observation with the wind)."""
+    return baseline_for(name, {"control_rate_hz": rate_hz, "observe_wind": True})
 
 
 @dataclass(frozen=True)
