@@ -33,7 +33,13 @@ from chute_env.envs.core import env_settings as resolve_env_settings
 from chute_env.mission import PoweredDescent, powered_descent
 from eval import causal, metrics, mission
 from eval.commandline import check_workers
-from eval.policies import PolicySpec, check_catalogue_name, privileged, resolve_policies
+from eval.policies import (
+    PolicySpec,
+    check_catalogue_name,
+    distinct_specs,
+    privileged,
+    resolve_policies,
+)
 from eval.runner import run_policies
 from eval.suites import Suite, check_frozen_name, check_suite, is_ad_hoc, load_suite
 from eval.workers import BACKENDS
@@ -172,8 +178,8 @@ def policy_specs(policies: Sequence[str | PolicySpec], reference: str | PolicySp
                              f"{type(value).__name__}")
         if isinstance(value, PolicySpec):
             check_catalogue_name(value)
-    resolved = iter(resolve_policies([p for p in policies if not isinstance(p, PolicySpec)]))
-    specs = [p if isinstance(p, PolicySpec) else next(resolved) for p in policies]
+    specs = distinct_specs([spec for p in policies for spec in (
+        [p] if isinstance(p, PolicySpec) else resolve_policies([p]))])
     if not specs:
         raise ValueError("no policies to evaluate")
     if not isinstance(reference, PolicySpec):

@@ -377,18 +377,23 @@ def _user_spec(target: str, predict_limit_s: float) -> PolicySpec:
 
 def resolve_policies(tokens: Iterable[str], predict_limit_s: float | None = None
                      ) -> list[PolicySpec]:
-    """Specs for a list of names (``headline``: ``agents.catalogue.headline_policies()``); a
-    policy named again (the same law, run folder or user policy, however spelt) is flown once,
-    and different policies that would show the same name get a ``#2`` suffix."""
+    """Specs for a list of names (``headline``: ``agents.catalogue.headline_policies()``), each
+    flown once (:func:`distinct_specs`)."""
     from agents.catalogue import HEADLINE, headline_policies
 
-    specs: list[PolicySpec] = []
-    seen: dict[str, int] = {}
-    flown: set[tuple[str, str]] = set()
     expanded = [name for token in tokens for name in (
         headline_policies() if token.strip().lower() == HEADLINE else (token,))]
-    for token in expanded:
-        spec = resolve_policy(token, predict_limit_s)
+    return distinct_specs([resolve_policy(token, predict_limit_s) for token in expanded])
+
+
+def distinct_specs(specs: Iterable[PolicySpec]) -> list[PolicySpec]:
+    """``specs`` with a policy named again (the same law, run folder or user policy, however
+    spelt) flown once, and different policies that would show the same name told apart by a
+    ``#2`` suffix."""
+    out: list[PolicySpec] = []
+    seen: dict[str, int] = {}
+    flown: set[tuple[str, str]] = set()
+    for spec in specs:
         identity = (spec.kind, str(Path(spec.target).resolve()) if spec.kind == "learned"
                     else spec.target)
         if identity in flown:
@@ -398,5 +403,5 @@ def resolve_policies(tokens: Iterable[str], predict_limit_s: float | None = None
         seen[spec.name] = count
         if count > 1:
             spec = replace(spec, name=f"{spec.name}#{count}")
-        specs.append(spec)
-    return specs
+        out.append(spec)
+    return out

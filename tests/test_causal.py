@@ -216,3 +216,27 @@ def test_the_shipped_results_agree_with_the_benchmark(path):
         flown = entries[key]["per_episode"]
         assert p["success"] == flown["success"][:n], name
         assert p["mission_success"] == flown["mission_success"][:n], name
+
+
+def test_snapshot_restore_and_step_refuse_what_is_not_theirs():
+    suite = load_suite("preset:flight-v2", 2, 10_000_000)
+    settings = causal.settings_of(suite)
+    core = Descents(settings, 2)
+    with pytest.raises(ValueError, match="holds no episode yet"):
+        core.snapshot(0)
+    core.load(0, suite.episodes[0])
+    for index in (2, -1, 1.0, True, "0"):
+        with pytest.raises(ValueError, match=r"slot must be an integer in \[0, 1\]"):
+            core.snapshot(index)
+    snapshot = core.snapshot(0)
+    with pytest.raises(ValueError, match="takes a snapshot"):
+        core.restore(1, {})
+    with pytest.raises(ValueError, match="the snapshot's states is not a slot's"):
+        core.restore(1, {**snapshot, "states": 0.0})
+    for actions, message in ((np.array([1.0]), "shape \\(2,\\)"),
+                             (np.zeros((2, 1)), "shape \\(2,\\)"),
+                             (np.zeros(2, dtype=np.float32), "float64"),
+                             (np.array([np.nan, 0.0]), "finite and in \\[-1, 1\\]"),
+                             (np.array([5.0, 0.0]), "finite and in \\[-1, 1\\]")):
+        with pytest.raises(ValueError, match=message):
+            core.step(actions)

@@ -432,6 +432,10 @@ def test_policy_resolution(learned_run, tmp_path):
     assert "randomization" not in learned.env_kwargs and learned.trained_on == "train"
     # the same policy named again is flown once; two policies showing one name are told apart
     assert [s.name for s in policies.resolve_policies(["pd", "PD", " pd", "pd"])] == ["pd"]
+    from eval import api
+
+    assert list(api.evaluate(["zero", "ZERO", "zero"], "paper", episodes=1).rows) == ["pd",
+                                                                                      "zero"]
     twin = tmp_path / "twin" / learned_run.name
     shutil.copytree(learned_run, twin)
     assert [s.name for s in policies.resolve_policies(

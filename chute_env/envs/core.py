@@ -346,10 +346,21 @@ class Descents:
                    "outcome", "terms", "noise", "obs", "nav", "_nav_draws", "navigation_error",
                    "_history", "_fuel_kg")
 
+    def _slot(self, i: Any) -> int:
+        """A slot index: an integer in [0, num_slots - 1] (ValueError otherwise)."""
+        if isinstance(i, (bool, np.bool_)) or not isinstance(i, (int, np.integer)) or not (
+                0 <= i < self.num_slots):
+            raise ValueError(f"the slot must be an integer in [0, {self.num_slots - 1}], got "
+                             f"{i!r}"[:200])
+        return int(i)
+
     def snapshot(self, i: int) -> dict[str, Any]:
         """Slot i's episode as it stands (copies, its noise stream included): ``restore`` puts
         it into a slot of a ``Descents`` of the same settings, which then flies on bit for bit
         as slot i would (a branch of the episode)."""
+        i = self._slot(i)
+        if self.conditions[i] is None:
+            raise ValueError(f"slot {i} holds no episode yet: load() one before a snapshot")
         out: dict[str, Any] = {name: getattr(self, name)[i].copy() for name in self.SLOT_ARRAYS}
         out["conditions"] = self.conditions[i]
         out["noise_rng"] = copy.deepcopy(self._noise_rngs[i])
@@ -358,8 +369,19 @@ class Descents:
 
     def restore(self, i: int, snapshot: dict[str, Any]) -> None:
         """Slot i continues the episode ``snapshot`` (from ``snapshot``) holds."""
+        i = self._slot(i)
+        keys = {*self.SLOT_ARRAYS, "conditions", "noise_rng", "settings"}
+        if not isinstance(snapshot, dict) or set(snapshot) != keys:
+            raise ValueError("restore() takes a snapshot() of a Descents (a dict of its slot's "
+                             "arrays, conditions, noise stream and settings)")
         if snapshot["settings"] != self.settings:
             raise ValueError("the snapshot was taken in a Descents of other settings")
+        for name in self.SLOT_ARRAYS:
+            value, slot = snapshot[name], getattr(self, name)[i]
+            if not (isinstance(value, np.ndarray) and value.shape == slot.shape
+                    and value.dtype == slot.dtype):
+                raise ValueError(f"the snapshot's {name} is not a slot's (shape {slot.shape}, "
+                                 f"{slot.dtype})")
         if self._aero is None:
             from chute_env.aerodynamics import coefficient_table
 
@@ -375,7 +397,15 @@ class Descents:
             self.noise[i] = self._noise_rngs[i].standard_normal(size) * self._noise_sigma
 
     def step(self, actions: np.ndarray) -> None:
-        """One control step of every slot; ``actions`` (N,) float64, finite, in [-1, 1]."""
+        """One control step of every slot; ``actions`` (N,) float64, finite, in [-1, 1]
+        (ValueError otherwise: the compiled step reads N of them)."""
+        if not (isinstance(actions, np.ndarray) and actions.shape == (self.num_slots,)
+                and actions.dtype == np.float64):
+            raise ValueError(f"actions must be a float64 array of shape ({self.num_slots},), "
+                             f"got {getattr(actions, 'shape', type(actions).__name__)} "
+                             f"{getattr(actions, 'dtype', '')}".rstrip())
+        if not (np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 1.0)):
+            raise ValueError("actions must be finite and in [-1, 1]")
         if self._noisy:
             for i in range(self.num_slots):
                 self._draw_noise(i)
