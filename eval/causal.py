@@ -260,6 +260,9 @@ def policy_token(spec: PolicySpec) -> str:
     return f"model:{file_sha256(Path(spec.target) / MODEL_FILE)}"
 
 
+POLICY_FIELDS = {"token", "reachable_at_fix", "fixed", "success", "mission_success"}
+
+
 def policy_entry(spec: PolicySpec, suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
     """A policy's per-episode figures: ``reachable_at_fix``, ``fixed`` (a fix came before the
     end), ``success`` and ``mission_success`` (0/1 lists) and its ``token``."""
@@ -318,6 +321,15 @@ def read_results(path: Path) -> dict | None:
             and isinstance(data.get("key"), dict) and isinstance(data.get("references"), dict)
             and isinstance(data.get("policies"), dict)):
         raise ValueError(f"not a results file of {PROG}")
+    n = data["key"].get("episodes")
+    for name, entry in data["policies"].items():
+        if not (isinstance(entry, dict) and set(entry) == POLICY_FIELDS
+                and isinstance(entry["token"], str)
+                and all(isinstance(entry[k], list) and len(entry[k]) == n
+                        and all(v in (0, 1) and not isinstance(v, float) for v in entry[k])
+                        for k in POLICY_FIELDS - {"token"})):
+            raise ValueError(f"its entry of policy {str(name)[:80]!r} is not one this command "
+                             "writes")
     return data
 
 
@@ -409,8 +421,9 @@ def shipped_references(suite: Suite) -> dict | None:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=description(__doc__))
     add_suite(parser, None, ad_hoc=False)
-    add_episodes(parser, DEFAULT_EPISODES, note="capped at the suite's size")
-    add_policies(parser, HEADLINE, note="their reach at their own first fix")
+    add_episodes(parser, None, ad_hoc=False,
+                 default_text=f"{DEFAULT_EPISODES}, or all of a smaller suite")
+    add_policies(parser, HEADLINE, note="their reach at their own first fix", adds_zero=False)
     parser.add_argument("--out", type=Path, default=None,
                         help="folder of the results file (SUITE.json); a file there is kept "
                              "and extended only when it is this command's own. Default: "
@@ -425,11 +438,13 @@ def validate(args: argparse.Namespace) -> tuple:
     if args.suite.startswith(AD_HOC_PREFIXES):
         raise UsageError("--suite must be a named suite or a suite JSON file (a preset:NAME or "
                          f"draw:NAME suite has no frozen identity), got {args.suite!r}")
-    check_range("--episodes", args.episodes, 1)
     try:
         suite = load_suite(args.suite)
     except SuiteError as error:
         raise UsageError(f"--suite {args.suite}: {error}") from None
+    if args.episodes is not None:
+        check_range("--episodes", args.episodes, 1, len(suite.episodes))
+    count = min(DEFAULT_EPISODES, len(suite.episodes)) if args.episodes is None else args.episodes
     navigation = suite.env.get("navigation")
     if navigation not in FLIGHT_NAVIGATION:
         raise UsageError(f"--suite {args.suite}: the causal references need a flight suite "
@@ -457,7 +472,7 @@ def validate(args: argparse.Namespace) -> tuple:
         raise UsageError(f"{path} is not a results file of {PROG} ({error}); it is left as it "
                          "is: move it or choose another --out") from None
     # keyed by the whole suite's identity: a report flies its first episodes
-    key = results_key(suite, min(args.episodes, len(suite.episodes)), SUCCESS_RADIUS_M)
+    key = results_key(suite, count, SUCCESS_RADIUS_M)
     suite = suite.first(key["episodes"])
     if data is not None and data["key"] != key:
         print(f"{PROG}: {path} was computed for another suite, env version or episode count "
@@ -512,8 +527,30 @@ def print_table(data: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    return command_main(PROG, build_parser(), argv, validate, run,
-                        lambda args: "the policies finished so far are kept in the results file")
+    return command_main(PROG, build_parser(), argv, validate, run, interrupted)
+
+
+def interrupted(args: argparse.Namespace):
+    """What an interruption keeps, said as it is at that moment."""
+    def stamp(path: Path) -> float | None:
+        try:
+            return path.stat().st_mtime if path.is_file() else None
+        except (OSError, ValueError):  # a name the system refuses: validate() says so
+            return None
+
+    out = RESULTS_DIR if args.shipped else Path(args.out or DEFAULT_OUT)
+    path = results_path(Path(args.suite).stem if args.suite.endswith(".json") else args.suite,
+                        out)
+    before = stamp(path)
+
+    def kept() -> str:
+        now = stamp(path)
+        if now is None:
+            return "nothing was written"
+        if now == before:
+            return "the results file is as it was"
+        return "the references and the policies finished so far are kept in the results file"
+    return kept
 
 
 if __name__ == "__main__":

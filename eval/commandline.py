@@ -203,7 +203,7 @@ def description(doc: str | None) -> str:
 
 def command_main(prog: str, parser: argparse.ArgumentParser, argv: list[str] | None,
                  validate: Callable[[argparse.Namespace], tuple], run: Callable[..., T],
-                 interrupted: Callable[[argparse.Namespace], str]) -> T:
+                 interrupted: Callable[[argparse.Namespace], str | Callable[[], str]]) -> T:
     """The shape of every command's ``main(argv)``: parse ``argv`` (the process's arguments when
     None), check everything (``validate(args)``: what ``run`` needs), then ``run(*checked,
     args, command)`` with ``command`` the line that reproduces it, under :func:`run_main`."""

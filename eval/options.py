@@ -56,11 +56,12 @@ def _help(text: str, note: str, default: str | None) -> str:
     return (". ".join(parts)).replace("%", "%%")  # argparse %-formats help
 
 
-def add_policies(parser: argparse.ArgumentParser, default: str, note: str = "") -> None:
+def add_policies(parser: argparse.ArgumentParser, default: str, note: str = "",
+                 adds_zero: bool = True) -> None:
     parser.add_argument("--policies", default=default, help=_help(
         "comma-separated policies, as python -m eval takes them (python -m eval --help lists "
         "them; headline: zero, the classical laws flown without privileged information and the "
-        "shipped agents; zero is always added)", note, default))
+        "shipped agents" + ("; zero is always added)" if adds_zero else ")"), note, default))
 
 
 def add_suite(parser: argparse.ArgumentParser, default: str | None, note: str = "",
@@ -78,10 +79,11 @@ def add_suite(parser: argparse.ArgumentParser, default: str | None, note: str = 
 
 
 def add_episodes(parser: argparse.ArgumentParser, default: int | None, note: str = "",
-                 default_text: str | None = None) -> None:
+                 default_text: str | None = None, ad_hoc: bool = True) -> None:
     parser.add_argument("--episodes", type=whole_number, default=default, help=_help(
-        "fly the first N episodes of the suite (at most its size; a preset:NAME or draw:NAME "
-        f"suite: at most {MAX_AD_HOC_EPISODES:,})", note,
+        "fly the first N episodes of the suite (at most its size" + (
+            f"; a preset:NAME or draw:NAME suite: at most {MAX_AD_HOC_EPISODES:,})" if ad_hoc
+            else ")"), note,
         default_text or ("all of them" if default is None else str(default))))
 
 

@@ -148,6 +148,8 @@ def test_a_file_not_ours_is_left_as_it_is(tmp_path, refused):
 @pytest.mark.parametrize("argv, option", [
     (["--suite", "flight-heldout-v2", "--episodes", "0"], "--episodes"),
     (["--suite", "flight-heldout-v2", "--episodes", "x"], "--episodes"),
+    (["--suite", "flight-heldout-v2", "--episodes", "1001"], "--episodes"),
+    (["--suite", "flight-heldout-v2", "--episodes", "99999999999999999999"], "--episodes"),
     (["--suite", "nope"], "--suite"),
     (["--suite", "preset:flight-v2"], "--suite"),
     (["--suite", "train-heldout"], "flight suite"),
@@ -240,3 +242,31 @@ def test_snapshot_restore_and_step_refuse_what_is_not_theirs():
                              (np.array([5.0, 0.0]), "finite and in \\[-1, 1\\]")):
         with pytest.raises(ValueError, match=message):
             core.step(actions)
+
+
+@pytest.mark.parametrize("edit, named", [
+    (lambda d: d["policies"].update(zero={"bogus": 1}), "policy 'zero'"),
+    (lambda d: d["policies"].update(zero=5), "policy 'zero'"),
+    (lambda d: d["policies"]["zero"].update(success=[1] * 2 + [2]), "policy 'zero'"),
+    (lambda d: d["policies"]["zero"].update(success=[1]), "policy 'zero'"),
+])
+def test_a_hand_edited_results_file_is_not_taken_for_its_own(edit, named, tmp_path, refused):
+    out = tmp_path / "results"
+    causal.main(["--suite", "flight-heldout-v2", "--episodes", "3", "--policies", "zero",
+                 "--out", str(out)])
+    path = out / "flight-heldout-v2.json"
+    data = json.loads(path.read_text())
+    edit(data)
+    path.write_text(json.dumps(data))
+    text = path.read_text()
+    err = refused(causal.main, ["--suite", "flight-heldout-v2", "--episodes", "3",
+                                "--policies", "zero", "--out", str(out)])
+    assert "is not a results file" in err and named in err and path.read_text() == text
+
+
+def test_the_help_says_what_the_command_does(capsys):
+    with pytest.raises(SystemExit):
+        causal.main(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "zero is always added" not in text and "preset:NAME or draw:NAME suite" not in text
+    assert "300, or all of a smaller suite" in text

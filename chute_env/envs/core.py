@@ -377,8 +377,8 @@ class Descents:
         if snapshot["settings"] != self.settings:
             raise ValueError("the snapshot was taken in a Descents of other settings")
         for name in self.SLOT_ARRAYS:
-            value, slot = snapshot[name], getattr(self, name)[i]
-            if not (isinstance(value, np.ndarray) and value.shape == slot.shape
+            value, slot = snapshot[name], getattr(self, name)[i]  # an array or a scalar
+            if not (isinstance(value, (np.ndarray, np.generic)) and value.shape == slot.shape
                     and value.dtype == slot.dtype):
                 raise ValueError(f"the snapshot's {name} is not a slot's (shape {slot.shape}, "
                                  f"{slot.dtype})")
