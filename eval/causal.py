@@ -64,12 +64,12 @@ from chute_env.record import Conditions
 from eval.commandline import (
     PROJECT_ROOT,
     UsageError,
-    check_not_project,
     check_range,
     claim_output,
     command_main,
     description,
     parse_json,
+    results_folder,
     write_atomic,
 )
 from eval.metrics import SUCCESS_RADIUS_M
@@ -455,16 +455,7 @@ def validate(args: argparse.Namespace) -> tuple:
     if users:
         raise UsageError(f"--policies: the causal results hold the catalogue's policies; "
                          f"{', '.join(users)} is a user policy (python -m eval flies it)")
-    if args.shipped and args.out is not None:
-        raise UsageError("--shipped writes eval/causal_results: give it or --out, not both")
-    out = RESULTS_DIR if args.shipped else Path(args.out or DEFAULT_OUT)
-    if not args.shipped:
-        if out.resolve() == RESULTS_DIR.resolve():
-            raise UsageError(f"--out {out} is the shipped results' folder: write it with "
-                             "--shipped")
-        check_not_project(out)
-    if out.is_symlink() or (out.exists() and not out.is_dir()):
-        raise UsageError(f"--out {out} must be a folder (it is a file or a link)")
+    out = results_folder(args.shipped, args.out, RESULTS_DIR, DEFAULT_OUT)
     path = results_path(suite.name, out)
     try:
         data = read_results(path)

@@ -433,6 +433,26 @@ def staged_output(out: Path, kind: OutputKind) -> Iterator[Path]:
         staging.rename(out)
 
 
+def results_folder(shipped: bool, out: Path | str | None, shipped_dir: Path,
+                   default_out: Path) -> Path:
+    """The folder a results command (``eval.oracle``, ``eval.causal``) writes: ``shipped_dir``
+    with ``--shipped`` (the only way to write there), else ``--out`` (default
+    ``default_out``) outside the sources; a folder, not a file or a link.  UsageError
+    otherwise."""
+    if shipped and out is not None:
+        raise UsageError(f"--shipped writes {shipped_dir.relative_to(PROJECT_ROOT)}: give it or "
+                         "--out, not both")
+    folder = shipped_dir if shipped else Path(out or default_out)
+    if not shipped:
+        if folder.resolve() == shipped_dir.resolve():
+            raise UsageError(f"--out {folder} is the shipped results' folder: write it with "
+                             "--shipped")
+        check_not_project(folder)  # the shipped results are the only output in the sources
+    if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
+        raise UsageError(f"--out {folder} must be a folder (it is a file or a link)")
+    return folder
+
+
 def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary sibling: never a half-written file."""
     path = Path(path)

@@ -15,10 +15,10 @@ from eval.commandline import (
     PROJECT_ROOT,
     UsageError,
     check_backend,
-    check_not_project,
     check_range,
     claim_output,
     command_main,
+    results_folder,
     write_atomic,
 )
 from eval.options import (
@@ -100,16 +100,7 @@ def validate(args: argparse.Namespace):
         suite = load_suite(args.suite)
     except SuiteError as error:
         raise UsageError(f"--suite {args.suite}: {error}") from None
-    if args.shipped and args.out is not None:
-        raise UsageError("--shipped writes eval/oracle_results: give it or --out, not both")
-    out = RESULTS_DIR if args.shipped else Path(args.out or DEFAULT_OUT)
-    if not args.shipped:
-        if out.resolve() == RESULTS_DIR.resolve():
-            raise UsageError(f"--out {out} is the shipped results' folder: write it with "
-                             "--shipped")
-        check_not_project(out)  # the shipped results are the only output in the sources
-    if out.is_symlink() or (out.exists() and not out.is_dir()):
-        raise UsageError(f"--out {out} must be a folder (it is a file or a link)")
+    out = results_folder(args.shipped, args.out, RESULTS_DIR, DEFAULT_OUT)
     path = results_path(suite.name, out)
     if path.is_symlink() or (path.exists() and not path.is_file()):
         raise UsageError(f"{path} is not a regular file; it is left as it is")
