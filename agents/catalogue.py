@@ -200,10 +200,18 @@ def make_baseline(name: str, **kw):
     laws = classical_laws()
     key = canonical(name)
     if key not in laws:
+        if key in learned_configurations():
+            raise ValueError(f"{name!r} is a learned agent ({key}), not a classical law: load it "
+                             f"with agents.pretrained({key!r})")
         aliases = sorted(a for law in laws.values() for a in law.aliases)
         raise ValueError(f"unknown baseline {name!r}; choose from {sorted(laws)} "
                          f"(aliases {aliases})")
-    return laws[key].law_class()(**kw)
+    law_class = laws[key].law_class()
+    accepted = inspect.signature(law_class).parameters
+    unknown = sorted(map(str, set(kw) - set(accepted)))
+    if unknown:  # the constructor itself raises Python's TypeError
+        raise ValueError(f"{key}: unknown argument(s) {unknown}; it takes {sorted(accepted)}")
+    return law_class(**kw)
 
 
 def baseline_for(name: str, env_kwargs: dict):
@@ -227,7 +235,7 @@ def baseline_for(name: str, env_kwargs: dict):
     key = canonical(name)
     laws = classical_laws()
     if key not in laws:
-        return make_baseline(key)
+        return make_baseline(name)  # its message names what was typed
     unknown = sorted(map(str, set(env_kwargs) - set(inspect.signature(env_settings).parameters)))
     if unknown:  # the env itself raises Python's TypeError for an unknown keyword
         raise ValueError(f"env_kwargs: unknown MarsParachute-v0 setting(s) {unknown}"[:300])

@@ -432,7 +432,7 @@ class MissPredictor:
     def blocks(self, obs: np.ndarray) -> np.ndarray:
         """Control periods in each block to go, (n, N_max) ints (0 past a row's hand-over)."""
         left = np.maximum(np.rint(self.descent.time_to_go_s(obs) / self.control_period_s), 1.0)
-        n_max = int(math.ceil(left.max() / self.block_steps))
+        n_max = int(math.ceil(left.max(initial=1.0) / self.block_steps))  # an empty batch: 1
         start = np.arange(n_max) * self.block_steps
         return np.clip(left[:, None] - start[None, :], 0, self.block_steps).astype(np.int64)
 

@@ -185,6 +185,12 @@ class Vehicle:
     gravity: bool = True  # False: no gravity (verification)
 
     def __post_init__(self) -> None:
+        components = (("parachute", Parachute), ("backshell", Backshell), ("payload", Payload),
+                      ("risers", Risers), ("thrusters", Thrusters), ("atmosphere", MarsAtmosphere))
+        for name, kind in components:  # dataclasses.replace passes a component of any type
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"Vehicle.{name} must be a chute_env.params.{kind.__name__}, "
+                                 f"got {getattr(self, name)!r}")
         check_fields(self, "Vehicle", 0.0, low_open=True, names=("rigid_pc_bs_m", "rigid_bs_pl_m"))
         if self.force_point_m is not None:
             check_fields(self, "Vehicle", 0.0, names=("force_point_m",))

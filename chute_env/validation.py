@@ -87,3 +87,13 @@ def _allowed(what: str | None, low: float, high: float, low_open: bool = False,
         return f"{noun}{high_sign} {_bound(high)}"
     return (f"{'' if what is None else what + ' '}in {'(' if low_open else '['}{_bound(low)}, "
             f"{_bound(high)}{')' if high_open else ']'}")
+
+
+def check_seed(name: str, value) -> int | None:
+    """A reset's seed: None or an int >= 0 (gymnasium's seeding takes a python int, so a numpy
+    integer becomes one; a bool, a float or a negative number is refused, naming ``name``)."""
+    if value is None:
+        return None
+    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < 0:
+        raise ValueError(f"{name} must be None or an int >= 0, got {value!r}"[:300])
+    return int(value)

@@ -202,7 +202,7 @@ def run(suite, specs, reference, descent, args: argparse.Namespace, command: str
             write_report(staging, result, args.trajectories)
     t = result.timing
     print(f"{len(suite.episodes)} episodes x {len(result.specs)} policies in {t['wall_s']:.1f} s "
-          f"({t['episodes_per_s']:.0f} episodes/s, {t['workers']} worker(s)); "
+          f"({t['episodes_per_s']:.3g} episodes/s, {t['workers']} worker(s)); "
           f"report in {args.out}", file=sys.stderr)
     for name, entry in summary["policies"].items():
         print(f"  {name:>10}: success {entry['success_rate']:.1%}  mission "

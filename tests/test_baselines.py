@@ -250,6 +250,18 @@ def test_a_vehicle_of_the_wrong_kind_is_refused(law, vehicle):
         law(vehicle=vehicle)
 
 
+@pytest.mark.parametrize("name", ["flight_agent", "FLIGHT_AGENT", "ppo_flight"])
+def test_a_learned_agents_name_is_pointed_to_pretrained(name):
+    from agents.catalogue import baseline_for
+
+    message = (f"{name!r} is a learned agent (ppo_flight), not a classical law: load it with "
+               "agents.pretrained('ppo_flight')")
+    for build in (lambda: make_baseline(name), lambda: baseline_for(name, {})):
+        with pytest.raises(ValueError) as error:
+            build()
+        assert str(error.value) == message
+
+
 def test_the_laws_share_one_vehicle_check():
     from agents import flight, guidance
 
@@ -286,6 +298,19 @@ def test_the_laws_listed_here_are_the_catalogues():
 
 
 @pytest.mark.parametrize("name", LAWS)
+def test_an_unknown_constructor_argument_is_refused_naming_it_and_the_accepted(name):
+    import inspect
+
+    from agents.catalogue import classical_laws
+
+    accepted = sorted(inspect.signature(classical_laws()[name].law_class()).parameters)
+    with pytest.raises(ValueError) as error:
+        make_baseline(name, bogus=1, gain_x=2)
+    assert str(error.value) == (f"{name}: unknown argument(s) ['bogus', 'gain_x']; it takes "
+                                f"{accepted}")
+
+
+@pytest.mark.parametrize("name", LAWS)
 def test_every_law_refuses_an_observation_of_the_wrong_size(name):
     agent = make_baseline(name)
     size = agent.observation_size
@@ -301,6 +326,8 @@ def test_every_law_refuses_an_observation_of_the_wrong_size(name):
             agent.predict(bad)
     assert agent.predict(good)[0].shape == (1,)
     assert agent.predict(_law_observation(agent, 2))[0].shape == (2, 1)
+    empty, _ = agent.predict(np.zeros((0, size)))  # an empty batch: no action, no error
+    assert empty.shape == (0, 1) and empty.dtype == np.float32
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])

@@ -214,6 +214,26 @@ def test_a_vehicle_object_is_a_model_variant_of_its_own():
         replace(Vehicle().parachute, cd0=float("nan"))
 
 
+@pytest.mark.parametrize("component, value, kind", [
+    ("thrusters", None, "Thrusters"), ("thrusters", "x", "Thrusters"),
+    ("payload", Vehicle().backshell, "Payload"), ("atmosphere", 3, "MarsAtmosphere"),
+    ("parachute", {"cd0": 0.4}, "Parachute"), ("risers", None, "Risers"),
+    ("backshell", Vehicle().payload, "Backshell")], ids=repr)
+def test_a_vehicle_component_of_the_wrong_kind_is_refused_by_name(component, value, kind):
+    assert _message(lambda: replace(Vehicle(), **{component: value})) == (
+        f"Vehicle.{component} must be a chute_env.params.{kind}, got {value!r}")
+
+
+def test_a_vehicle_too_heavy_for_any_start_speed_is_named_not_the_speed():
+    heavy = replace(Vehicle(), payload=replace(Vehicle().payload, mass_kg=1e9))
+    floor = terminal_speed_m_s(heavy, 6000.0)
+    assert floor > 1000.0
+    assert _message(lambda: MarsParachuteEnv(vehicle=heavy)) == (
+        f"vehicle: its terminal speed at canopy_altitude_m = 6000 is {floor:.6g} m/s, above "
+        f"descent_speed_m_s's maximum 1000 m/s (total mass {heavy.total_mass_kg:.6g} kg: a "
+        "lighter vehicle or a larger canopy flies)")
+
+
 @pytest.mark.parametrize("label", ["vehicle.parachute.inertia_kg_m2 x 0.5",
                                    "vehicle.parachute.suspension_length_m x 2"])
 def test_the_swung_canopys_mode_limits_the_step_of_a_vehicle(label):

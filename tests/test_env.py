@@ -205,6 +205,15 @@ def test_stress_draws_switch_every_wind_input_on():
     assert all(n > 0 for n in seen.values()), seen
 
 
+@pytest.mark.parametrize("seed", [-1, True, False, 1.5, "3", [1], np.float64(2.0)], ids=repr)
+def test_a_reset_seed_that_is_no_int_from_zero_is_refused_in_our_words(seed):
+    env = MarsParachuteEnv()
+    with pytest.raises(ValueError) as error:
+        env.reset(seed=seed)
+    assert str(error.value) == f"seed must be None or an int >= 0, got {seed!r}"
+    assert env.reset(seed=np.int64(7))[0].tobytes() == env.reset(seed=7)[0].tobytes()
+
+
 def test_different_seeds_differ():
     env = MarsParachuteEnv(randomization=STRESS, navigation_noise=NOISE)
     obs_a, info_a, steps_a = run_episode(env, constant(0.3), seed=1)

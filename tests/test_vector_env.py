@@ -111,6 +111,28 @@ def test_a_seed_of_the_wrong_kind_gets_the_seed_message(seed):
     assert obs.shape == (2, venv.single_observation_space.shape[0])
 
 
+@pytest.mark.parametrize("seeds, message", [
+    ([True, False], "seed[0] must be None or an int >= 0, got True"),
+    ([1, -1], "seed[1] must be None or an int >= 0, got -1"),
+    ([1.0, 2], "seed[0] must be None or an int >= 0, got 1.0"),
+    ([3, "4"], "seed[1] must be None or an int >= 0, got '4'"),
+    (-1, "seed must be None or an int >= 0, got -1")], ids=repr)
+def test_each_seed_of_a_list_is_checked(seeds, message):
+    venv = MarsParachuteVectorEnv(num_envs=2)
+    with pytest.raises(ValueError) as error:
+        venv.reset(seed=seeds)
+    assert str(error.value) == message
+
+
+def test_numpy_seeds_seed_like_python_ints():
+    venv = MarsParachuteVectorEnv(num_envs=2)
+    from_numpy, _ = venv.reset(seed=np.array([5, 9]))
+    from_list, _ = venv.reset(seed=[5, 9])
+    from_scalar, _ = venv.reset(seed=np.int64(5))
+    np.testing.assert_array_equal(from_numpy, from_list)
+    assert from_scalar[0].tobytes() == from_list[0].tobytes()
+
+
 @pytest.mark.parametrize("index", [2, 3, -1, 1.5, 1.0, "0", None, True, False, [0],
                                    np.float64(0.0), 2**70], ids=repr)
 def test_reset_at_refuses_an_index_outside_the_slots(index):

@@ -108,8 +108,8 @@ def candidates(text: str) -> list[dict]:
                          [:300])
     for config in configs:
         try:
-            FlightLaw(**config)
-        except (TypeError, ValueError) as error:
+            make_baseline("flight_law", **config)  # an unknown key is named with the accepted
+        except ValueError as error:
             raise ValueError(f"--candidates: {error}") from None
     return configs
 

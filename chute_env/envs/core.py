@@ -65,6 +65,7 @@ from chute_env.validation import check_number
 from chute_env.wind import TABLE_SPACING_M
 
 TIME_LIMIT_S = 200.0  # the default time limit (a descent takes 60-80 s)
+MAX_DESCENT_SPEED_M_S = 1000.0  # the start speed's upper bound (a parachute's regime is subsonic)
 # "paper": the six terms of Sec. IV (RewardWeights); "mission": the touchdown outcome through the
 # lander's divert and the system's propellant (chute_env.mission.mission_reward)
 REWARDS = ("paper", "mission")
@@ -126,7 +127,7 @@ def env_settings(randomization: str | Randomization | None = "train",
     randomization = resolve_randomization(randomization)
     rate = check_number("control_rate_hz", control_rate_hz, 0.1, 1000.0)
     canopy = check_number("canopy_altitude_m", canopy_altitude_m, 1000.0, 20000.0)
-    speed = check_number("descent_speed_m_s", descent_speed_m_s, 0.0, 1000.0)
+    speed = check_number("descent_speed_m_s", descent_speed_m_s, 0.0, MAX_DESCENT_SPEED_M_S)
     handover = check_number("handover_altitude_m", handover_altitude_m, 0.0, canopy - 100.0)
     radius = check_number("success_radius_m", success_radius_m, 0.0, 10000.0)
     for name, flag in (("observe_wind", observe_wind), ("observe_propellant", observe_propellant),
@@ -160,8 +161,15 @@ def env_settings(randomization: str | Randomization | None = "train",
                          f"(chute_env.params.vehicle_from_dict) or None, got {vehicle!r}")
     vehicle = vehicle or Vehicle()
     floor = terminal_speed_m_s(vehicle, canopy)
+    if floor > MAX_DESCENT_SPEED_M_S:  # no start speed exists: the vehicle is at fault
+        raise ValueError(f"vehicle: its terminal speed at canopy_altitude_m = {canopy:g} is "
+                         f"{floor:.6g} m/s, above descent_speed_m_s's maximum "
+                         f"{MAX_DESCENT_SPEED_M_S:g} m/s (total mass "
+                         f"{vehicle.total_mass_kg:.6g} kg: a lighter vehicle or a larger "
+                         f"canopy flies)")
     if speed < floor:  # below it the chain falls with slack risers and diverges (issue 31)
-        raise ValueError(f"descent_speed_m_s must be a number in [{floor:.6g}, 1000] (at least "
+        raise ValueError(f"descent_speed_m_s must be a number in [{floor:.6g}, "
+                         f"{MAX_DESCENT_SPEED_M_S:g}] (at least "
                          f"the vehicle's terminal speed at canopy_altitude_m = {canopy:g}), "
                          f"got {descent_speed_m_s!r}")
     period = 1.0 / rate

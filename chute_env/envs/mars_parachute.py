@@ -24,6 +24,7 @@ from chute_env.physics import layout as L
 from chute_env.physics.episode import TERM_NAMES
 from chute_env.record import Conditions
 from chute_env.simulator import STABILITY_MARGIN
+from chute_env.validation import check_seed
 
 
 class MarsParachuteEnv(gym.Env):
@@ -225,7 +226,7 @@ class MarsParachuteEnv(gym.Env):
 
     # --- episode ----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | Conditions | None = None):
-        super().reset(seed=seed)
+        super().reset(seed=check_seed("seed", seed))
         self._running = False  # a refused reset leaves no episode to step
         drawn = draw_conditions(self.np_random, self.randomization)
         conditions = drawn if options is None else Conditions.from_dict(options, drawn)

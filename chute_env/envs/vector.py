@@ -26,7 +26,13 @@ from chute_env.envs.spec import OBS_LIMIT, real_actions
 from chute_env.hardware import FLIGHT_NAVIGATION
 from chute_env.physics import episode as E
 from chute_env.record import Conditions
-from chute_env.validation import ENV_BYTES, MEMORY_SHARE, check_number, memory_budget_bytes
+from chute_env.validation import (
+    ENV_BYTES,
+    MEMORY_SHARE,
+    check_number,
+    check_seed,
+    memory_budget_bytes,
+)
 
 
 class MarsParachuteVectorEnv(VectorEnv):
@@ -173,11 +179,13 @@ def _seeds(seed, n: int) -> list[int | None]:
     if seed is None:
         return [None] * n
     if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-        return [int(seed) + i for i in range(n)]
+        first = int(seed)
+        check_seed("seed", first)
+        return [first + i for i in range(n)]
     try:  # a float, a bool or a string is no list of seeds
         seeds = None if isinstance(seed, (str, bytes)) else list(seed)
     except TypeError:
         seeds = None
     if seeds is None or len(seeds) != n:
         raise ValueError(f"seed must be None, an int or a list of {n} seeds, got {seed!r}"[:300])
-    return seeds
+    return [check_seed(f"seed[{i}]", one) for i, one in enumerate(seeds)]

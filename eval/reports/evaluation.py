@@ -681,7 +681,7 @@ def write_report(folder: Path, result: EvaluationResult, trajectories: int) -> N
                        f"{v['git_revision'] or 'unknown'}, "
                        + ", ".join(f"{k} {val}" for k, val in v["packages"].items()) + "."))
     blocks.append(Para(f"Run time: {t['episodes']} episodes in {t['wall_s']:.1f} s "
-                       f"({t['episodes_per_s']:.0f} episodes/s, backend {t['backend']}, "
+                       f"({t['episodes_per_s']:.3g} episodes/s, backend {t['backend']}, "
                        f"{t['workers']} worker(s))."))
 
     title = f"Evaluation on the {s['name']} suite: {', '.join(names)}"
