@@ -168,7 +168,9 @@ class MarsParachuteEnv(gym.Env):
       below the vehicle's terminal speed at `canopy_altitude_m`, a vehicle override outside
       0.5-2 x the MPF's number (canopy C_D 0.85-2, canopy mass 0.5-1.25, upper riser 0.7-2);
       a vehicle whose swung canopy is stiffer than the MPF's, in proportion, gets a smaller
-      default step.  The MPF's steps are unchanged.
+      default step.  The MPF's steps are unchanged.  A `Vehicle` component of the wrong
+      kind and a vehicle too heavy for any start speed are refused by name; a reset seed is
+      None or an int >= 0 (`chute_env.validation.check_seed`).
     - v0 (0.2.0): dynamics, rewards and observations of the defaults unchanged (bit-identical
       on every frozen suite).  Opt-in flight hardware (`thrusters`, `navigation`,
       `observe_propellant`), the `flight` preset and the `thrusters` episode condition.
