@@ -12,7 +12,7 @@ env:
   vehicle: {thrusters: {isp_s: 217.5}}   # flight-v2's thrusters (chute_env.hardware)
   reward_weights: {}
 training:
-  total_timesteps: 1000000
+  total_timesteps: 2000000     # ppo_flight's budget (about 41 min of a core: python -m train.bench)
   select_on: mission          # the best model: the most missions on validation episodes
   eval_episodes: 200
   residual: flight_law
