@@ -512,7 +512,7 @@ def resolve_randomization(randomization: str | Randomization | None) -> Randomiz
         return PRESETS["train"]
     if isinstance(randomization, Randomization):
         return randomization
-    if randomization not in PRESETS:
+    if not isinstance(randomization, str) or randomization not in PRESETS:
         raise ValueError(f"randomization must be a Randomization or one of {sorted(PRESETS)}, "
                          f"got {randomization!r}")
     return PRESETS[randomization]

@@ -310,14 +310,13 @@ def env_outside(trained: dict, flown: dict) -> dict[str, dict]:
     """The env settings that put a flight outside the training distribution: each setting
     (an ``EnvSettings`` field, both sides resolved with the env's defaults) that differs between
     the ``trained`` and ``flown`` keyword arguments, as ``{"trained": ..., "flown": ...}``.  Not
-    compared: :data:`NOT_DISTRIBUTION`; the navigation sensors only where either side flies
-    ``navigation="flight"`` (the truth navigation has none)."""
+    compared: :data:`NOT_DISTRIBUTION` (the truth navigation takes no navigation sensors, so
+    theirs differ only where a flight navigation flies)."""
     a, b = resolve_env_settings(**trained), resolve_env_settings(**flown)
     out = {}
     for f in fields(EnvSettings):
         name = f.name
-        if name in NOT_DISTRIBUTION or (name == "navigation_sensors"
-                                        and "flight" not in (a.navigation, b.navigation)):
+        if name in NOT_DISTRIBUTION:
             continue
         before, after = getattr(a, name), getattr(b, name)
         if before != after:

@@ -69,7 +69,9 @@ from eval.commandline import (
     command_main,
     description,
     parse_json,
+    record_results_file,
     results_folder,
+    results_kept,
     write_atomic,
 )
 from eval.metrics import SUCCESS_RADIUS_M
@@ -470,6 +472,7 @@ def validate(args: argparse.Namespace) -> tuple:
               f"({data['key']}); it is replaced", file=sys.stderr)
         data = None
     claim_output(path)
+    record_results_file(args, path)
     return suite, specs, path, data, key
 
 
@@ -522,26 +525,8 @@ def main(argv: list[str] | None = None) -> dict:
 
 
 def interrupted(args: argparse.Namespace):
-    """What an interruption keeps, said as it is at that moment."""
-    def stamp(path: Path) -> float | None:
-        try:
-            return path.stat().st_mtime if path.is_file() else None
-        except (OSError, ValueError):  # a name the system refuses: validate() says so
-            return None
-
-    out = RESULTS_DIR if args.shipped else Path(args.out or DEFAULT_OUT)
-    path = results_path(Path(args.suite).stem if args.suite.endswith(".json") else args.suite,
-                        out)
-    before = stamp(path)
-
-    def kept() -> str:
-        now = stamp(path)
-        if now is None:
-            return "nothing was written"
-        if now == before:
-            return "the results file is as it was"
-        return "the references and the policies finished so far are kept in the results file"
-    return kept
+    return results_kept(args, "the references and the policies finished so far are kept in "
+                              "the results file")
 
 
 if __name__ == "__main__":

@@ -55,6 +55,7 @@ CHECKSUMS = "SHA256SUMS"  # in each staged output: "DIGEST  PATH" per file, as s
 
 # the outputs this process holds (claim_output), released when the run_main that claimed them ends
 _CLAIMED: list[Path] = []
+_MADE: dict[Path, list[Path]] = {}  # per lock: the folders claim_output made for it
 
 
 _LOCK_KEYS = {"pid", "command"}  # the keys of the record claim_output writes, and no others
@@ -91,7 +92,9 @@ def claim_output(path: Path, option: str = "--out") -> None:
     record = json.dumps({"pid": os.getpid(), "command": shlex.join(sys.orig_argv)})
     for _ in range(3):
         try:  # the lock is also the check that the output's folder can be written
+            made = [p for p in (lock.parent, *lock.parent.parents) if not p.exists()]
             lock.parent.mkdir(parents=True, exist_ok=True)
+            _MADE[lock] = made
             handle = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
         except FileExistsError:
             try:
@@ -128,9 +131,16 @@ def claim_output(path: Path, option: str = "--out") -> None:
 
 
 def _release_claims(keep: int) -> None:
-    """Remove the locks claimed after the first ``keep``."""
+    """Remove the locks claimed after the first ``keep``, and the folders made for them that
+    are still empty (a run interrupted before it wrote leaves no empty folder behind)."""
     while len(_CLAIMED) > keep:
-        _CLAIMED.pop().unlink(missing_ok=True)
+        lock = _CLAIMED.pop()
+        lock.unlink(missing_ok=True)
+        for folder in _MADE.pop(lock, []):  # the deepest first
+            try:
+                folder.rmdir()  # only an empty folder: anything written in it stays
+            except OSError:
+                break
 
 
 class Terminated(BaseException):
@@ -451,6 +461,35 @@ def results_folder(shipped: bool, out: Path | str | None, shipped_dir: Path,
     if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
         raise UsageError(f"--out {folder} must be a folder (it is a file or a link)")
     return folder
+
+
+def record_results_file(args: argparse.Namespace, path: Path) -> None:
+    """A results command's ``validate``: the results file it will write and its state now, for
+    :func:`results_kept` to compare with at an interruption."""
+    args.results_file = (path, modified_time(path))
+
+
+def results_kept(args: argparse.Namespace, written: str) -> Callable[[], str]:
+    """What an interruption of a results command keeps, said as it is at that moment:
+    ``written`` where the file recorded by :func:`record_results_file` changed, else that nothing
+    was written (also when the interruption came before ``validate`` recorded it) or that the
+    file is as it was."""
+    def kept() -> str:
+        path, before = getattr(args, "results_file", (None, None))
+        now = None if path is None else modified_time(path)
+        if now is None:
+            return "nothing was written"
+        return "the results file is as it was" if now == before else written
+    return kept
+
+
+def modified_time(path: Path) -> float | None:
+    """A file's modification time; None where there is no file (or a name the system
+    refuses: the command's checks say so)."""
+    try:
+        return path.stat().st_mtime if path.is_file() else None
+    except (OSError, ValueError):
+        return None
 
 
 def write_atomic(path: Path, text: str) -> None:

@@ -270,3 +270,29 @@ def test_the_help_says_what_the_command_does(capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert "zero is always added" not in text and "preset:NAME or draw:NAME suite" not in text
     assert "300, or all of a smaller suite" in text
+
+
+@pytest.mark.parametrize("where, said", [
+    ("references", "nothing was written"),
+    ("policy_entry", "the references and the policies finished so far are kept in the results "
+                     "file")])
+def test_an_interruption_says_what_the_results_file_holds(tmp_path, capsys, monkeypatch,
+                                                           where, said):
+    """Of a suite file whose name is not its file's: the results file is the suite's name."""
+    path = tmp_path / "file-stem.json"
+    path.write_text(json.dumps({"name": "its-name", "env": {"navigation": "flight-v2"},
+                                "episodes": [{"offset_m": 0.0}, {"offset_m": 300.0}]}))
+    refs = {"start": [1, 1], "oracle": [None, None], "first_fix": [1, 0], "side": [1, 1],
+            "side_fraction": 1.0, "side_by_fraction": {"1": [1, 1]}}
+    monkeypatch.setattr(causal, "references", lambda suite: refs)
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(causal, where, interrupt)
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as stop:
+        causal.main(["--suite", str(path), "--policies", "zero", "--out", str(out)])
+    assert stop.value.code == 130
+    assert capsys.readouterr().err.endswith(f"python -m eval.causal: interrupted; {said}\n")
+    assert (out / "its-name.json").is_file() == (where == "policy_entry")

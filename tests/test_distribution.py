@@ -11,6 +11,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from chute_env import FLIGHT_V2_SETTINGS
 from chute_env.conditions import (
     FLIGHT_HARDWARE,
     OUTSIDE_FIELDS,
@@ -289,11 +290,13 @@ def test_env_settings_the_agent_was_not_trained_with_are_named():
     assert list(env_outside(trained, {**trained, "canopy_altitude_m": 7000.0})) == [
         "canopy_altitude_m"]
     assert list(env_outside(trained, {**trained, "observe_wind": True})) == ["observe_wind"]
-    # the navigation sensors count only where the flight navigation flies
+    # the navigation sensors count where a flight navigation flies; the truth takes none
     sensors = {"navigation_sensors": {"fix_position_m": 30.0}}
-    assert env_outside(trained, {**trained, **sensors}) == {}
-    flight = {**trained, **FLIGHT_ENV}
-    assert list(env_outside(flight, {**flight, **sensors})) == ["navigation_sensors"]
+    with pytest.raises(ValueError, match="^navigation_sensors applies to navigation in "):
+        env_outside(trained, {**trained, **sensors})
+    for env in (FLIGHT_ENV, FLIGHT_V2_SETTINGS):
+        flight = {**trained, **env}
+        assert list(env_outside(flight, {**flight, **sensors})) == ["navigation_sensors"]
 
 
 # --- per agent and suite ------------------------------------------------------------------

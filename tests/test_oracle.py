@@ -226,6 +226,35 @@ def test_results_resume_and_load(tmp_path, fake, paper):
     assert oracle_results.oracle_metrics(paper, out) is None
 
 
+@pytest.mark.parametrize("before, solved, said", [
+    (False, 0, "nothing was written"),
+    (False, 1, "the episodes solved so far are kept in the results file"),
+    (True, 0, "the results file is as it was")])
+def test_an_interruption_says_what_the_results_file_holds(tmp_path, fake, monkeypatch, capsys,
+                                                          before, solved, said):
+    """``before``: a results file from an earlier run; ``solved``: episodes this run solves
+    before the interruption.  Interrupted before anything was written, it leaves no folder."""
+    out = tmp_path / "results"
+    args = ["--suite", "paper", "--full-sample", "0", "--out", str(out), "--no-progress",
+            "--workers", "1"]
+    if before:
+        oracle_cli.main([*args, "--episodes", "1"])
+    solve = oracle_cli.solve_episode
+
+    def interrupt(conditions, full, env=None):
+        if len(fake) >= before + solved:
+            raise KeyboardInterrupt
+        return solve(conditions, full, env)
+
+    monkeypatch.setattr(oracle_cli, "solve_episode", interrupt)
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as stop:
+        oracle_cli.main([*args, "--episodes", "3"])
+    assert stop.value.code == 130
+    assert capsys.readouterr().err.endswith(f"python -m eval.oracle: interrupted; {said}\n")
+    assert out.exists() == (before or solved > 0)
+
+
 def test_full_sample_is_added_on_resume(tmp_path, fake):
     out = tmp_path / "results"
     args = ["--suite", "paper", "--episodes", "3", "--out", str(out), "--no-progress"]

@@ -44,6 +44,25 @@ def test_two_seeds_in_parallel_equal_the_same_runs_alone(tmp_path):
     assert run["seed"] == 6 and "--resume" not in run["command"]
 
 
+def test_resume_passes_over_a_finished_seed_and_trains_the_new_one(tmp_path, capsys):
+    """A run shorter than its checkpoint period finishes with no checkpoint: --resume takes it
+    as complete (its files untouched) and trains the seed not begun."""
+    once = [t if t != "training.checkpoint_freq=256" else "training.checkpoint_freq=100000"
+            for t in TINY]
+    runs = tmp_path / "runs"
+    seeds.main(["--algo", "ppo", "--seeds", "1", "--out", str(runs), *once])
+    record = (runs / "ppo_seed1" / "run.json").read_bytes()
+    assert not list((runs / "ppo_seed1").glob("checkpoints/*"))
+    capsys.readouterr()
+    again = seeds.main(["--algo", "ppo", "--seeds", "1,2", "--out", str(runs), "--resume",
+                        *once])
+    assert again == [str(runs / "ppo_seed1"), str(runs / "ppo_seed2")]
+    assert (runs / "ppo_seed1" / "run.json").read_bytes() == record
+    assert (runs / "ppo_seed2" / "final_model.zip").is_file()
+    assert (f"python -m train.seeds: seed 1: its run has trained its whole budget: "
+            f"{runs / 'ppo_seed1'}") in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("args, named", [
     (["--seeds", "1,1"], "must not repeat"),
     (["--seeds", "1,x"], "'x' is not a whole number"),

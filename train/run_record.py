@@ -38,3 +38,12 @@ def run_record(out: Path) -> dict:
         raise UsageError(f"--resume: {path} is not a run record as {PROG} writes it "
                          f"({error})") from None
     return record
+
+
+def run_finished(out: Path) -> bool:
+    """Whether the run in ``out`` has trained its whole budget: its final model saved and its
+    run.json (:func:`run_record`) at ``timesteps_done >= timesteps_planned``."""
+    record = run_record(out)
+    done, planned = record.get("timesteps_done"), record.get("timesteps_planned")
+    counts = all(isinstance(v, int) and not isinstance(v, bool) for v in (done, planned))
+    return counts and done >= planned and (Path(out) / "final_model.zip").is_file()

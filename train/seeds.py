@@ -106,6 +106,7 @@ def validate(args: argparse.Namespace) -> tuple:
     from train.cli import RUN
     from train.config import check_seed_streams, load_config
     from train.run import check_buildable
+    from train.run_record import run_finished
 
     seeds = parse_seeds(args.seeds)
     check_backend(args, 1)  # one training per core
@@ -124,8 +125,14 @@ def validate(args: argparse.Namespace) -> tuple:
         raise UsageError(f"--resume: no seed has a run folder of python -m train under "
                          f"{args.out} ({', '.join(p.name for p in folders.values())}): run "
                          "them without --resume")
+    complete = []
     for seed, out in folders.items():
         resume = args.resume and holds_marker(out, RUN)  # a seed not begun starts afresh
+        if resume and run_finished(out):  # nothing left to train: not a job
+            print(f"{PROG}: seed {seed}: its run has trained its whole budget: {out}",
+                  file=sys.stderr)
+            complete.append(str(out))
+            continue
         if not args.resume and holds_marker(out, RUN):
             raise UsageError(f"{out} already holds a run (run.json): continue the seeds with "
                              "--resume, or choose another --out")
@@ -133,7 +140,7 @@ def validate(args: argparse.Namespace) -> tuple:
             check_output(out, None, option=f"seed {seed}'s run folder")
         jobs.append((seed, str(out), run_argv(args, seed, out, resume)))
     check_buildable(config)
-    return (jobs,)
+    return jobs, complete
 
 
 def train_seed(job: tuple) -> tuple[int, str]:
@@ -145,8 +152,9 @@ def train_seed(job: tuple) -> tuple[int, str]:
     return seed, out
 
 
-def run(jobs: list[tuple], args: argparse.Namespace, command: str) -> list[str]:
-    done: list[str] = []
+def run(jobs: list[tuple], complete: list[str], args: argparse.Namespace,
+        command: str) -> list[str]:
+    done: list[str] = list(complete)
 
     def collect(seed: int, out: str) -> None:
         done.append(out)

@@ -148,6 +148,10 @@ def env_settings(randomization: str | Randomization | None = "train",
         raise ValueError("randomization with navigation conditions (e.g. 'flight-v2') needs "
                          "navigation='flight-v2' (e.g. **chute_env.FLIGHT_V2_SETTINGS), got "
                          f"navigation={navigation!r}")
+    if navigation_sensors is not None and navigation == "truth":  # it would be ignored
+        raise ValueError(f"navigation_sensors applies to navigation in "
+                         f"{list(FLIGHT_NAVIGATION)} (navigation='truth' has no sensors), got "
+                         f"navigation={navigation!r}")
     if observe_canopy and navigation != "flight-v2":
         raise ValueError(f"observe_canopy applies to navigation='flight-v2' (the others observe "
                          f"the canopy), got navigation={navigation!r}")

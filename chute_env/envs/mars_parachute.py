@@ -170,7 +170,8 @@ class MarsParachuteEnv(gym.Env):
       a vehicle whose swung canopy is stiffer than the MPF's, in proportion, gets a smaller
       default step.  The MPF's steps are unchanged.  A `Vehicle` component of the wrong
       kind and a vehicle too heavy for any start speed are refused by name; a reset seed is
-      None or an int >= 0 (`chute_env.validation.check_seed`).
+      None or an int >= 0 (`chute_env.validation.check_seed`); `navigation_sensors` with
+      `navigation="truth"` is refused (it was ignored).
     - v0 (0.2.0): dynamics, rewards and observations of the defaults unchanged (bit-identical
       on every frozen suite).  Opt-in flight hardware (`thrusters`, `navigation`,
       `observe_propellant`), the `flight` preset and the `thrusters` episode condition.

@@ -18,7 +18,9 @@ from eval.commandline import (
     check_range,
     claim_output,
     command_main,
+    record_results_file,
     results_folder,
+    results_kept,
     write_atomic,
 )
 from eval.options import (
@@ -110,13 +112,14 @@ def validate(args: argparse.Namespace):
               f"({data['key']}); it is replaced", file=sys.stderr)
         data = None
     claim_output(path)
+    record_results_file(args, path)
     return suite, path, data
 
 
 def main(argv: list[str] | None = None) -> dict:
     """Solve and store; returns the results file's content (tests call this directly)."""
-    return command_main(PROG, build_parser(), argv, validate, run,
-                        lambda args: "the episodes solved so far are kept in the results file")
+    return command_main(PROG, build_parser(), argv, validate, run, lambda args: results_kept(
+        args, "the episodes solved so far are kept in the results file"))
 
 
 def run(suite, path: Path, data: dict | None, args, command: str) -> dict:
@@ -140,12 +143,12 @@ def run(suite, path: Path, data: dict | None, args, command: str) -> dict:
 
         bar = tqdm(total=count, initial=count - len(jobs), unit="episode", desc="oracle",
                    file=sys.stderr)
-    path.parent.mkdir(parents=True, exist_ok=True)
 
     def collect(index: int, record: dict) -> None:
         record["label"] = suite.labels[index]
         episodes[str(index)] = record
         data["episodes"] = dict(sorted(episodes.items(), key=lambda kv: int(kv[0])))
+        path.parent.mkdir(parents=True, exist_ok=True)  # at the first solve: no empty folder
         write_atomic(path, json.dumps(data, indent=1) + "\n")
         if bar is not None:
             bar.update(1)
@@ -158,6 +161,7 @@ def run(suite, path: Path, data: dict | None, args, command: str) -> dict:
         if bar is not None:
             bar.close()
     if not jobs and not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
         write_atomic(path, json.dumps(data, indent=1) + "\n")
     print(f"{PROG}: {len(episodes)} episodes of {suite.name} in {path}", file=sys.stderr)
     return data
