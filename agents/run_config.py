@@ -255,7 +255,11 @@ def _yaml_number(number: float) -> str:
 
 def _refuse_number_text(value: Any, path: str = "") -> None:
     """Refuse a number that YAML read as text (``1e9``, ``3e-4``: YAML 1.1 wants a point and a
-    signed exponent), anywhere in a raw config, saying how to write it."""
+    signed exponent), anywhere in a raw config, saying how to write it, and a number that is
+    not finite (``.nan``, ``.inf``: no setting takes one, and one deep in ``policy_kwargs``
+    reached torch unchecked)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"'{path}' must be a finite number, got {value!r}")
     if isinstance(value, dict):
         for key, item in value.items():
             _refuse_number_text(item, f"{path}.{key}" if path else str(key))

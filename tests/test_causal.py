@@ -235,6 +235,19 @@ def test_snapshot_restore_and_step_refuse_what_is_not_theirs():
         core.restore(1, {})
     with pytest.raises(ValueError, match="the snapshot's states is not a slot's"):
         core.restore(1, {**snapshot, "states": 0.0})
+    for edit, message in (({"noise_rng": None}, "noise_rng is not a numpy Generator"),
+                          ({"conditions": {}}, "conditions are not a Conditions"),
+                          ({"states": np.full_like(snapshot["states"], np.nan)},
+                           "states are not finite in a descent still flying")):
+        with pytest.raises(ValueError, match=f"^the snapshot's {message}$"):
+            core.restore(1, {**snapshot, **edit})
+    for index in (2, -1, 1.5, None):
+        with pytest.raises(ValueError, match=r"slot must be an integer in \[0, 1\]"):
+            core.load(index, suite.episodes[0])
+    for conditions in (None, {}, suite.episodes[0].to_dict()):
+        with pytest.raises(ValueError, match="^conditions must be a chute_env.conditions."
+                                             "Conditions"):
+            core.load(1, conditions)
     for actions, message in ((np.array([1.0]), "shape \\(2,\\)"),
                              (np.zeros((2, 1)), "shape \\(2,\\)"),
                              (np.zeros(2, dtype=np.float32), "float64"),
@@ -242,6 +255,27 @@ def test_snapshot_restore_and_step_refuse_what_is_not_theirs():
                              (np.array([5.0, 0.0]), "finite and in \\[-1, 1\\]")):
         with pytest.raises(ValueError, match=message):
             core.step(actions)
+
+
+@pytest.mark.parametrize("settings, slots, threads, message", [
+    (None, 1, 1, "^settings must be an EnvSettings"),
+    ({}, 1, 1, "^settings must be an EnvSettings"),
+    ("ok", 0, 1, r"^num_slots must be"),
+    ("ok", 1.5, 1, r"^num_slots must be"),
+    ("ok", True, 1, r"^num_slots must be"),
+    ("ok", "2", 1, r"^num_slots must be"),
+    ("ok", -1, 1, r"^num_slots must be"),
+    ("ok", 10**9, 1, r"^num_slots must be in \[1, \d+\], got 1000000000: each env holds"),
+    ("ok", 1, 0, r"^threads must be"),
+    ("ok", 1, 2.5, r"^threads must be"),
+    ("ok", 1, "x", r"^threads must be"),
+    ("ok", 1, 10**6, r"^threads must be")], ids=repr)
+def test_descents_refuse_settings_counts_and_threads_in_one_line(settings, slots, threads,
+                                                                 message):
+    if settings == "ok":
+        settings = causal.settings_of(load_suite("preset:flight-v2", 1, 10_000_000))
+    with pytest.raises(ValueError, match=message):
+        Descents(settings, slots, threads)
 
 
 @pytest.mark.parametrize("edit, named", [

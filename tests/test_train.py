@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -319,7 +320,15 @@ def test_yaml_scientific_float_pitfall_is_caught_and_its_spelling_loads(tmp_path
     ({"training": {"total_timesteps": "inf"}}, "'inf' as text, not a number; every number here "
                                                "must be finite"),
     ({"training": {"total_timesteps": "1e400"}}, "must be finite"),
-    ({"algorithm": {"gamma": "nan"}}, "must be finite")])
+    ({"algorithm": {"gamma": "nan"}}, "must be finite"),
+    ({"algorithm": {"policy_kwargs": {"log_std_init": math.nan}}},
+     r"^'algorithm.policy_kwargs.log_std_init' must be a finite number, got nan$"),
+    ({"algorithm": {"policy_kwargs": {"net_arch": [64, math.inf]}}},
+     r"^'algorithm.policy_kwargs.net_arch\[1\]' must be a finite number, got inf$"),
+    ({"env": {"vehicle": {"thrusters": {"isp_s": -math.inf}}}},
+     r"^'env.vehicle.thrusters.isp_s' must be a finite number, got -inf$"),
+    ({"algorithm": {"learning_rate": math.nan}},
+     r"^'algorithm.learning_rate' must be a finite number, got nan$")])
 def test_number_text_is_refused_anywhere_in_a_config(raw, message):
     with pytest.raises(ConfigError, match=message):
         parse_config({"algo": "ppo", **raw})

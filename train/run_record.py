@@ -45,5 +45,7 @@ def run_finished(out: Path) -> bool:
     run.json (:func:`run_record`) at ``timesteps_done >= timesteps_planned``."""
     record = run_record(out)
     done, planned = record.get("timesteps_done"), record.get("timesteps_planned")
-    counts = all(isinstance(v, int) and not isinstance(v, bool) for v in (done, planned))
-    return counts and done >= planned and (Path(out) / "final_model.zip").is_file()
+    if isinstance(done, bool) or isinstance(planned, bool) or not (
+            isinstance(done, int) and isinstance(planned, int)):
+        return False
+    return done >= planned and (Path(out) / "final_model.zip").is_file()

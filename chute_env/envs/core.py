@@ -61,7 +61,7 @@ from chute_env.simulator import (
     start_step_limit_s,
     terminal_speed_m_s,
 )
-from chute_env.validation import check_number
+from chute_env.validation import ENV_BYTES, MEMORY_SHARE, check_number, memory_budget_bytes
 from chute_env.wind import TABLE_SPACING_M
 
 TIME_LIMIT_S = 200.0  # the default time limit (a descent takes 60-80 s)
@@ -221,6 +221,26 @@ def settings_vector(s: EnvSettings) -> np.ndarray:
     return v
 
 
+def check_slots(name: str, value: Any) -> int:
+    """How many descents are held at once (``num_slots``, a vector env's ``num_envs``): an
+    integer >= 1 that fits in :data:`MEMORY_SHARE` of this machine's memory (``ENV_BYTES``
+    each); ValueError naming ``name`` otherwise."""
+    count = check_number(name, value, 1, integer=True)
+    most = int(memory_budget_bytes() // ENV_BYTES)
+    if count > most:
+        raise ValueError(f"{name} must be in [1, {most}], got {count}: each env holds about "
+                         f"{ENV_BYTES // 1000} kB, and {most} fill {MEMORY_SHARE:.0%} of this "
+                         "machine's memory")
+    return int(count)
+
+
+def check_threads(value: Any) -> int:
+    """numba threads the descents are spread over: an integer in [1, numba's maximum]."""
+    import numba
+
+    return int(check_number("threads", value, 1, numba.config.NUMBA_NUM_THREADS, integer=True))
+
+
 class Descents:
     """N descents' state, parameters, wind and episode record, stepped in one compiled call.
 
@@ -233,9 +253,12 @@ class Descents:
     """
 
     def __init__(self, settings: EnvSettings, num_slots: int, threads: int = 1) -> None:
+        if not isinstance(settings, EnvSettings):
+            raise ValueError(f"settings must be an EnvSettings (chute_env.envs.core."
+                             f"env_settings(...)), got {type(settings).__name__}")
         self.settings = settings
-        self.num_slots = n = num_slots
-        self.threads = threads
+        self.num_slots = n = check_slots("num_slots", num_slots)
+        self.threads = check_threads(threads)
         self._settings = settings_vector(settings)
         self._aero = None
         self._obs_offset = observation_offset(settings.handover_altitude_m)
@@ -281,6 +304,10 @@ class Descents:
 
     def load(self, i: int, conditions: Conditions) -> None:
         """Start slot i's episode with these conditions (its first observation in ``obs[i]``)."""
+        i = self._slot(i)
+        if not isinstance(conditions, Conditions):
+            raise ValueError(f"conditions must be a chute_env.conditions.Conditions "
+                             f"(Conditions.from_dict(...)), got {type(conditions).__name__}")
         s = self.settings
         if conditions.prior_error_m is not None and not (
                 self._flight_nav and self._sensors[N.N_PRIOR_M] > 0.0):
@@ -394,6 +421,12 @@ class Descents:
                     and value.dtype == slot.dtype):
                 raise ValueError(f"the snapshot's {name} is not a slot's (shape {slot.shape}, "
                                  f"{slot.dtype})")
+        if not isinstance(snapshot["conditions"], Conditions):
+            raise ValueError("the snapshot's conditions are not a Conditions")
+        if not isinstance(snapshot["noise_rng"], np.random.Generator):
+            raise ValueError("the snapshot's noise_rng is not a numpy Generator")
+        if snapshot["status"] == kernel.OK and not np.all(np.isfinite(snapshot["states"])):
+            raise ValueError("the snapshot's states are not finite in a descent still flying")
         if self._aero is None:
             from chute_env.aerodynamics import coefficient_table
 

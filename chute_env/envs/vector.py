@@ -12,7 +12,6 @@ final metrics are in ``infos["final_obs"]`` and ``infos["final_info"]`` (masks `
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
@@ -21,17 +20,14 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from chute_env.distributions import draw_conditions
-from chute_env.envs.core import Descents, env_settings
+from chute_env.envs.core import Descents, check_slots, check_threads, env_settings
 from chute_env.envs.spec import OBS_LIMIT, real_actions
 from chute_env.hardware import FLIGHT_NAVIGATION
 from chute_env.physics import episode as E
 from chute_env.record import Conditions
 from chute_env.validation import (
-    ENV_BYTES,
-    MEMORY_SHARE,
     check_number,
     check_seed,
-    memory_budget_bytes,
 )
 
 
@@ -52,14 +48,8 @@ class MarsParachuteVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 8, max_episode_steps: int | None = None, threads: int = 1,
                  **kwargs) -> None:
-        num_envs = check_number("num_envs", num_envs, 1, integer=True)
-        most = int(memory_budget_bytes() // ENV_BYTES)
-        if num_envs > most:
-            raise ValueError(f"num_envs must be in [1, {most}], got {num_envs}: each env holds "
-                             f"about {ENV_BYTES // 1000} kB, and {most} fill {MEMORY_SHARE:.0%} "
-                             "of this machine's memory")
-        threads = check_number("threads", threads, 1, numba.config.NUMBA_NUM_THREADS,
-                               integer=True)
+        num_envs = check_slots("num_envs", num_envs)
+        threads = check_threads(threads)
         if kwargs.pop("render_mode", None) is not None:
             raise ValueError("the vector env does not render; use the single env for render_mode")
         settings = env_settings(**kwargs)
