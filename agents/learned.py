@@ -230,11 +230,15 @@ class LearnedAgent(ModelPolicy):
 
 
 def pretrained(name: str) -> LearnedAgent:
-    """A learned configuration of ``agents.catalogue`` by name (a shipped agent of
-    agents/pretrained/ or an experiment of agents/experiments/)."""
-    from agents.catalogue import learned_configurations
+    """A learned configuration of ``agents.catalogue`` by name or alias (a shipped agent of
+    agents/pretrained/ or an experiment of agents/experiments/; ``flight_agent``: the shipped
+    agent for the flight setting)."""
+    from agents.catalogue import canonical, learned_configurations
 
     configurations = learned_configurations()
-    if name not in configurations:
-        raise ValueError(f"no pretrained agent {name!r}; available: {list(configurations)}")
-    return LearnedAgent(configurations[name].folder)
+    key = canonical(name) if isinstance(name, str) else None
+    if key not in configurations:
+        aliases = sorted(a for c in configurations.values() for a in c.aliases)
+        raise ValueError(f"no pretrained agent {name!r}; available: {list(configurations)} "
+                         f"(aliases {aliases})"[:400])
+    return LearnedAgent(configurations[key].folder)

@@ -390,6 +390,28 @@ class _ConfigLoader(yaml.SafeLoader):
                 seen.add(key)
         return super().construct_mapping(node, deep)
 
+    def construct_yaml_int(self, node):
+        self._refuse_base_60(node)
+        return super().construct_yaml_int(node)
+
+    def construct_yaml_float(self, node):
+        self._refuse_base_60(node)
+        return super().construct_yaml_float(node)
+
+    def _refuse_base_60(self, node) -> None:
+        """YAML 1.1 reads ``1:30`` as 90 (base 60): a time, a ratio or a typo becomes a number
+        silently; refused, saying what YAML would have read."""
+        if ":" in node.value:
+            value = (super().construct_yaml_float(node) if "." in node.value
+                     else super().construct_yaml_int(node))
+            raise yaml.constructor.ConstructorError(
+                None, None, f"YAML reads {node.value!r} as a base-60 number ({value}); write "
+                f"{value} or quote it", node.start_mark)
+
+
+_ConfigLoader.add_constructor("tag:yaml.org,2002:int", _ConfigLoader.construct_yaml_int)
+_ConfigLoader.add_constructor("tag:yaml.org,2002:float", _ConfigLoader.construct_yaml_float)
+
 
 def load_yaml(text: str, what: str) -> Any:
     """The YAML ``text`` read safely, with neither aliases nor repeated keys

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -81,6 +82,7 @@ from eval.suites import AD_HOC_PREFIXES, Suite, SuiteError, load_suite
 
 PROG = "python -m eval.causal"
 RESULTS_DIR = PROJECT_ROOT / "eval" / "causal_results"
+SHA256_HEX = re.compile(r"[0-9a-f]{64}")  # a learned agent's token: its model file's sha256
 DEFAULT_OUT = PROJECT_ROOT / "reports" / "causal_results"
 FORMAT = 1
 DEFAULT_EPISODES = 300
@@ -332,7 +334,26 @@ def read_results(path: Path) -> dict | None:
                         for k in POLICY_FIELDS - {"token"})):
             raise ValueError(f"its entry of policy {str(name)[:80]!r} is not one this command "
                              "writes")
+        if not token_names(entry["token"], str(name)):
+            raise ValueError(f"its entry of policy {str(name)[:80]!r} holds another policy's "
+                             f"token {entry['token'][:80]!r}")
+        if any(r > f for r, f in zip(entry["reachable_at_fix"], entry["fixed"])):
+            raise ValueError(f"its entry of policy {str(name)[:80]!r} has an episode reachable "
+                             "at a fix it never had")
     return data
+
+
+def token_names(token: str, name: str) -> bool:
+    """Whether ``token`` (:func:`policy_token`) can be the policy ``name``'s: a law's is
+    ``law:NAME``; a learned agent's is ``model:`` and its model's sha256, under a name that is
+    no law's."""
+    from agents.catalogue import classical_laws
+
+    if token.startswith("law:"):
+        return token == f"law:{name}"
+    digest = token.removeprefix("model:")
+    return (token.startswith("model:") and SHA256_HEX.fullmatch(digest) is not None
+            and name not in classical_laws())
 
 
 def cached(suite: Suite, folder: Path | None = None) -> dict | None:

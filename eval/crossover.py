@@ -66,6 +66,7 @@ from eval.options import (
     decimal_number,
     parse_policies,
 )
+from eval.policies import HINDSIGHT_ROW
 from eval.reports.evaluation import fmt
 from eval.reports.render import markdown_table
 from eval.suites import SuiteError, command_suite
@@ -78,7 +79,6 @@ DEFAULT_SUITE = "flight-heldout"
 DEFAULT_EPISODES = 300
 DEFAULT_AUTHORITIES = "0.25,0.5,1,1.5,2,3,4,5,6,8,12"
 DEFAULT_RADII = "50,100,200"
-HINDSIGHT = "hindsight"
 LOCAL_WORKERS_PER_CPU = 4
 
 
@@ -205,9 +205,9 @@ def score(rows: dict[str, list[dict]], loaded: dict[str, list[float]],
             outcomes = {n: episode_outcomes(r, guided[n], loaded[n], descent)
                         for n, r in rows.items()}
             figures = {n: _figures(o) for n, o in outcomes.items()}
-            figures[HINDSIGHT] = _figures(_hindsight(list(outcomes.values())))
+            figures[HINDSIGHT_ROW] = _figures(_hindsight(list(outcomes.values())))
             rates = {n: f["mission_success_rate"] for n, f in figures.items()
-                     if n != HINDSIGHT and guided[n]}
+                     if n != HINDSIGHT_ROW and guided[n]}
             best = max(rates, key=lambda n: rates[n]) if rates else None
             pays = bool(best is not None
                         and rates[best] > figures[UNGUIDED]["mission_success_rate"])
@@ -315,7 +315,7 @@ def plot(path: Path, out: dict) -> None:
         entries = [e for e in out["table"] if _label(e['radius_m']) == radius]
         x = [e["authority_m_s2"] for e in entries]
         for name in names:
-            style = {"linestyle": ":" if name == HINDSIGHT else "-",
+            style = {"linestyle": ":" if name == HINDSIGHT_ROW else "-",
                      "linewidth": 2.4 if name == UNGUIDED else 1.4, "marker": "o",
                      "markersize": 3}
             axes[0, column].plot(x, [100 * e["policies"][name]["mission_success_rate"]

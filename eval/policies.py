@@ -197,12 +197,23 @@ def resolve_policy(token: str, predict_limit_s: float | None = None) -> PolicySp
                      f"an alias of a law, a run folder or module:attribute")
 
 
+# the rows of references beside the policies, found by name: no policy may carry these
+ORACLE_ROW, HINDSIGHT_ROW = "oracle", "hindsight"
+REFERENCE_ROWS = {ORACLE_ROW: "the clairvoyant oracle's row",
+                  HINDSIGHT_ROW: "python -m eval.crossover's hindsight envelope"}
+
+
 def check_catalogue_name(spec: PolicySpec) -> None:
     """A policy may carry a name of ``agents.catalogue`` (a law's, an alias, a learned
-    configuration's) only as that policy: the unguided row (``zero``) and the reference are
-    found by name.  ValueError otherwise."""
+    configuration's) only as that policy, and none of :data:`REFERENCE_ROWS`: the unguided row
+    (``zero``), the reference and the references' rows are found by name.  ValueError
+    otherwise."""
     from agents.catalogue import canonical, classical_laws, learned_configurations
 
+    row = REFERENCE_ROWS.get(spec.name.strip().lower())
+    if row is not None:
+        raise ValueError(f"policy {spec.target!r} would be named {spec.name!r}, the name of "
+                         f"{row}; rename it (a run folder: rename the folder)")
     key = canonical(spec.name)
     laws, learned = classical_laws(), learned_configurations()
     if key in laws:

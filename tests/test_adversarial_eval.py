@@ -39,6 +39,24 @@ def test_a_run_folder_may_not_take_a_catalogue_name(name, tmp_path, refused):
     assert f"the catalogue's policy {name.lower()!r}, which it is not" in err
 
 
+@pytest.mark.parametrize("name, row", [
+    ("hindsight", "python -m eval.crossover's hindsight envelope"),
+    ("oracle", "the clairvoyant oracle's row"), ("Oracle", "the clairvoyant oracle's row")])
+def test_a_run_folder_may_not_take_a_reference_rows_name(name, row, tmp_path, refused):
+    """A run folder named hindsight was flown by eval.crossover and its column replaced by the
+    envelope; one named oracle stood beside the oracle's row under the same name."""
+    from eval.crossover import main as crossover_main
+
+    folder = tmp_path / name
+    shutil.copytree(ROOT / "agents" / "pretrained" / "ppo", folder)
+    said = f"policy {str(folder)!r} would be named {name!r}, the name of {row}; rename it"
+    for main in (eval_main, crossover_main):
+        assert said in refused(main, ["--policies", f"pd,{folder}", *FLY[:6], "--no-progress",
+                                      "--out", str(tmp_path / "o")])
+    with pytest.raises(ValueError, match="^" + re.escape(said)):
+        api.evaluate(["pd", str(folder)], "paper", episodes=1)
+
+
 def test_the_shipped_folder_keeps_its_catalogue_name():
     spec = policies.resolve_policy(str(ROOT / "agents" / "pretrained" / "ppo"))
     assert spec.name == "ppo"

@@ -297,6 +297,17 @@ def test_the_laws_listed_here_are_the_catalogues():
     assert LAWS == list(classical_laws())
 
 
+def test_pretrained_takes_an_alias_and_refuses_what_it_does_not_know():
+    from agents.learned import pretrained
+
+    for alias in ("flight_agent", "FLIGHT_AGENT"):
+        assert pretrained(alias).config == pretrained("ppo_flight").config
+    for name in ("nope", None, 5, ["ppo"], "../ppo", "pd"):
+        with pytest.raises(ValueError, match=rf"^no pretrained agent {re.escape(repr(name))}; "
+                                             r"available: \[.*\(aliases \['flight_agent'\]\)"):
+            pretrained(name)
+
+
 @pytest.mark.parametrize("name", LAWS)
 def test_an_unknown_constructor_argument_is_refused_naming_it_and_the_accepted(name):
     import inspect

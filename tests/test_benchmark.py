@@ -307,6 +307,11 @@ def test_end_to_end_tables_and_cache(workspace, monkeypatch, capsys):
 
 
 def test_interrupted_run_resumes(workspace, monkeypatch, capsys):
+    monkeypatch.setattr(api, "evaluate", Counting(interrupt_after=0))  # before the first
+    with pytest.raises(SystemExit) as stop:
+        benchmark_cli.main(_argv(workspace))
+    assert capsys.readouterr().err.endswith("interrupted; nothing was written\n")
+    assert not (workspace / "benchmark.json").exists()
     monkeypatch.setattr(api, "evaluate", Counting(interrupt_after=1))
     with pytest.raises(SystemExit) as stop:
         benchmark_cli.main(_argv(workspace))

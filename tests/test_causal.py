@@ -283,6 +283,14 @@ def test_descents_refuse_settings_counts_and_threads_in_one_line(settings, slots
     (lambda d: d["policies"].update(zero=5), "policy 'zero'"),
     (lambda d: d["policies"]["zero"].update(success=[1] * 2 + [2]), "policy 'zero'"),
     (lambda d: d["policies"]["zero"].update(success=[1]), "policy 'zero'"),
+    (lambda d: d["policies"].update(pd=d["policies"]["zero"]),
+     "policy 'pd' holds another policy's token 'law:zero'"),
+    (lambda d: d["policies"]["zero"].update(token="model:" + "0" * 64),
+     "policy 'zero' holds another policy's token"),
+    (lambda d: d["policies"]["zero"].update(token="model:xyz"),
+     "policy 'zero' holds another policy's token"),
+    (lambda d: d["policies"]["zero"].update(fixed=[0, 0, 0], reachable_at_fix=[1, 0, 0]),
+     "policy 'zero' has an episode reachable at a fix it never had"),
 ])
 def test_a_hand_edited_results_file_is_not_taken_for_its_own(edit, named, tmp_path, refused):
     out = tmp_path / "results"

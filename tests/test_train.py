@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 import shutil
 from pathlib import Path
 
@@ -332,6 +333,20 @@ def test_yaml_scientific_float_pitfall_is_caught_and_its_spelling_loads(tmp_path
 def test_number_text_is_refused_anywhere_in_a_config(raw, message):
     with pytest.raises(ConfigError, match=message):
         parse_config({"algo": "ppo", **raw})
+
+
+@pytest.mark.parametrize("text, read", [("1:30", "90"), ("1:0", "60"), ("-2:00", "-120"),
+                                        ("1:30.5", "90.5")])
+def test_a_base_60_number_is_refused_saying_what_yaml_reads(tmp_path, text, read):
+    """YAML 1.1 reads 1:30 as 90: a config says so instead of training at 90 Hz."""
+    path = tmp_path / "sexagesimal.yaml"
+    path.write_text(f"algo: ppo\nenv:\n  control_rate_hz: {text}\n")
+    with pytest.raises(ConfigError, match=re.escape(f"YAML reads {text!r} as a base-60 number "
+                                                    f"({read}); write {read} or quote it")):
+        load_config(path)
+    path.write_text(f"algo: ppo\nenv:\n  randomization: '{text}'\n")  # quoted: text
+    with pytest.raises(ConfigError, match="randomization"):
+        load_config(path)
 
 
 @pytest.mark.parametrize("setting, allowed", [

@@ -124,6 +124,31 @@ def test_each_seed_of_a_list_is_checked(seeds, message):
     assert str(error.value) == message
 
 
+@pytest.mark.parametrize("seed", [-1, 1.5, "1", [1, 2], True, np.float64(2.0)], ids=repr)
+def test_reset_at_checks_its_seed_as_reset_does(seed):
+    venv = MarsParachuteVectorEnv(num_envs=2)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError) as error:
+        venv.reset_at(1, seed=seed)
+    assert str(error.value) == f"seed must be None or an int >= 0, got {seed!r}"
+    assert venv.reset_at(1, seed=np.int64(4)).tobytes() == venv.reset_at(1, seed=4).tobytes()
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"max_episode_steps": 10**6}, "max_episode_steps must be an integer in [1, 36000], got "
+                                   "1000000"),
+    ({"max_episode_steps": 1000, "control_rate_hz": 0.1},
+     "max_episode_steps must be an integer in [1, 360], got 1000"),
+    ({"max_episode_steps": 0}, "max_episode_steps must be an integer in [1, 36000], got 0"),
+    ({"max_episode_steps": 10, "time_limit_s": 5.0},
+     "give max_episode_steps or time_limit_s, not both (each is the time limit)")], ids=repr)
+def test_max_episode_steps_is_refused_by_its_own_name(kwargs, message):
+    with pytest.raises(ValueError) as error:
+        MarsParachuteVectorEnv(num_envs=1, **kwargs)
+    assert str(error.value) == message
+    assert MarsParachuteVectorEnv(num_envs=1, max_episode_steps=36000).max_episode_steps == 36000
+
+
 def test_numpy_seeds_seed_like_python_ints():
     venv = MarsParachuteVectorEnv(num_envs=2)
     from_numpy, _ = venv.reset(seed=np.array([5, 9]))

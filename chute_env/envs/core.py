@@ -65,6 +65,7 @@ from chute_env.validation import ENV_BYTES, MEMORY_SHARE, check_number, memory_b
 from chute_env.wind import TABLE_SPACING_M
 
 TIME_LIMIT_S = 200.0  # the default time limit (a descent takes 60-80 s)
+MAX_TIME_LIMIT_S = 3600.0  # the longest time limit (an hour: a descent takes minutes)
 MAX_DESCENT_SPEED_M_S = 1000.0  # the start speed's upper bound (a parachute's regime is subsonic)
 # "paper": the six terms of Sec. IV (RewardWeights); "mission": the touchdown outcome through the
 # lander's divert and the system's propellant (chute_env.mission.mission_reward)
@@ -180,7 +181,7 @@ def env_settings(randomization: str | Randomization | None = "train",
     # the stiffest mode hanging (risers) or at the start (canopy aerodynamics at speed)
     riser_limit_s = stable_step_limit_s(vehicle)
     limit_s = start_step_limit_s(vehicle, canopy, speed)
-    limit = check_number("time_limit_s", time_limit_s, period, 3600.0)  # at least one step
+    limit = check_number("time_limit_s", time_limit_s, period, MAX_TIME_LIMIT_S)  # >= 1 step
     if physics_dt_s is None:
         dt, substeps = default_step_s(vehicle, period, limit_s)
     else:

@@ -171,7 +171,8 @@ class MarsParachuteEnv(gym.Env):
       default step.  The MPF's steps are unchanged.  A `Vehicle` component of the wrong
       kind and a vehicle too heavy for any start speed are refused by name; a reset seed is
       None or an int >= 0 (`chute_env.validation.check_seed`); `navigation_sensors` with
-      `navigation="truth"` is refused (it was ignored).
+      `navigation="truth"` is refused (it was ignored); the vector env's `reset_at` seed and
+      `max_episode_steps` are checked by their own names.
     - v0 (0.2.0): dynamics, rewards and observations of the defaults unchanged (bit-identical
       on every frozen suite).  Opt-in flight hardware (`thrusters`, `navigation`,
       `observe_propellant`), the `flight` preset and the `thrusters` episode condition.

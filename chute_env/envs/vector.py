@@ -20,7 +20,13 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from chute_env.distributions import draw_conditions
-from chute_env.envs.core import Descents, check_slots, check_threads, env_settings
+from chute_env.envs.core import (
+    MAX_TIME_LIMIT_S,
+    Descents,
+    check_slots,
+    check_threads,
+    env_settings,
+)
 from chute_env.envs.spec import OBS_LIMIT, real_actions
 from chute_env.hardware import FLIGHT_NAVIGATION
 from chute_env.physics import episode as E
@@ -53,8 +59,12 @@ class MarsParachuteVectorEnv(VectorEnv):
         if kwargs.pop("render_mode", None) is not None:
             raise ValueError("the vector env does not render; use the single env for render_mode")
         settings = env_settings(**kwargs)
-        if max_episode_steps is not None:
-            steps = check_number("max_episode_steps", max_episode_steps, 1, integer=True)
+        if max_episode_steps is not None:  # the time limit in control steps
+            if "time_limit_s" in kwargs:
+                raise ValueError("give max_episode_steps or time_limit_s, not both (each is the "
+                                 "time limit)")
+            most = int(round(MAX_TIME_LIMIT_S / settings.control_period_s))
+            steps = check_number("max_episode_steps", max_episode_steps, 1, most, integer=True)
             settings = env_settings(**{**kwargs, "time_limit_s":
                                        steps * settings.control_period_s})
         self.settings = settings
@@ -116,7 +126,7 @@ class MarsParachuteVectorEnv(VectorEnv):
         if not self._started:
             raise ResetNeeded("reset() the vector env before reset_at()")
         index = int(index)
-        self._start(index, seed, options)
+        self._start(index, check_seed("seed", seed), options)
         return self.core.obs[index].copy()
 
     def _start(self, i: int, seed: int | None, options) -> None:

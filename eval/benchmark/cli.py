@@ -31,6 +31,8 @@ from eval.commandline import (
     claim_output,
     command_main,
     description,
+    record_results_file,
+    results_kept,
     write_atomic,
 )
 from eval.options import add_episodes, add_workers
@@ -139,6 +141,7 @@ def validate(args: argparse.Namespace) -> Plan:
     read_cache(cache)
     claim_output(out)
     claim_output(cache, "--cache")
+    record_results_file(args, cache)
     try:
         configurations = load_manifest(args.manifest)
     except ManifestError as error:
@@ -184,8 +187,9 @@ def main(argv: list[str] | None = None) -> dict:
     """Fly what the cache lacks, write benchmark.json and BENCHMARK.md; returns the tables'
     content (tests call this directly)."""
     return command_main(PROG, build_parser(), argv, lambda args: (validate(args),), run,
-                        lambda args: "the results finished so far are kept in the cache; rerun "
-                                     "the same command to resume")
+                        lambda args: results_kept(args, "the results finished so far are "
+                                                        "kept in the cache; rerun the same "
+                                                        "command to resume"))
 
 
 def run(plan: Plan, args: argparse.Namespace, command: str) -> dict:
