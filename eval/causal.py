@@ -324,7 +324,7 @@ def read_results(path: Path) -> dict | None:
     if not (isinstance(data, dict) and str(data.get("command", "")).startswith(PROG)
             and isinstance(data.get("key"), dict) and isinstance(data.get("references"), dict)
             and isinstance(data.get("policies"), dict)):
-        raise ValueError(f"not a results file of {PROG}")
+        raise ValueError("its command, key, references or policies are not those it writes")
     n = data["key"].get("episodes")
     for name, entry in data["policies"].items():
         if not (isinstance(entry, dict) and set(entry) == POLICY_FIELDS

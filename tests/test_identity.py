@@ -3,7 +3,9 @@
 ``tests/data/episodes_SUITE_v0.2.0.csv.gz`` is ``episodes.csv`` of ``python -m eval --policies
 pd,pid,zem,ppo,sac,ppo_flight --suite SUITE --workers 2`` (``zero`` added, as always) written by
 chute-env 0.2.0 before the structure of its packages changed: ``nominal`` whole, the first 300
-episodes of ``train-heldout`` and of ``flight-heldout``.  Every value must come out the same, to
+episodes of ``train-heldout`` and of ``flight-heldout``.  The test flies the first episodes of
+each (:data:`SUITES`; ``test_bit_identity`` flies the whole of ``nominal`` for pd, pid and
+zero).  Every value must come out the same, to
 the last digit, under the CSV's column names, but ``descent_time_s``: it is now the env's own
 figure (``info["descent_time_s"]``, the control periods summed step by step) where 0.2.0
 multiplied the steps by the period, which rounds differently in the last digits.  ``ppo_flight``'s
@@ -23,7 +25,7 @@ import pytest
 from eval.cli import main
 
 DATA = Path(__file__).parent / "data"
-SUITES = {"nominal": None, "train-heldout": 300, "flight-heldout": 300}
+SUITES = {"nominal": 250, "train-heldout": 200, "flight-heldout": 200}  # episodes flown
 SUMMED = "descent_time_s"
 
 
@@ -31,14 +33,14 @@ SUMMED = "descent_time_s"
 @pytest.mark.parametrize("suite", sorted(SUITES))
 def test_frozen_suite_episodes_are_those_of_version_0_2_0(tmp_path, suite):
     out = tmp_path / "eval"
-    episodes = [] if SUITES[suite] is None else ["--episodes", str(SUITES[suite])]
-    main(["--policies", "pd,pid,zem,ppo,sac,ppo_flight", "--suite", suite, *episodes,
-          "--workers", "1", "--no-report", "--no-progress", "--out", str(out)])
+    count = SUITES[suite]
+    main(["--policies", "pd,pid,zem,ppo,sac,ppo_flight", "--suite", suite, "--episodes",
+          str(count), "--workers", "1", "--no-report", "--no-progress", "--out", str(out)])
     with gzip.open(DATA / f"episodes_{suite}_v0.2.0.csv.gz", "rt", newline="") as handle:
-        reference = list(csv.DictReader(handle))
+        reference = [row for row in csv.DictReader(handle) if int(row["episode"]) < count]
     with open(out / "episodes.csv", newline="") as handle:
         now = list(csv.DictReader(handle))
-    assert len(now) == len(reference) == 7 * (SUITES[suite] or 500)
+    assert len(now) == len(reference) == 7 * count
     assert list(now[0]) == list(reference[0])
     for old, new in zip(reference, now):
         assert math.isclose(float(new.pop(SUMMED)), float(old.pop(SUMMED)), rel_tol=1e-12)

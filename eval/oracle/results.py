@@ -59,7 +59,7 @@ def read_results(path: Path) -> dict:
         raise ValueError(str(error)) from None
     if not (isinstance(data, dict) and str(data.get("command", "")).startswith(PROG)
             and isinstance(data.get("key"), dict) and isinstance(data.get("episodes"), dict)):
-        raise ValueError(f"not a results file of {PROG}")
+        raise ValueError("its command, key or episodes are not those it writes")
     return data
 
 

@@ -35,7 +35,7 @@
 MarsParachute-v0:
   policy: MlpPolicy
   n_envs: 16
-  n_timesteps: 1000000
+  n_timesteps: 2000000
   normalize: true
   env_kwargs:
     randomization: flight-v2
