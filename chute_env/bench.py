@@ -34,7 +34,7 @@ MAX_SECONDS = 600.0  # measuring time per figure (the bench measures about 20)
 def _rate(run, units_per_call: int, seconds: float) -> float:
     run()  # warm (compilation, caches)
     calls, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
+    while calls == 0 or time.perf_counter() - start < seconds:  # at least one measured call
         run()
         calls += 1
     return calls * units_per_call / (time.perf_counter() - start)
@@ -86,7 +86,7 @@ def _episode_steps_per_s(env, actions: np.ndarray, seconds: float) -> float:
     env measured), resetting each episode as it ends; the loop is what a plain rollout does."""
     env.reset(seed=0)
     steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
+    while steps == 0 or time.perf_counter() - start < seconds:
         for action in actions:
             _, _, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
@@ -99,7 +99,7 @@ def _vector_steps_per_s(env, actions: np.ndarray, seconds: float) -> float:
     """Agent-steps/s of a vector env (it resets its finished sub-envs itself)."""
     env.reset(seed=0)
     steps, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
+    while steps == 0 or time.perf_counter() - start < seconds:
         for action in actions:
             env.step(action)
         steps += len(actions) * env.num_envs

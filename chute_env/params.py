@@ -18,6 +18,10 @@ from chute_env.physics import layout as L
 from chute_env.validation import check_number
 
 STANDARD_GRAVITY_M_S2 = 9.80665  # for Isp in seconds (ISO 80000-3)
+ZERO_CELSIUS_K = 273.1  # Eq. 9's T + 273.1
+# the highest altitude an atmosphere is read at: the highest canopy (20 km) and the wind
+# table's margin above it (chute_env.envs.core.WIND_TABLE_MARGIN_M)
+ATMOSPHERE_TOP_M = 20500.0
 
 
 def check_fields(obj: Any, prefix: str, low: float, high: float = math.inf, *,
@@ -50,7 +54,21 @@ class MarsAtmosphere:
     def __post_init__(self) -> None:
         check_fields(self, "MarsAtmosphere", 0.0, low_open=True, names=(
             "pressure_ref_kpa", "gas_constant_kj_kg_k", "mu_m3_s2", "radius_m"))
-        check_fields(self, "MarsAtmosphere", 0.0, names=("pressure_decay_1_m", "layer_altitude_m"))
+        # a scale height of at least 1 km (Mars's is about 11 km: 9e-5 1/m), so that the density
+        # stays a positive number up to the top of the flown altitudes
+        check_fields(self, "MarsAtmosphere", 0.0, 1e-3, names=("pressure_decay_1_m",))
+        check_fields(self, "MarsAtmosphere", 0.0, names=("layer_altitude_m",))
+        top = ATMOSPHERE_TOP_M
+        layers = (("temp_lower_c", "temp_lower_slope_c_m", 0.0, min(self.layer_altitude_m, top)),
+                  ("temp_upper_c", "temp_upper_slope_c_m", min(self.layer_altitude_m, top), top))
+        for base, slope, low_m, high_m in layers:  # linear in each layer: its ends bound it
+            for h in (low_m, high_m):
+                kelvin = getattr(self, base) + getattr(self, slope) * h + ZERO_CELSIUS_K
+                if kelvin <= 0.0:
+                    raise ValueError(f"MarsAtmosphere.{base} and {slope} make the temperature "
+                                     f"{kelvin - ZERO_CELSIUS_K:.6g} deg C at {h:g} m, at or "
+                                     f"below absolute zero (the density must be positive from "
+                                     f"0 to {top:g} m)")
 
 
 @dataclass(frozen=True)

@@ -238,7 +238,11 @@ def test_snapshot_restore_and_step_refuse_what_is_not_theirs():
     for edit, message in (({"noise_rng": None}, "noise_rng is not a numpy Generator"),
                           ({"conditions": {}}, "conditions are not a Conditions"),
                           ({"states": np.full_like(snapshot["states"], np.nan)},
-                           "states are not finite in a descent still flying")):
+                           "states are not finite in a descent still flying"),
+                          ({"obs": np.full_like(snapshot["obs"], np.inf)},
+                           "obs are not finite in a descent still flying"),
+                          ({"_history": np.full_like(snapshot["_history"], np.nan)},
+                           "_history are not finite in a descent still flying")):
         with pytest.raises(ValueError, match=f"^the snapshot's {message}$"):
             core.restore(1, {**snapshot, **edit})
     for index in (2, -1, 1.5, None):

@@ -151,6 +151,35 @@ def test_bench_refuses_a_measuring_time_out_of_range(seconds, refused):
     assert len(err.strip().splitlines()) == 1
 
 
+def test_a_measuring_time_shorter_than_one_call_still_measures_one(capsys):
+    """--seconds 1e-9: each figure times at least one call (a rate of 0 divided the ratios)."""
+    from chute_env import bench
+
+    bench.main(["--seconds", "1e-9", "--skip-env"])
+    rates = [float(line.split(":")[1].split()[0].replace(",", ""))
+             for line in capsys.readouterr().out.splitlines() if "substeps/s" in line]
+    assert len(rates) == 6 and all(rate > 0 for rate in rates)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"temp_lower_c": -273.0}, "MarsAtmosphere.temp_lower_c and temp_lower_slope_c_m make the "
+                               "temperature -279.986 deg C at 7000 m, at or below absolute zero"),
+    ({"temp_upper_slope_c_m": -0.02}, "MarsAtmosphere.temp_upper_c and temp_upper_slope_c_m "
+                                      "make the temperature -433.4 deg C at 20500 m"),
+    ({"temp_lower_c": -300.0}, "MarsAtmosphere.temp_lower_c and temp_lower_slope_c_m make the "
+                               "temperature -300 deg C at 0 m"),
+    ({"pressure_decay_1_m": 10.0}, "MarsAtmosphere.pressure_decay_1_m must be a number in "
+                                   "[0, 0.001], got 10.0")], ids=repr)
+def test_an_atmosphere_without_a_positive_density_is_refused_by_field(change, message):
+    from dataclasses import replace
+
+    from chute_env.params import MarsAtmosphere
+
+    with pytest.raises(ValueError) as error:
+        replace(MarsAtmosphere(), **change)
+    assert str(error.value).startswith(message)
+
+
 @pytest.mark.parametrize("key", ["gust", "turbulence", "dispersion", "thrusters", "navigation",
                                  "vertical_wind", "offset_m", "noise_seed", "nominal"])
 @pytest.mark.parametrize("container", [list, dict])

@@ -209,3 +209,14 @@ def test_a_v1_agent_is_marked_out_of_distribution_on_the_v2_suite():
     marked = training_distribution(resolve_policy("ppo_flight").flown_on(suite.env), suite)
     assert marked is not None and marked["in_distribution"] is False
     assert {"prior_error_m", "navigation"} <= set(marked["fields"])
+
+
+def test_the_v2_preset_on_the_truth_navigation_is_pointed_to_the_v2_settings():
+    """Its delivery and its navigation conditions both need a flight navigation; the message
+    names the one that flies both (following the other's advice was refused next)."""
+    with pytest.raises(ValueError, match=r"^randomization with navigation conditions \(e.g. "
+                                         r"'flight-v2'\) needs navigation='flight-v2'"):
+        gym.make("MarsParachute-v0", randomization="flight-v2")
+    with pytest.raises(ValueError, match=r"^randomization with navigation conditions"):
+        gym.make("MarsParachute-v0", randomization="flight-v2", navigation="flight")
+    gym.make("MarsParachute-v0", **chute_env.FLIGHT_V2_SETTINGS).reset(seed=0)

@@ -63,6 +63,23 @@ def test_resume_passes_over_a_finished_seed_and_trains_the_new_one(tmp_path, cap
             f"{runs / 'ppo_seed1'}") in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("foreign", ["report.md", "figures/", "ppo_seed1.txt", ".hidden_seed1/"])
+def test_an_out_holding_another_commands_files_is_refused_and_left(tmp_path, capsys, foreign):
+    out = tmp_path / "out"
+    path = out / foreign.rstrip("/")
+    if foreign.endswith("/"):
+        path.mkdir(parents=True)
+    else:
+        out.mkdir()
+        path.write_text("not ours")
+    with pytest.raises(SystemExit) as stop:
+        seeds.main(["--algo", "ppo", "--seeds", "1", "--out", str(out), *TINY])
+    assert stop.value.code == 2
+    assert (f"--out {out} holds {path.name!r}, which is not a seed's run folder of python -m "
+            "train.seeds") in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == [path.name]
+
+
 @pytest.mark.parametrize("args, named", [
     (["--seeds", "1,1"], "must not repeat"),
     (["--seeds", "1,x"], "'x' is not a whole number"),

@@ -20,6 +20,7 @@ run beside it (each run is seeded and single-threaded; its wall time does).
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 
@@ -119,6 +120,7 @@ def validate(args: argparse.Namespace) -> tuple:
     for seed in seeds:
         check_seed_streams(config, seed)
     check_not_project(Path(args.out))
+    check_seed_folders(Path(args.out))
     jobs = []
     folders = {seed: Path(args.out) / f"{Path(config_name).stem}_seed{seed}" for seed in seeds}
     if args.resume and not any(holds_marker(out, RUN) for out in folders.values()):
@@ -141,6 +143,25 @@ def validate(args: argparse.Namespace) -> tuple:
         jobs.append((seed, str(out), run_argv(args, seed, out, resume)))
     check_buildable(config)
     return jobs, complete
+
+
+SEED_FOLDER = re.compile(r"\.?.+_seed\d+(\.lock)?")  # a seed's run folder or its lock
+
+
+def check_seed_folders(out: Path) -> None:
+    """``--out`` holds seeds' run folders (``CONFIG_seedN``, and their locks while they train)
+    and nothing else: another command's output is refused, left as it is."""
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise UsageError(f"--out {out} must be a folder (it is a file or a link)")
+    if not out.is_dir():
+        return
+    for entry in sorted(out.iterdir()):
+        folder = entry.is_dir() and not entry.is_symlink() and not entry.name.startswith(".")
+        lock = entry.is_file() and entry.name.startswith(".") and entry.name.endswith(".lock")
+        if not (SEED_FOLDER.fullmatch(entry.name) and (folder or lock)):
+            raise UsageError(f"--out {out} holds {entry.name!r}, which is not a seed's run folder "
+                             f"of {PROG} (CONFIG_seedN); it is left as it is: choose another "
+                             "--out")
 
 
 def train_seed(job: tuple) -> tuple[int, str]:

@@ -140,14 +140,15 @@ def env_settings(randomization: str | Randomization | None = "train",
                                  ("reward", reward, REWARDS)):
         if value not in allowed:
             raise ValueError(f"{name} must be one of {list(allowed)}, got {value!r}")
+    # the stricter first: flight-v2's preset has a delivery and navigation conditions
+    if randomization.navigation is not None and navigation != "flight-v2":
+        raise ValueError("randomization with navigation conditions (e.g. 'flight-v2') needs "
+                         "navigation='flight-v2' (e.g. **chute_env.FLIGHT_V2_SETTINGS), got "
+                         f"navigation={navigation!r}")
     if randomization.delivery is not None and navigation not in FLIGHT_NAVIGATION:
         raise ValueError("randomization with a delivery (e.g. 'flight-delivery') draws the "
                          f"navigation prior's error: it needs navigation in "
                          f"{list(FLIGHT_NAVIGATION)} (e.g. **chute_env.FLIGHT_SETTINGS), got "
-                         f"navigation={navigation!r}")
-    if randomization.navigation is not None and navigation != "flight-v2":
-        raise ValueError("randomization with navigation conditions (e.g. 'flight-v2') needs "
-                         "navigation='flight-v2' (e.g. **chute_env.FLIGHT_V2_SETTINGS), got "
                          f"navigation={navigation!r}")
     if navigation_sensors is not None and navigation == "truth":  # it would be ignored
         raise ValueError(f"navigation_sensors applies to navigation in "
@@ -426,8 +427,10 @@ class Descents:
             raise ValueError("the snapshot's conditions are not a Conditions")
         if not isinstance(snapshot["noise_rng"], np.random.Generator):
             raise ValueError("the snapshot's noise_rng is not a numpy Generator")
-        if snapshot["status"] == kernel.OK and not np.all(np.isfinite(snapshot["states"])):
-            raise ValueError("the snapshot's states are not finite in a descent still flying")
+        for name in ("states", "obs", "_history"):  # nav, book hold infinities of their own
+            if snapshot["status"] == kernel.OK and not np.all(np.isfinite(snapshot[name])):
+                raise ValueError(f"the snapshot's {name} are not finite in a descent still "
+                                 "flying")
         if self._aero is None:
             from chute_env.aerodynamics import coefficient_table
 

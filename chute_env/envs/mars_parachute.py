@@ -129,9 +129,15 @@ class MarsParachuteEnv(gym.Env):
     a `chute_env.params.Vehicle` or its JSON form, a dict of overrides of the MPF vehicle's
     numbers (`{"parachute": {"cd0": 0.31}, "risers": {"upper_length_m": 6.0}}`,
     `chute_env.params.vehicle_from_dict`), which suite files and `python -m eval.model_error`
-    use; the physics step is chosen and checked for that vehicle.
+    use; the physics step is chosen and checked for that vehicle.  `powered_descent`
+    (`chute_env.mission.PoweredDescent` or a dict of its fields) is the lander that
+    `reward="mission"` and `Descents.touchdown` score the touchdown with; with the paper's
+    reward the env's rewards and metrics do not read it (a suite file's `powered_descent` is
+    also the lander `python -m eval` scores its missions with).
 
-    Flight hardware (`chute_env.hardware`, opt-in; the defaults are the ideal env above):
+    Flight hardware (`chute_env.hardware`, opt-in; the defaults are the ideal env above; the
+    ideal thruster flies none of an episode's `thrusters` condition, which the pulsed
+    thrusters fly):
     `thrusters="pulsed"` flies an opposed pair of on/off thrusters by pulse-width modulation
     (minimum on-time, quantisation, valve delays, first-order build-up and tail-off,
     per-thruster magnitude and misalignment, a tank, failures: the episode condition
@@ -172,7 +178,8 @@ class MarsParachuteEnv(gym.Env):
       kind and a vehicle too heavy for any start speed are refused by name; a reset seed is
       None or an int >= 0 (`chute_env.validation.check_seed`); `navigation_sensors` with
       `navigation="truth"` is refused (it was ignored); the vector env's `reset_at` seed and
-      `max_episode_steps` are checked by their own names.
+      `max_episode_steps` are checked by their own names; an atmosphere without a positive
+      density up to 20.5 km is refused.
     - v0 (0.2.0): dynamics, rewards and observations of the defaults unchanged (bit-identical
       on every frozen suite).  Opt-in flight hardware (`thrusters`, `navigation`,
       `observe_propellant`), the `flight` preset and the `thrusters` episode condition.
