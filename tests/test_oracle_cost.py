@@ -114,9 +114,9 @@ def _key_changed() -> str:
     (lambda p: p.write_text('{"command": "python -m eval.oracle'), "Unterminated string"),
     (lambda p: p.write_text(""), "Expecting value"),
     (lambda p: p.write_bytes(b"\xff\xfe{}"), "can't decode"),
-    (lambda p: p.write_text("[1, 2, 3]"), "not a results file of python -m eval.oracle"),
+    (lambda p: p.write_text("[1, 2, 3]"), "its command, key or episodes are not those it writes"),
     (lambda p: p.write_text('{"command": "python -m eval.oracle", "key": {}, "episodes": []}'),
-     "not a results file of python -m eval.oracle"),
+     "its command, key or episodes are not those it writes"),
     (lambda p: os.mkfifo(p), "not a regular file"),  # reading it would hang
     (lambda p: p.mkdir(), "not a regular file"),
     (lambda p: p.symlink_to("/dev/zero"), "not a regular file"),  # reading it would never end
