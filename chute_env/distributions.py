@@ -47,8 +47,8 @@ def _range(name: str, pair: tuple[float, float], low: float, high: float) -> Non
     if not (isinstance(pair, (tuple, list)) and len(pair) == 2
             and all(isinstance(v, (int, float)) and math.isfinite(v) for v in pair)
             and low <= pair[0] <= pair[1] <= high):
-        raise ValueError(f"Randomization.{name} must be a (low, high) pair with "
-                         f"{low} <= low <= high <= {high}, got {pair!r}")
+        raise ValueError(f"Randomization.{name} must be a (low, high) pair of Python numbers "
+                         f"(int or float) with {low} <= low <= high <= {high}, got {pair!r}")
 
 
 _SPREAD_LIMIT = 0.45  # the largest 3-sigma spread of a factor, where its range leaves room
@@ -208,6 +208,9 @@ class Randomization:
             if value is not None and not isinstance(value, cls):
                 raise ValueError(f"Randomization.{name} must be a {cls.__name__} or None, got "
                                  f"{value!r}")
+        if not isinstance(self.random_signs, bool):
+            raise ValueError(f"Randomization.random_signs must be True or False, got "
+                             f"{self.random_signs!r}")
         if self.delivery is not None and self.offset_m != (0.0, 0.0):
             raise ValueError(f"Randomization.offset_m must be (0, 0) with a delivery (the "
                              f"delivery draws the offset), got {self.offset_m!r}")

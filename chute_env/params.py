@@ -58,6 +58,8 @@ class MarsAtmosphere:
         # stays a positive number up to the top of the flown altitudes
         check_fields(self, "MarsAtmosphere", 0.0, 1e-3, names=("pressure_decay_1_m",))
         check_fields(self, "MarsAtmosphere", 0.0, names=("layer_altitude_m",))
+        check_fields(self, "MarsAtmosphere", -math.inf, names=(
+            "temp_upper_c", "temp_upper_slope_c_m", "temp_lower_c", "temp_lower_slope_c_m"))
         top = ATMOSPHERE_TOP_M
         layers = (("temp_lower_c", "temp_lower_slope_c_m", 0.0, min(self.layer_altitude_m, top)),
                   ("temp_upper_c", "temp_upper_slope_c_m", min(self.layer_altitude_m, top), top))
@@ -90,6 +92,7 @@ class Parachute:
         check_fields(self, "Parachute", 0.0, low_open=True, names=(
             "diameter_m", "reference_area_m2", "suspension_length_m", "mass_kg", "inertia_kg_m2",
             "cd0"))
+        check_fields(self, "Parachute", -math.inf, names=("kcl_1_rad", "kcm_1_rad"))
         check_number("Parachute.porosity", self.porosity, 0.0, 0.5, high_open=True)
         check_number("Parachute.suspension_half_cone_deg", self.suspension_half_cone_deg, 0.0,
                      90.0, high_open=True)

@@ -92,6 +92,7 @@ def evaluate(policies: Sequence[str | PolicySpec], suite: str | Suite = DEFAULT_
     are ValueErrors."""
     check_arguments(suite, episodes, seed, workers, backend, ray_address=ray_address,
                     unguided=unguided, command=command)
+    seed = int(seed)  # a numpy integer's arithmetic below would overflow its type
     if isinstance(policies, (str, bytes)) or not isinstance(policies, Sequence):
         raise ValueError(f"policies must be a list of policy names or PolicySpecs, got "
                          f"{type(policies).__name__}")

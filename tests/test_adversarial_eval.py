@@ -337,3 +337,11 @@ def test_a_suite_files_fields_have_their_kinds(tmp_path, key, value, message):
     path.write_text(json.dumps({"name": "mine", key: value, "episodes": [{"offset_m": 0.0}]}))
     with pytest.raises(SuiteError, match=message):
         load_suite(str(path))
+
+
+def test_a_numpy_seed_is_taken_as_its_number():
+    """evaluate(seed=np.int8(2)): the bootstrap seeds derived from it overflowed int8."""
+    by_numpy = api.evaluate(["zero"], "paper", episodes=1, seed=np.int8(2), workers=1)
+    by_int = api.evaluate(["zero"], "paper", episodes=1, seed=2, workers=1)
+    assert by_numpy.rows == by_int.rows
+    assert by_numpy.summary["policies"] == by_int.summary["policies"]

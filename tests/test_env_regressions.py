@@ -199,3 +199,58 @@ def test_hostile_nesting_is_refused_by_name_not_by_the_stack(key, container):
     with pytest.raises(ValueError, match=rf"options\.{key}.*nested more than"):
         env.reset(options={key: deep})
     env.close()
+
+
+@pytest.mark.parametrize("component, change, message", [
+    ("parachute", {"kcl_1_rad": "1"}, "Parachute.kcl_1_rad must be a finite number, got '1'"),
+    ("parachute", {"kcm_1_rad": None}, "Parachute.kcm_1_rad must be a finite number, got None"),
+    ("atmosphere", {"temp_upper_c": "1"},
+     "MarsAtmosphere.temp_upper_c must be a finite number, got '1'")], ids=repr)
+def test_every_number_of_a_vehicle_component_is_checked(component, change, message):
+    from dataclasses import replace
+
+    from chute_env.params import Vehicle
+
+    with pytest.raises(ValueError) as error:
+        replace(getattr(Vehicle(), component), **change)
+    assert str(error.value) == message
+
+
+def test_a_vehicle_too_stiff_for_the_smallest_step_is_refused_not_flown():
+    from dataclasses import replace
+
+    from chute_env.params import Vehicle
+
+    stiff = replace(Vehicle(), risers=replace(Vehicle().risers, stiffness_n_m=1e30))
+    with pytest.raises(ValueError, match=r"^vehicle: its stiffest mode .* needs a physics step "
+                                         r"of [0-9.e+-]+ s, below the smallest physics_dt_s "
+                                         r"1e-06 s$"):
+        gym.make("MarsParachute-v0", vehicle=stiff)
+
+
+def test_a_refused_batch_of_actions_is_said_in_one_short_line():
+    from chute_env.envs.vector import MarsParachuteVectorEnv
+
+    venv = MarsParachuteVectorEnv(num_envs=64)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError) as error:
+        venv.step(np.full((64, 1), np.nan, np.float32))
+    text = str(error.value)
+    assert text.startswith("actions must be finite (values in [-1, 1], clipped), got array(")
+    assert "\n" not in text and text.endswith("...") and len(text) < 200
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"random_signs": "yes"}, "Randomization.random_signs must be True or False, got 'yes'"),
+    ({"random_signs": None}, "Randomization.random_signs must be True or False, got None"),
+    ({"offset_m": (np.float32(1), np.float32(2))},
+     "Randomization.offset_m must be a (low, high) pair of Python numbers (int or float) with "
+     "0 <= low <= high <= 5000")], ids=repr)
+def test_a_randomization_says_what_it_takes(change, message):
+    from dataclasses import replace
+
+    from chute_env.conditions import Randomization
+
+    with pytest.raises(ValueError) as error:
+        replace(Randomization(), **change)
+    assert str(error.value).startswith(message)

@@ -29,8 +29,9 @@ STEPS_RANGE = (1, 1_000_000)
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description=description(__doc__))
     parser.add_argument("--configs", default=DEFAULT_CONFIGS,
-                        help="comma-separated training configs (a bare name is looked up in "
-                             f"train/configs/); the first is the baseline. Default: "
+                        help="comma-separated training configs (a bare file name, ppo.yaml, "
+                             "is looked up in train/configs/); the first is the baseline. "
+                             "Default: "
                              f"{DEFAULT_CONFIGS}")
     parser.add_argument("--steps", type=whole_number, default=2000,
                         help="timed environment steps per config, after its warm-up, in "

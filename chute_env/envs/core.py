@@ -65,6 +65,7 @@ from chute_env.validation import ENV_BYTES, MEMORY_SHARE, check_number, memory_b
 from chute_env.wind import TABLE_SPACING_M
 
 TIME_LIMIT_S = 200.0  # the default time limit (a descent takes 60-80 s)
+MIN_PHYSICS_DT_S = 1e-6  # the smallest physics step (a million RK4 substeps per second)
 MAX_TIME_LIMIT_S = 3600.0  # the longest time limit (an hour: a descent takes minutes)
 MAX_DESCENT_SPEED_M_S = 1000.0  # the start speed's upper bound (a parachute's regime is subsonic)
 # "paper": the six terms of Sec. IV (RewardWeights); "mission": the touchdown outcome through the
@@ -185,8 +186,12 @@ def env_settings(randomization: str | Randomization | None = "train",
     limit = check_number("time_limit_s", time_limit_s, period, MAX_TIME_LIMIT_S)  # >= 1 step
     if physics_dt_s is None:
         dt, substeps = default_step_s(vehicle, period, limit_s)
+        if dt < MIN_PHYSICS_DT_S:  # a million substeps a second and more: refused, not flown
+            raise ValueError(f"vehicle: its stiffest mode (the risers' or the canopy's at the "
+                             f"start) needs a physics step of {dt:.3g} s, below the smallest "
+                             f"physics_dt_s {MIN_PHYSICS_DT_S:g} s")
     else:
-        dt = check_number("physics_dt_s", physics_dt_s, 1e-6, period)
+        dt = check_number("physics_dt_s", physics_dt_s, MIN_PHYSICS_DT_S, period)
         substeps = round(period / dt)
         if abs(substeps * dt - period) > 1e-9:
             raise ValueError(f"physics_dt_s must divide the control period {period} s into an "

@@ -126,11 +126,18 @@ def real_actions(actions, size: int) -> np.ndarray:
     wrong count or a NaN/inf raises ValueError naming what was given."""
     values = np.asarray(actions)
     if values.dtype.kind not in _REAL_KINDS:
-        raise ValueError(f"actions must be real numbers in [-1, 1] (clipped), got {actions!r} "
-                         f"(dtype {values.dtype})")
+        raise ValueError(f"actions must be real numbers in [-1, 1] (clipped), got "
+                         f"{_brief(actions)} (dtype {values.dtype})")
     if values.size != size:
-        raise ValueError(f"actions must hold exactly {size} value(s), got {actions!r}")
+        raise ValueError(f"actions must hold exactly {size} value(s), got {_brief(actions)}")
     values = values.astype(np.float64).reshape(size)
     if not np.all(np.isfinite(values)):
-        raise ValueError(f"actions must be finite (values in [-1, 1], clipped), got {actions!r}")
+        raise ValueError(f"actions must be finite (values in [-1, 1], clipped), got "
+                         f"{_brief(actions)}")
     return values
+
+
+def _brief(actions) -> str:
+    """What was given, on one line and short (an array of 64 rows printed 64 lines)."""
+    text = " ".join(repr(actions).split())
+    return text if len(text) <= 120 else text[:117] + "..."
