@@ -267,7 +267,9 @@ class WindEstimator:
         self.noise = noise or EstimatorNoise()
         self.control_period_s = float(control_period_s)
         self.fix_gate_m = None if fix_gate_m is None else float(fix_gate_m)
-        self.canopy_optional = bool(canopy_optional)
+        if not isinstance(canopy_optional, bool):  # bool('False') is True
+            raise ValueError(f"canopy_optional must be True or False, got {canopy_optional!r}")
+        self.canopy_optional = canopy_optional
         self.ad, self.bd = descent.discrete(self.control_period_s)
         self.h = descent.output_matrix()
         n = self.noise

@@ -92,7 +92,8 @@ def evaluate(policies: Sequence[str | PolicySpec], suite: str | Suite = DEFAULT_
     are ValueErrors."""
     check_arguments(suite, episodes, seed, workers, backend, ray_address=ray_address,
                     unguided=unguided, command=command)
-    seed = int(seed)  # a numpy integer's arithmetic below would overflow its type
+    # a numpy integer's arithmetic below would overflow its type, and JSON writes no numpy int
+    seed, workers = int(seed), int(workers)
     if isinstance(policies, (str, bytes)) or not isinstance(policies, Sequence):
         raise ValueError(f"policies must be a list of policy names or PolicySpecs, got "
                          f"{type(policies).__name__}")

@@ -30,6 +30,7 @@ import errno
 import hashlib
 import json
 import math
+import numbers
 import os
 import shlex
 import shutil
@@ -240,9 +241,9 @@ def check_workers(workers: object, backend: str, ray_address: object = None,
     local = backend == "local"
     cap = workers_per_cpu * (os.cpu_count() or 1)
     allowed = f"in [1, {cap}] (local: at most {workers_per_cpu} per CPU)" if local else ">= 1"
-    if isinstance(workers, bool) or not isinstance(workers, int):
+    if isinstance(workers, bool) or not isinstance(workers, numbers.Integral):
         raise ValueError(f"{name} must be a whole number {allowed}, got {workers!r}"[:300])
-    if not 1 <= workers <= (cap if local else math.inf):
+    if not 1 <= int(workers) <= (cap if local else math.inf):
         raise ValueError(f"{name} must be {allowed}, got {workers!r}"[:300])
     address, backend_name = names.get("ray_address", "ray_address"), names.get("backend",
                                                                                "backend")

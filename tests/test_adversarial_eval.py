@@ -3,6 +3,7 @@ a traceback or a hang; now a one-line refusal (exit 2) or a ValueError naming th
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -252,6 +253,7 @@ def test_a_failing_worker_ends_the_run_naming_the_policy(action, message, tmp_pa
 
 
 EXITS_AT_ONCE = """
+import json
 import os
 
 class Policy:
@@ -341,7 +343,10 @@ def test_a_suite_files_fields_have_their_kinds(tmp_path, key, value, message):
 
 def test_a_numpy_seed_is_taken_as_its_number():
     """evaluate(seed=np.int8(2)): the bootstrap seeds derived from it overflowed int8."""
-    by_numpy = api.evaluate(["zero"], "paper", episodes=1, seed=np.int8(2), workers=1)
+    by_numpy = api.evaluate(["zero"], "paper", episodes=np.int16(1), seed=np.int8(2),
+                            workers=np.int64(1))
+    assert by_numpy.summary["timing"]["workers"] == 1
+    json.dumps(by_numpy.summary)  # python numbers only
     by_int = api.evaluate(["zero"], "paper", episodes=1, seed=2, workers=1)
     assert by_numpy.rows == by_int.rows
     assert by_numpy.summary["policies"] == by_int.summary["policies"]

@@ -297,6 +297,14 @@ def test_the_laws_listed_here_are_the_catalogues():
     assert LAWS == list(classical_laws())
 
 
+@pytest.mark.parametrize("name", ["zem"])
+@pytest.mark.parametrize("value", ["False", "no", 0.5, [0], 1, None], ids=repr)
+def test_canopy_optional_is_a_bool(name, value):
+    with pytest.raises(ValueError) as error:
+        make_baseline(name, canopy_optional=value)
+    assert str(error.value) == f"canopy_optional must be True or False, got {value!r}"
+
+
 def test_pretrained_takes_an_alias_and_refuses_what_it_does_not_know():
     from agents.learned import pretrained
 
