@@ -41,6 +41,7 @@ from chute_env.envs.core import STATE_KEYS
 from chute_env.envs.mars_parachute import BODY_NAMES
 from chute_env.physics import layout as L
 from chute_env.physics.episode import attitude_from_vertical
+from chute_env.validation import check_number
 from eval.policies import BATCH_WIDTH, PolicyFailed, PolicySpec, user_code
 from eval.workers import BACKENDS, WorkerDied, run_tasks
 
@@ -236,8 +237,7 @@ def run_policies(specs: list[PolicySpec], episodes: list[Conditions], workers: i
     metrics sorted by index; ``progress(n)`` is called as n more episodes finish."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    if not (isinstance(workers, int) and workers >= 1):
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    workers = int(check_number("workers", workers, 1, integer=True))
     parts = chunks(episodes, indices, chunk_size)
     tasks = [(p, spec, chunk, record) for p, spec in enumerate(specs) for chunk in parts]
     results: list[list[dict]] = [[] for _ in specs]

@@ -408,6 +408,14 @@ def test_worker_count_invariance(heldout, learned_run):
     two = runner.run_policies(specs, heldout.episodes, workers=2, chunk_size=5)
     assert one == two
     assert [r["episode"] for r in two[0]] == list(range(len(heldout.episodes)))
+    three = runner.run_policies(specs[:1], heldout.episodes[:2], workers=np.int64(1))
+    assert three == [one[0][:2]]  # numpy's integers are whole numbers of workers too
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.0, True, "2", None, np.float64(2.0)])
+def test_run_policies_refuses_a_bad_worker_count(workers):
+    with pytest.raises(ValueError, match=r"^workers must be an integer >= 1, got "):
+        runner.run_policies(policies.resolve_policies(["pd"]), [{}], workers=workers)
 
 
 @pytest.mark.slow
