@@ -12,7 +12,8 @@ env:
   vehicle: {thrusters: {isp_s: 217.5}}   # flight-v2's thrusters (chute_env.hardware)
   reward_weights: {}
 training:
-  total_timesteps: 2000000     # ppo_flight's budget (about 41 min of a core: python -m train.bench)
+  total_timesteps: 1000000     # seed 1 at 2M steps: validation missions flat (70.5-73.0 %) from 100k on
+  eval_freq: 250000
   select_on: mission          # the best model: the most missions on validation episodes
   eval_episodes: 200
   residual: flight_law

@@ -3,6 +3,9 @@
 # with recurrent_ppo.yaml's algorithm.  Numbers as YAML floats (3.0e-4, not 3e-4).
 base: ppo_flight_mission.yaml
 algo: recurrent_ppo
+training:
+  total_timesteps: 500000      # the LSTM trains at half PPO's speed: the same wall time as PPO's 1M
+  eval_freq: 125000
 algorithm:
   n_steps: 128
   batch_size: 2048

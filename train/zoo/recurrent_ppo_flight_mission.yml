@@ -4,7 +4,7 @@
 #
 # Train with RL Zoo (pip install -e '.[zoo]'), from the repository root:
 #   python -m rl_zoo3.train --algo ppo_lstm --env MarsParachute-v0 --gym-packages chute_env \
-#       -conf train/zoo/recurrent_ppo_flight_mission.yml --eval-freq 100000 --eval-episodes 200 \
+#       -conf train/zoo/recurrent_ppo_flight_mission.yml --eval-freq 125000 --eval-episodes 200 \
 #       --eval-env-kwargs "randomization:'flight-v2'" "thrusters:'pulsed'" \
 #       "navigation:'flight-v2'" "reward:'mission'" "vehicle:{'thrusters': {'isp_s': 217.5}}" \
 #       --save-freq 200000 --num-threads 1 --device cpu --seed 0 --log-folder runs/zoo
@@ -35,7 +35,7 @@
 MarsParachute-v0:
   policy: MlpLstmPolicy
   n_envs: 16
-  n_timesteps: 2000000
+  n_timesteps: 500000
   normalize: true
   env_kwargs:
     randomization: flight-v2
