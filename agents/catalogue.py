@@ -9,7 +9,7 @@ It holds two kinds of entries:
   (folders relative to ``agents/``), the shipped one (the folder the name loads), its ``area``
   (``pretrained``: a shipped agent, each the answer to a user's ``question``; ``experiments``: a
   variant, still flyable by name and still benchmarked), the family of its training distribution
-  (``setting``: ``ideal``, ``wide`` or ``flight``), how the shipped run was selected and,
+  (``setting``: ``ideal``, ``wide``, ``flight`` or ``flight-v2``), how the shipped run was selected and,
   optionally, ``aliases``: the names a shipped agent answers to whatever its configuration is
   called (``flight_agent``: the agent for the flight setting).
 
@@ -31,7 +31,7 @@ from pathlib import Path
 AGENTS_DIR = Path(__file__).parent
 CATALOGUE_FILE = AGENTS_DIR / "catalogue.json"
 AREAS = ("pretrained", "experiments")
-SETTINGS = ("ideal", "wide", "flight")
+SETTINGS = ("ideal", "wide", "flight", "flight-v2")
 UNGUIDED = "zero"  # no thrust on the parachute, then the lander's divert: the row to beat
 HEADLINE = "headline"  # the --policies keyword of headline_policies()
 
