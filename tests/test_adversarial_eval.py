@@ -288,7 +288,7 @@ def test_flight_agent_names_the_shipped_flight_agent_whatever_it_is_called(tmp_p
     from agents.catalogue import learned_configurations
 
     answer = next(c for c in learned_configurations().values() if "flight_agent" in c.aliases)
-    assert answer.is_shipped and answer.setting == "flight"
+    assert answer.is_shipped and answer.setting == "flight-v2"
     for token in ("flight_agent", "FLIGHT_AGENT", " flight_agent "):
         spec = policies.resolve_policy(token)
         assert spec.name == answer.name and Path(spec.target) == answer.folder
@@ -311,7 +311,7 @@ def test_a_configurations_aliases_are_checked(entry, message, tmp_path, monkeypa
     from agents import catalogue
 
     raw = json.loads(catalogue.CATALOGUE_FILE.read_text())
-    configuration = raw["configurations"]["ppo_flight"]
+    configuration = raw["configurations"]["ppo_flight_mission_full"]
     configuration.update(entry)
     if configuration["area"] == "experiments":
         configuration.pop("question")

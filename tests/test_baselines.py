@@ -250,12 +250,14 @@ def test_a_vehicle_of_the_wrong_kind_is_refused(law, vehicle):
         law(vehicle=vehicle)
 
 
-@pytest.mark.parametrize("name", ["flight_agent", "FLIGHT_AGENT", "ppo_flight"])
-def test_a_learned_agents_name_is_pointed_to_pretrained(name):
+@pytest.mark.parametrize("name, configuration", [
+    ("flight_agent", "ppo_flight_mission_full"), ("FLIGHT_AGENT", "ppo_flight_mission_full"),
+    ("ppo_flight", "ppo_flight"), ("recurrent_ppo", "recurrent_ppo")])
+def test_a_learned_agents_name_is_pointed_to_pretrained(name, configuration):
     from agents.catalogue import baseline_for
 
-    message = (f"{name!r} is a learned agent (ppo_flight), not a classical law: load it with "
-               "agents.pretrained('ppo_flight')")
+    message = (f"{name!r} is a learned agent ({configuration}), not a classical law: load it "
+               f"with agents.pretrained('{configuration}')")
     for build in (lambda: make_baseline(name), lambda: baseline_for(name, {})):
         with pytest.raises(ValueError) as error:
             build()
@@ -309,7 +311,7 @@ def test_pretrained_takes_an_alias_and_refuses_what_it_does_not_know():
     from agents.learned import pretrained
 
     for alias in ("flight_agent", "FLIGHT_AGENT"):
-        assert pretrained(alias).config == pretrained("ppo_flight").config
+        assert pretrained(alias).config == pretrained("ppo_flight_mission_full").config
     for name in ("nope", None, 5, ["ppo"], "../ppo", "pd"):
         with pytest.raises(ValueError, match=rf"^no pretrained agent {re.escape(repr(name))}; "
                                              r"available: \[.*\(aliases \['flight_agent'\]\)"):
