@@ -9,9 +9,9 @@ It holds two kinds of entries:
   (folders relative to ``agents/``), the shipped one (the folder the name loads), its ``area``
   (``pretrained``: a shipped agent, each the answer to a user's ``question``; ``experiments``: a
   variant, still flyable by name and still benchmarked), the family of its training distribution
-  (``setting``: ``ideal``, ``wide``, ``flight`` or ``flight-v2``), how the shipped run was selected and,
-  optionally, ``aliases``: the names a shipped agent answers to whatever its configuration is
-  called (``flight_agent``: the agent for the flight setting).
+  (``setting``: ``ideal``, ``wide``, ``flight`` or ``flight-v2``), how the shipped run was
+  selected and, optionally, ``aliases``: the names a shipped agent answers to whatever its
+  configuration is called (``flight_agent``: the agent for the flight setting).
 
 Everything else reads it: the evaluation's policy names and their help text
 (``eval.runner.resolve_policy``), the benchmark's manifest (``python -m eval.benchmark``), the
