@@ -12,7 +12,7 @@ env:
   vehicle: {thrusters: {isp_s: 217.5}}   # flight-v2's thrusters (chute_env.hardware)
   reward_weights: {}
 training:
-  total_timesteps: 1000000     # seed 1 at 2M steps: validation missions flat (70.5-73.0 %) from 100k on
+  total_timesteps: 1000000     # validation missions level from 250k steps on (evaluations.csv)
   eval_freq: 250000
   select_on: mission          # the best model: the most missions on validation episodes
   eval_episodes: 200

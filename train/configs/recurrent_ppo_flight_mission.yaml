@@ -4,7 +4,7 @@
 base: ppo_flight_mission.yaml
 algo: recurrent_ppo
 training:
-  total_timesteps: 500000      # the LSTM trains at half PPO's speed: the same wall time as PPO's 1M
+  total_timesteps: 500000      # the LSTM trains at 0.4 of PPO's speed (python -m train.bench)
   eval_freq: 125000
 algorithm:
   n_steps: 128
