@@ -85,3 +85,13 @@ def test_the_readme_quick_start_runs(capsys):
     exec(compile(block, "README.md", "exec"), {})  # noqa: S102 (the project's own README)
     success, miss = capsys.readouterr().out.split()
     assert success in ("True", "False") and float(miss) >= 0.0
+
+
+def test_every_catalogue_setting_has_a_home_suite_for_its_model_cards():
+    from agents.catalogue import SETTINGS
+    from eval.reports.publish import HOME_SUITE
+    from eval.suites import SUITE_NAMES as FROZEN
+
+    assert set(HOME_SUITE) == set(SETTINGS)
+    assert set(HOME_SUITE.values()) <= set(FROZEN)
+    assert HOME_SUITE["flight-v2"] == "flight-heldout-v2"
