@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import tempfile
 
 import pytest
 
@@ -14,6 +15,9 @@ TINY_SAC = ("base: sac.yaml\nalgorithm:\n  learning_starts: 64\n  batch_size: 32
 
 
 def test_each_config_gets_a_rate_and_its_ratio_to_the_first(tmp_path, monkeypatch, capsys):
+    temp = tmp_path / "temp"  # the temp dir, where SB3's default logger makes a folder
+    temp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temp))
     (tmp_path / "tiny.yaml").write_text(TINY_SAC)
     (tmp_path / "tiny_g2.yaml").write_text(TINY_SAC.replace("learning_starts: 64",
                                                             "learning_starts: 64\n  "
@@ -22,6 +26,7 @@ def test_each_config_gets_a_rate_and_its_ratio_to_the_first(tmp_path, monkeypatc
     before = sorted(p.name for p in tmp_path.iterdir())
     rates = bench.main(["--configs", "tiny.yaml,tiny_g2.yaml", "--steps", "40"])
     assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing written
+    assert not [p for p in temp.iterdir() if p.name.startswith("SB3-")]  # nor an empty log
     assert len(rates) == 2 and all(rate > 0 for rate in rates)
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].split()[:3] == ["config", "env", "steps/s"]

@@ -482,12 +482,14 @@ def test_native_vec_env_terminal_observation_and_time_limit_flag():
 
 def test_native_vec_env_ppo_learns_and_vec_monitor_records_metrics():
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecMonitor
 
     venv = VecMonitor(NativeVecEnv(4, seed=0, randomization="train", **SHORT),
                       info_keywords=MONITOR_KEYWORDS)
     model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=2, seed=0,
                 device="cpu", verbose=0)
+    model.set_logger(Logger(folder=None, output_formats=[]))  # nothing in the temp dir
     model.learn(total_timesteps=512)
     assert model.num_timesteps >= 512
     episodes = list(model.ep_info_buffer)

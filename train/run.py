@@ -35,6 +35,7 @@ import numpy as np
 import torch
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
@@ -288,9 +289,12 @@ def new_model(config: Config, env, seed: int, tensorboard_log: str | None = None
     env = VecNormalize(env, norm_obs=config.training.normalize_observations,
                        norm_reward=config.training.normalize_reward,
                        gamma=config.algorithm.get("gamma", 0.99))
-    return ALGORITHMS[config.algo](POLICY_NAMES[config.algo], env, seed=seed, device="cpu",
-                                   verbose=0, tensorboard_log=tensorboard_log,
-                                   **copy.deepcopy(config.algorithm))
+    model = ALGORITHMS[config.algo](POLICY_NAMES[config.algo], env, seed=seed, device="cpu",
+                                    verbose=0, tensorboard_log=tensorboard_log,
+                                    **copy.deepcopy(config.algorithm))
+    if tensorboard_log is None:  # no log: SB3's own logger would make a folder in the temp dir
+        model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def resumed_model(config: Config, checkpoint: Checkpoint, env, tensorboard_log: str):
