@@ -1,9 +1,9 @@
 """``python -m eval.crossover``: where guided parachute descent starts to pay, against the divert.
 
-Example (what ``make report`` runs)::
+Example (what ``make benchmark`` runs)::
 
-    python -m eval.crossover --policies pid,ppo_flight --suite flight-heldout --episodes 300 \\
-        --workers 2 --out reports/crossover
+    python -m eval.crossover --policies pd,pid,flight_law,flight_agent \\
+        --suite flight-heldout-v2 --episodes 300 --workers 2 --out reports/crossover
 
 Every policy and ``zero`` (no thrust on the parachute, then the lander's divert: the row to
 beat) fly the same episodes once (``eval.api.evaluate``); their hand-over states are then scored
@@ -74,8 +74,8 @@ from eval.suites import SuiteError, command_suite
 PROG = "python -m eval.crossover"
 OUTPUT = OutputKind(PROG, "crossover.json",
                     ("crossover.json", "crossover.csv", "crossover.md", "crossover.png"))
-DEFAULT_POLICIES = "pid,ppo_flight"
-DEFAULT_SUITE = "flight-heldout"
+DEFAULT_POLICIES = "flight_law,flight_agent"
+DEFAULT_SUITE = "flight-heldout-v2"
 DEFAULT_EPISODES = 300
 DEFAULT_AUTHORITIES = "0.25,0.5,1,1.5,2,3,4,5,6,8,12"
 DEFAULT_RADII = "50,100,200"
@@ -85,7 +85,8 @@ LOCAL_WORKERS_PER_CPU = 4
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROG, description=description(__doc__),
-        epilog=f"Example: {PROG} --policies pid,ppo_flight --suite flight-heldout --episodes 300")
+        epilog=f"Example: {PROG} --policies pd,pid,flight_law,flight_agent --suite "
+               "flight-heldout-v2 --episodes 300")
     add_policies(parser, DEFAULT_POLICIES)
     add_suite(parser, DEFAULT_SUITE)
     add_episodes(parser, None, default_text=f"the first {DEFAULT_EPISODES} (all of a smaller "
