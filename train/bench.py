@@ -81,12 +81,13 @@ def measure(configs: list[tuple[str, Config]], args: argparse.Namespace,
             command: str) -> list[float]:
     """Print each config's rate, its ratio to the first's and its budget's wall time."""
     rates: list[float] = []
-    print(f"{'config':24s} {'env steps/s':>12s} {'ratio':>6s}  wall time of its budget")
+    width = max(24, *(len(name) for name, _ in configs))  # the longest name keeps its column
+    print(f"{'config':{width}s} {'env steps/s':>12s} {'ratio':>6s}  wall time of its budget")
     for name, config in configs:
         rate = throughput(config, args.steps, args.seed)
         rates.append(rate)
         budget = config.training.total_timesteps
-        print(f"{name:24s} {rate:12.1f} {rate / rates[0]:6.2f}  "
+        print(f"{name:{width}s} {rate:12.1f} {rate / rates[0]:6.2f}  "
               f"{budget / rate / 60:.0f} min for {budget:,} steps", flush=True)
     return rates
 
