@@ -46,6 +46,7 @@ INF = math.inf
 SELECT_ON = ("success", "mission")  # training.select_on: what the best model is chosen on
 MAX_TIMESTEPS = 10**10  # about 50 days of a core at today's ~2,300 env steps/s
 MAX_EVAL_EPISODES = 100_000  # a validation evaluation of minutes, not days
+MAX_SEPARATION_SHAPING = 100.0  # ten mission successes per limit's worth of excess
 MAX_TORCH_THREADS = 256  # torch's thread pool aborts the process far above the cores it has
 # key -> (low, high, low_open): the values a run can work with (numbers only; SAC's ent_coef
 # may also be "auto" / "auto_0.1").  The env settings are checked by the env itself.
@@ -58,6 +59,7 @@ RANGES = {
     "training.checkpoint_freq": (1, INF, False),
     "training.torch_threads": (1, MAX_TORCH_THREADS, False),
     "training.frame_stack": (1, 64, False),
+    "training.separation_shaping": (0, MAX_SEPARATION_SHAPING, False),
     "algorithm.learning_rate": (0, INF, True),
     "algorithm.n_steps": (1, INF, False),
     "algorithm.batch_size": (2, INF, False),
@@ -120,6 +122,9 @@ class TrainingSection:
     # episodes from eval_seed and scores their touchdowns)
     select_on: str = "success"
     torch_threads: int = 1
+    # training only: at each hand-over, minus this weight times the payload's tilt and rate
+    # beyond the separation's limits, each as a fraction of its limit (train.shaping); 0: none
+    separation_shaping: float = 0.0
 
     @property
     def bounded_residual(self) -> bool:

@@ -25,6 +25,7 @@ from chute_env.envs.core import env_settings
 from chute_env.envs.sb3 import MONITOR_KEYWORDS, NativeVecEnv
 from train import zoo
 from train.config import CONFIG_DIR, load_config
+from train.shaping import SeparationShapingVecEnv
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = zoo.config_names()
@@ -114,10 +115,11 @@ def test_the_zoo_reads_every_setting_as_our_config(name, tmp_path, capsys):
         assert kwargs.get("norm_reward", True) is training.normalize_reward
         assert kwargs.get("gamma", 0.99) == config.algorithm.get("gamma", 0.99)
     assert manager.monitor_kwargs == {"info_keywords": MONITOR_KEYWORDS}
-    # below VecNormalize: the residual law (innermost), the action range and the history of
-    # observations of python -m train
+    # below VecNormalize: the separation shaping (innermost), the residual law, the action range
+    # and the history of observations of python -m train
     frames = getattr(training, "frame_stack", 1)
-    if training.action_bound == 1.0 and frames == 1 and training.residual == NO_RESIDUAL:
+    if (training.action_bound == 1.0 and frames == 1 and training.residual == NO_RESIDUAL
+            and training.separation_shaping == 0.0):
         assert vec_env_wrapper is None
     else:
         base = NativeVecEnv(1, seed=0, **config.env_kwargs())
@@ -133,7 +135,12 @@ def test_the_zoo_reads_every_setting_as_our_config(name, tmp_path, capsys):
         laws = [type(w.law) for w in chain if isinstance(w, ResidualVecEnv)]
         assert laws == ([] if training.residual == NO_RESIDUAL
                         else [classical_laws()[training.residual].law_class()])
-        assert chain[-1] is base and (not laws or isinstance(chain[-2], ResidualVecEnv))
+        shaping = [w for w in chain if isinstance(w, SeparationShapingVecEnv)]
+        assert [w.weight for w in shaping] == ([training.separation_shaping]
+                                               if training.separation_shaping > 0.0 else [])
+        inner = chain[:-1 - len(shaping)]  # the shaping innermost, then the residual law
+        assert chain[-1] is base and (not shaping or chain[-2] is shaping[0])
+        assert not laws or isinstance(inner[-1], ResidualVecEnv)
         wrapped.close()
     for key in ("learning_rate", "clip_range"):  # the zoo turns numbers into schedules
         if key in hyperparams:

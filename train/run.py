@@ -50,6 +50,7 @@ from eval.commandline import UsageError, write_atomic
 from eval.runner import fly
 from train.checkpoints import Checkpoint, CheckpointCallback
 from train.run_record import run_record
+from train.shaping import SeparationShapingVecEnv
 
 # the versions run.json records besides chute-env's
 TRAIN_PACKAGES = ("gymnasium", "stable-baselines3", "torch", "numpy", "scipy", "numba")
@@ -273,8 +274,11 @@ def stacked(env, config: Config):
 
 
 def training_env(base, config: Config, monitor_file: str | None = None):
-    """``base`` wrapped as the agent trains on it: its residual law, its action range, the
-    episode monitor (writing ``monitor_file`` when given) and its history of observations."""
+    """``base`` wrapped as the agent trains on it: its separation shaping, its residual law,
+    its action range, the episode monitor (writing ``monitor_file`` when given) and its history
+    of observations."""
+    if config.training.separation_shaping > 0.0:
+        base = SeparationShapingVecEnv(base, config.training.separation_shaping)
     env = residual(base, config)
     env = env if config.training.action_bound == 1.0 else WideActionVecEnv(
         env, config.training.action_bound)

@@ -20,6 +20,8 @@ How a config maps onto the RL Zoo (:func:`hyperparams`, :func:`command`):
 ``training.action_bound`` (above 1)       ``vec_env_wrapper``: ``WideActionVecEnv`` with ``bound``
 ``training.frame_stack`` (above 1)        ``vec_env_wrapper``: ``VecFrameStack``, below VecNormalize
 ``training.residual`` (not ``none``)      ``vec_env_wrapper``: ``ResidualVecEnv``, innermost
+``training.separation_shaping`` (above 0) ``vec_env_wrapper``: ``SeparationShapingVecEnv``,
+                                          inside the residual
 ``algo``                                  ``--algo`` (``recurrent_ppo``: ``ppo_lstm``), ``policy``
 ``algorithm.*``                           the same keys; ``policy_kwargs`` as a Python string
 our monitor's info keywords               ``monitor_kwargs``
@@ -53,6 +55,7 @@ from agents.run_config import ALGORITHMS, Config
 from chute_env.envs.core import env_settings
 from chute_env.envs.sb3 import MONITOR_KEYWORDS, WideActionVecEnv
 from train.config import CONFIG_DIR, load_config
+from train.shaping import SeparationShapingVecEnv
 
 ENV_ID = "MarsParachute-v0"
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,6 +65,7 @@ LOG_FOLDER = "runs/zoo"  # ignored by git, like python -m train's runs/
 WIDE_ACTIONS = f"{WideActionVecEnv.__module__}.{WideActionVecEnv.__qualname__}"
 FRAME_STACK = "stable_baselines3.common.vec_env.VecFrameStack"
 RESIDUAL = f"{ResidualVecEnv.__module__}.{ResidualVecEnv.__qualname__}"
+SHAPING = f"{SeparationShapingVecEnv.__module__}.{SeparationShapingVecEnv.__qualname__}"
 # our algo -> the RL Zoo's --algo and the SB3 policy
 ZOO_ALGOS = {"ppo": ("ppo", "MlpPolicy"), "sac": ("sac", "MlpPolicy"),
              "tqc": ("tqc", "MlpPolicy"), "recurrent_ppo": ("ppo_lstm", "MlpLstmPolicy")}
@@ -69,7 +73,8 @@ ZOO_ALGOS = {"ppo": ("ppo", "MlpPolicy"), "sac": ("sac", "MlpPolicy"),
 # until it is mapped, instead of being left out of the zoo files unsaid
 TRAINING_KEYS = {"total_timesteps", "eval_freq", "eval_episodes", "eval_seed", "checkpoint_freq",
                  "normalize_observations", "normalize_reward", "action_bound", "frame_stack",
-                 "residual", "residual_bound", "select_on", "torch_threads"}
+                 "residual", "residual_bound", "select_on", "torch_threads",
+                 "separation_shaping"}
 
 
 def config_names() -> list[str]:
@@ -106,8 +111,11 @@ def zoo_algo(config: Config) -> tuple[str, str]:
 
 def vec_env_wrappers(config: Config) -> list[dict[str, dict]]:
     """What ``python -m train`` wraps around the vector env before VecNormalize, in its order:
-    the residual law, the wide action range, then the history of observations."""
+    the separation shaping, the residual law, the wide action range, then the history of
+    observations."""
     wrappers = []
+    if config.training.separation_shaping > 0.0:
+        wrappers.append({SHAPING: {"weight": config.training.separation_shaping}})
     if config.training.residual != NO_RESIDUAL:
         bound = ({"bound": config.training.residual_bound}
                  if config.training.bounded_residual else {})
@@ -258,6 +266,12 @@ def render(name: str) -> str:
             "wrapper python -m train uses (the env flies the law's action plus the agent's"
             + (f", the agent's within ±{config.training.residual_bound:g})."
                if config.training.bounded_residual else ")."),
+        ])
+    if config.training.separation_shaping > 0.0:
+        header += comment([
+            f"training.separation_shaping {config.training.separation_shaping:g}: "
+            f"vec_env_wrapper {SHAPING}, the wrapper python -m train uses (at each hand-over, "
+            "minus the weight times the payload's tilt and rate beyond the separation limits).",
         ])
     if config.training.action_bound != 1.0:
         header += comment([
