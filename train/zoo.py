@@ -113,7 +113,7 @@ def vec_env_wrappers(config: Config) -> list[dict[str, dict]]:
     """What ``python -m train`` wraps around the vector env before VecNormalize, in its order:
     the separation shaping, the residual law, the wide action range, then the history of
     observations."""
-    wrappers = []
+    wrappers: list[dict[str, dict]] = []
     if config.training.separation_shaping > 0.0:
         wrappers.append({SHAPING: {"weight": config.training.separation_shaping}})
     if config.training.residual != NO_RESIDUAL:
