@@ -31,7 +31,10 @@ From these, the **gap split** of a policy's success s (shares of the episodes, w
 *information* R_start - R_obs, where R_obs is the reach at the fix of the stated observable-only
 law (:data:`LOWER_BRACKET`: drift null and prior lean before the fix, its own divert after it;
 its success is the **lower bracket**: a causal law achieves it); *before-fix guidance* R_obs -
-R_own; *after-fix guidance and estimation* R_own - s.  Which figures are bounds: the continuity
+R_own; *after-fix guidance and estimation* R_own - s.  On the mission, per policy: the share of
+the episodes whose mission it lost although the 100 m circle was reachable at its own fix (what
+the flying after the fix, the separation included, left; an estimate: the continuity test's
+constant thrust does not vouch for a safe separation).  Which figures are bounds: the continuity
 test only certifies an episode reachable (a constant thrust level lands it); an episode it does
 not certify is *unresolved*, not unreachable, so each R is a lower bound of its reach, and the
 split's terms are estimates.  R_start with the oracle's landings is the upper bound of any
@@ -377,12 +380,19 @@ def cached(suite: Suite, folder: Path | None = None) -> dict | None:
 
 
 # --- the reports -------------------------------------------------------------------------------
+def missions_lost_reachable(own: list[int], missions: list[int]) -> list[int]:
+    """Per episode: the mission failed although the 100 m circle was reachable at the policy's
+    own fix (lost after the fix: the separation, the divert, the guidance after the fix)."""
+    return [int(bool(r) and not m) for r, m in zip(own, missions)]
+
+
 def report_summary(suite: Suite, specs: list[PolicySpec], by_name: dict[str, list[dict]]
                    ) -> dict:
     """An evaluation summary's ``causal`` entry: ``available`` False with a note on a suite with
     no shipped causal results (or not a flight suite); else the references' reach over the
-    flown episodes and, per policy, its reach at its own fix (where its identity is cached) and
-    the gap split of its success as flown."""
+    flown episodes and, per policy, its reach at its own fix (where its identity is cached), the
+    gap split of its success as flown and its missions lost with the circle reachable at the
+    fix."""
     from eval.stats import wilson_interval
 
     command = f"python -m eval.causal --suite {suite.name} --shipped"
@@ -413,9 +423,12 @@ def report_summary(suite: Suite, specs: list[PolicySpec], by_name: dict[str, lis
         if entry is None or entry["token"] != policy_token(spec):
             summaries[spec.name] = None
             continue
+        missions = [int(bool(r["mission_success"])) for r in by_name[spec.name]]
         summaries[spec.name] = {"reachable_at_fix": reach(entry["reachable_at_fix"]),
                                 "split": gap_split(refs, lower, entry["reachable_at_fix"],
-                                                   success)}
+                                                   success),
+                                "missions_lost_reachable": reach(missions_lost_reachable(
+                                    entry["reachable_at_fix"], missions))}
     return out
 
 

@@ -121,14 +121,21 @@ def test_command_writes_results_a_report_reads(tmp_path, capsys, monkeypatch):
     suite = load_suite("flight-heldout-v2").first(4)
     monkeypatch.setattr(causal, "RESULTS_DIR", out)
     specs = [resolve_policy("zero"), resolve_policy("flight_law"), resolve_policy("pid")]
-    rows = {s.name: [{"success": bool(v)} for v in data["policies"].get(
-        s.name, {"success": [0] * 6})["success"][:4]] for s in specs}
+    rows = {s.name: [{"success": bool(v), "mission_success": bool(m)} for v, m in zip(
+        *(data["policies"].get(s.name, {k: [0] * 6 for k in ("success", "mission_success")})[k]
+          for k in ("success", "mission_success")))][:4] for s in specs}
     summary = causal.report_summary(suite, specs, rows)
     assert summary["available"] and summary["episodes"] == 4
     assert summary["policies"]["pid"] is None  # not cached
     split = summary["policies"]["zero"]["split"]
     success = np.mean(data["policies"]["zero"]["success"][:4])
     assert sum(split.values()) == pytest.approx(1.0 - success)
+    # the missions it lost with the circle reachable at its fix, episode by episode
+    zero = data["policies"]["zero"]
+    lost = sum(bool(r) and not m for r, m in zip(zero["reachable_at_fix"][:4],
+                                                 zero["mission_success"][:4]))
+    assert summary["policies"]["zero"]["missions_lost_reachable"]["rate"] == lost / 4
+    assert causal.missions_lost_reachable([1, 1, 0, 0], [1, 0, 1, 0]) == [0, 1, 0, 0]
     assert not causal.report_summary(load_suite("flight-heldout-v2").first(7), specs,
                                      rows)["available"]
     assert causal.report_summary(load_suite("train-heldout").first(2), specs, rows)[

@@ -492,7 +492,9 @@ def causal_blocks(names: list[str], summary: dict) -> list:
         split_rows.append([label(n, policies), f"{100 * policies[n]['success_rate']:.1f} %",
                            reach(entry["reachable_at_fix"]),
                            *("—" if split[k] is None else f"{100 * split[k]:.1f}"
-                             for k in ("physics", "information", "before_fix", "after_fix"))])
+                             for k in ("physics", "information", "before_fix", "after_fix")),
+                           f"{100 * policies[n]['mission_success_rate']:.1f} %",
+                           reach(entry["missions_lost_reachable"])])
     missing = [n for n in names if c["policies"].get(n) is None]
     if split_rows:
         blocks += [Heading("Gap split", 3), Para(
@@ -504,9 +506,13 @@ def causal_blocks(names: list[str], summary: dict) -> list:
             "); before-fix guidance, that − the policy's own reach at its fix; after-fix "
             "guidance and estimation, its reach at its fix − its success. "
             "Estimates: a term is negative where a policy lands episodes the continuity test "
-            "does not certify."),
+            "does not certify. On the mission: the episodes whose mission the policy lost "
+            "although the 100 m circle was reachable at its fix (what its flying after the "
+            "fix, the separation included, left; an estimate: the test's constant thrust does "
+            "not vouch for a safe separation)."),
             Table(["policy", "success", "reachable at its own fix", "physics", "information",
-                   "before-fix guidance", "after-fix guidance"], split_rows)]
+                   "before-fix guidance", "after-fix guidance", "mission success",
+                   "missions lost, reachable at the fix"], split_rows)]
     if missing:
         blocks.append(Para("No cached reach at the fix for " + ", ".join(missing) + f" "
                            f"(`{c['command']} --policies NAME` adds it)."))
