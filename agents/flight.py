@@ -79,11 +79,13 @@ class FlightLaw(EstimatingGuidance):
     tapering predicted-miss divert within the tank after it (module docstring)."""
 
     extra_state = 7
+    # the predicted miss beyond which the thrust window is held open (coast_miss_m None)
+    default_coast_miss_m = 60.0
 
     def __init__(self, prior_weight: float = 1.0,
                  prefix_thrust_n: float = 500.0, prefix_propellant_kg: float = 4.0,
                  divert_gain: float = 1.0, coast_s: float = 6.0, taper_s: float = 10.0,
-                 coast_floor: float = 0.0, coast_miss_m: float = 60.0,
+                 coast_floor: float = 0.0, coast_miss_m: float | None = None,
                  coast_miss_max_m: float = 200.0,
                  slew_n_s: float = 250.0, altitude_gain: float = 0.1,
                  pulse_density: bool = True,
@@ -95,6 +97,7 @@ class FlightLaw(EstimatingGuidance):
                  handover_altitude_m: float = DEFAULT_HANDOVER_ALTITUDE_M,
                  noise: EstimatorNoise | None = None) -> None:
         check_number("fix_gate_m", fix_gate_m, 0.0, low_open=True)  # the fix detection's too
+        coast_miss_m = self.default_coast_miss_m if coast_miss_m is None else coast_miss_m
         super().__init__(control_period_s, max_thrust_n, vehicle, handover_altitude_m, noise,
                          fix_gate_m, canopy_optional=True)
         for name, value, low in (("prior_weight", prior_weight, 0.0),
@@ -207,3 +210,14 @@ class FlightLaw(EstimatingGuidance):
         burned = burned + np.abs(thrust) * dt / (self.isp_s * STANDARD_GRAVITY_M_S2)
         return thrust, np.column_stack([burned, fixed.astype(float), y, vy, altitude, wanted,
                                         pulses])
+
+
+class MissionFlightLaw(FlightLaw):
+    """``flight_law_mission``: ``flight_law`` for the mission alone.  No window is held open
+    for a predicted miss (``coast_miss_m`` inf): the thrust tapers and coasts before every
+    hand-over and the lander's divert takes the miss.  ``flight_law`` holds the window open for
+    a predicted miss of 60-200 m, which brings more hand-overs within 100 m and leaves more
+    separations unsafe (the late thrust swings the payload).  Chosen on validation episodes
+    (``agents/catalogue.json``)."""
+
+    default_coast_miss_m = math.inf

@@ -290,7 +290,7 @@ def _law_observation(agent, n=None):
 
 
 LAWS = ["zero", "pd", "pid", "ff_pid", "est", "zem", "zem_gated", "mpc", "mpc_wind",
-        "flight_law"]
+        "flight_law", "flight_law_mission"]
 
 
 def test_the_laws_listed_here_are_the_catalogues():

@@ -223,6 +223,27 @@ def test_a_predicted_miss_in_the_band_holds_the_window_open():
     assert np.all(commands == 0.0) and np.all(wanted == 0.0)
 
 
+def test_the_mission_law_never_holds_the_window_open():
+    """flight_law_mission is flight_law with coast_miss_m inf: 120 m off inside the coast it
+    coasts where flight_law thrusts; an explicit coast_miss_m still holds, and the catalogue
+    builds it for a suite's env as it builds flight_law."""
+    from agents.catalogue import baseline_for
+
+    at = _far_off(altitude_m=1150.0, offset_m=120.0)
+    law = F.MissionFlightLaw(slew_n_s=1e6)
+    assert law.coast_miss_m == math.inf and law.coast_miss_max_m == 200.0
+    commands, wanted, _ = _fly(law, at, 3)
+    assert np.all(commands == 0.0) and np.all(wanted == 0.0)
+    _, wanted, _ = _fly(F.MissionFlightLaw(coast_miss_m=60.0, slew_n_s=1e6), at, 3)
+    assert np.all(wanted[1:] < -1.0)
+    env = {"navigation": "flight-v2", "thrusters": "pulsed", "control_rate_hz": 5.0}
+    mission_law, flight_law = (baseline_for(name, env) for name in ("flight_law_mission",
+                                                                    "flight_law"))
+    assert type(mission_law) is F.MissionFlightLaw and mission_law.coast_miss_m == math.inf
+    for field in ("control_period_s", "pulse_density", "max_thrust_n", "fix_altitude_m"):
+        assert getattr(mission_law, field) == getattr(flight_law, field)
+
+
 def test_no_thrust_past_the_tank():
     law = F.FlightLaw(tank_kg=1.0, reserve_kg=0.2, slew_n_s=1e6, prefix_propellant_kg=10.0)
     obs = _far_off()
