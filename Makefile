@@ -43,7 +43,7 @@ report: $(STAMP)
 # divert authority.
 benchmark: $(STAMP)
 	$(PY) -m eval.benchmark --workers 2
-	$(PY) -m eval.crossover --policies pd,pid,flight_law,flight_agent --suite flight-heldout-v2 --episodes 300 --workers 2 --out reports/crossover
+	$(PY) -m eval.crossover --policies pd,pid,flight_law,flight_law_mission,flight_agent --suite flight-heldout-v2 --episodes 300 --workers 2 --out reports/crossover
 
 paper: $(STAMP)
 	$(PY) -m eval.paper --out reports/paper

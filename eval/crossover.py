@@ -2,7 +2,7 @@
 
 Example (what ``make benchmark`` runs)::
 
-    python -m eval.crossover --policies pd,pid,flight_law,flight_agent \\
+    python -m eval.crossover --policies pd,pid,flight_law,flight_law_mission,flight_agent \\
         --suite flight-heldout-v2 --episodes 300 --workers 2 --out reports/crossover
 
 Every policy and ``zero`` (no thrust on the parachute, then the lander's divert: the row to
@@ -74,7 +74,7 @@ from eval.suites import SuiteError, command_suite
 PROG = "python -m eval.crossover"
 OUTPUT = OutputKind(PROG, "crossover.json",
                     ("crossover.json", "crossover.csv", "crossover.md", "crossover.png"))
-DEFAULT_POLICIES = "flight_law,flight_agent"
+DEFAULT_POLICIES = "flight_law,flight_law_mission,flight_agent"
 DEFAULT_SUITE = "flight-heldout-v2"
 DEFAULT_EPISODES = 300
 DEFAULT_AUTHORITIES = "0.25,0.5,1,1.5,2,3,4,5,6,8,12"
