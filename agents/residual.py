@@ -26,7 +26,8 @@ from agents.catalogue import baseline_for
 
 NO_RESIDUAL = "none"
 # the laws an agent may learn a residual on: those flown without privileged information
-RESIDUAL_LAWS = (NO_RESIDUAL, "pd", "pid", "est", "zem", "zem_gated", "flight_law")
+RESIDUAL_LAWS = (NO_RESIDUAL, "pd", "pid", "est", "zem", "zem_gated", "flight_law",
+                 "flight_law_mission")
 RESIDUAL_BOUND_RANGE = (0.05, 1.0)  # allowed training.residual_bound, fractions of T_max
 
 
