@@ -295,7 +295,8 @@ NOT_DISTRIBUTION = {
     "randomization": "the conditions: compared episode by episode (Randomization.outside)",
     "control_period_s": "the agent flies at its own control rate",
     "physics_dt_s": "the integration step", "physics_substeps": "the integration step",
-    "success_radius_m": "the scoring", "reward_weights": "the scoring",
+    "success_radius_m": "the scoring", "reward_weights": "the scoring", "reward": "the scoring",
+    "powered_descent": "the scoring (the lander after the hand-over)",
     "time_limit_s": "the episode's limit, not its conditions"}
 
 

@@ -602,3 +602,20 @@ def test_a_cached_entry_flown_with_other_settings_is_flown_again():
     now = {"flown_env": agent.flown_on(ideal.env).env_kwargs}
     assert flies_as_cached(now, agent, ideal) and not flies_as_cached(now, agent, flight)
     assert not flies_as_cached({"flown_env": {"control_rate_hz": -1}}, agent, ideal)
+
+
+def test_a_cached_result_is_marked_again_by_todays_rules():
+    """A cached entry keeps its figures and gets its distribution marking made again: the
+    flight agent (trained on the mission reward) is inside its own setting's suite, however the
+    entry was marked when it was flown; a law has no marking, an entry without one keeps none."""
+    suite = load_suite("flight-heldout-v2").first(5)
+    stale = {"figures": {"success_rate": 0.5},
+             "distribution": {"in_distribution": False, "reason": "out: stale"}}
+    fresh = bench_cache.remarked(stale, resolve_policy("flight_agent"), suite)
+    assert fresh["figures"] == stale["figures"] and fresh["distribution"]["in_distribution"]
+    assert fresh["distribution"]["reason"].startswith("in: all 5 episodes")
+    assert stale["distribution"]["reason"] == "out: stale"  # the cached entry is not changed
+    law = bench_cache.remarked(stale, resolve_policy("flight_law"), suite)
+    assert law["distribution"] is None
+    assert bench_cache.remarked({"figures": {}}, resolve_policy("flight_agent"), suite) == {
+        "figures": {}}

@@ -283,6 +283,10 @@ def test_env_settings_the_agent_was_not_trained_with_are_named():
     # not a distribution matter: the control rate (the agent flies at its own), the scoring
     assert env_outside(trained, {**trained, "control_rate_hz": 10.0, "success_radius_m": 50.0,
                                  "reward_weights": {"miss": 2.0}, "time_limit_s": 150.0}) == {}
+    # nor the reward or the lander after the hand-over: an agent trained on the mission flies
+    # its own setting's suite, scored by the paper's reward, inside its distribution
+    assert env_outside({**trained, "reward": "mission"}, {
+        **trained, "powered_descent": {"divert_acceleration_m_s2": 1.0}}) == {}
     # the world and what the agent observes are
     noisy = env_outside(trained, {**trained, "navigation_noise": {"position_m": 5.0}})
     assert list(noisy) == ["navigation_noise"] and noisy["navigation_noise"]["flown"][

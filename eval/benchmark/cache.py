@@ -89,10 +89,24 @@ def cache_entry(policy: str, spec: PolicySpec, suite: Suite, result: api.Evaluat
                         "workers": result.timing["workers"]},
              "per_episode": episodes}
     if "distribution" in summary:  # eval.api's in/out-of-distribution marking, where it has one
-        marking = summary["distribution"]
-        entry["distribution"] = None if marking is None else {
-            "in_distribution": marking["in_distribution"], "reason": marking["reason"]}
+        entry["distribution"] = distribution_entry(summary["distribution"])
     return entry
+
+
+def distribution_entry(marking: dict | None) -> dict | None:
+    """What an entry keeps of ``eval.api.training_distribution``'s marking."""
+    return None if marking is None else {"in_distribution": marking["in_distribution"],
+                                         "reason": marking["reason"]}
+
+
+def remarked(entry: dict, spec: PolicySpec, suite: Suite) -> dict:
+    """A cached entry with its distribution marking made again for ``spec`` on ``suite`` (a
+    marking depends on the episodes' conditions and the settings alone, not on the flight, so
+    a cached result keeps up with the marking's rules without being flown again)."""
+    if "distribution" not in entry:
+        return entry
+    flown = spec.flown_on(suite.env)
+    return {**entry, "distribution": distribution_entry(api.training_distribution(flown, suite))}
 
 
 def flies_as_cached(entry: dict, spec: PolicySpec, suite: Suite) -> bool:

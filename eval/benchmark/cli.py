@@ -18,6 +18,7 @@ from eval.benchmark.cache import (
     cache_key,
     flies_as_cached,
     read_cache,
+    remarked,
     shipped_entries,
     still_ours,
     write_cache,
@@ -214,10 +215,11 @@ def run(plan: Plan, args: argparse.Namespace, command: str) -> dict:
         key = cache_key(policy, suite, n)
         where = f"[{k}/{len(jobs)}] {spec.name} on {suite.name} ({n} episodes)"
         if key in entries and flies_as_cached(entries[key], spec, suite):
+            entries[key] = remarked(entries[key], spec, suite)
             print(f"{where}: cached", file=sys.stderr)
             continue
         if key in borrowed and flies_as_cached(borrowed[key], spec, suite):
-            entries[key] = borrowed[key]
+            entries[key] = remarked(borrowed[key], spec, suite)
             print(f"{where}: from the shipped cache", file=sys.stderr)
             continue
         result = api.evaluate([spec], suite, reference=spec, workers=args.workers,
