@@ -3,6 +3,8 @@ shipped cache gives, the README stays short, and a stale or unmarked file is nam
 
 from __future__ import annotations
 
+import warnings
+
 import pytest
 
 from agents.catalogue import learned_configurations, shipped_agents
@@ -82,7 +84,9 @@ def test_the_readme_quick_start_runs(capsys):
     """The README's first Python block, as a newcomer pastes it (from the checkout's root)."""
     text = publish.README.read_text()
     block = text.split("```python\n", 1)[1].split("```", 1)[0]
-    exec(compile(block, "README.md", "exec"), {})  # noqa: S102 (the project's own README)
+    with warnings.catch_warnings():  # the agent's own warnings (a state not passed back) fail
+        warnings.simplefilter("error", UserWarning)
+        exec(compile(block, "README.md", "exec"), {})  # noqa: S102 (the project's own README)
     success, miss = capsys.readouterr().out.split()
     assert success in ("True", "False") and float(miss) >= 0.0
 
