@@ -85,8 +85,8 @@ LOCAL_WORKERS_PER_CPU = 4
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROG, description=description(__doc__),
-        epilog=f"Example: {PROG} --policies pd,pid,flight_law,flight_agent --suite "
-               "flight-heldout-v2 --episodes 300")
+        epilog=f"Example: {PROG} --policies pd,pid,{DEFAULT_POLICIES} --suite {DEFAULT_SUITE} "
+               f"--episodes {DEFAULT_EPISODES}")
     add_policies(parser, DEFAULT_POLICIES)
     add_suite(parser, DEFAULT_SUITE)
     add_episodes(parser, None, default_text=f"the first {DEFAULT_EPISODES} (all of a smaller "

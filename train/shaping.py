@@ -19,7 +19,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from agents.run_config import MAX_SEPARATION_SHAPING
-from chute_env.envs.spec import OBS_SCALE
+from chute_env.envs.spec import unscale_observation
 from chute_env.validation import check_number
 
 PAYLOAD_TILT, PAYLOAD_RATE = 6, 9  # observation indices (MarsParachute-v0's table)
@@ -42,8 +42,8 @@ class SeparationShapingVecEnv(VecEnvWrapper):
 
     def penalty(self, last_obs: np.ndarray) -> float:
         """The shaping term of one hand-over observation (>= 0)."""
-        tilt = abs(float(last_obs[PAYLOAD_TILT])) * OBS_SCALE[PAYLOAD_TILT]
-        rate = abs(float(last_obs[PAYLOAD_RATE])) * OBS_SCALE[PAYLOAD_RATE]
+        si = unscale_observation(last_obs)
+        tilt, rate = abs(float(si[PAYLOAD_TILT])), abs(float(si[PAYLOAD_RATE]))
         return self.weight * (max(tilt / self.tilt_limit_rad - 1.0, 0.0)
                               + max(rate / self.rate_limit_rad_s - 1.0, 0.0))
 
