@@ -79,14 +79,16 @@ class FlightLaw(EstimatingGuidance):
     tapering predicted-miss divert within the tank after it (module docstring)."""
 
     extra_state = 7
-    # the predicted miss beyond which the thrust window is held open (coast_miss_m None)
+    # the band of predicted misses whose thrust window is held open (coast_miss_m and
+    # coast_miss_max_m None)
     default_coast_miss_m = 60.0
+    default_coast_miss_max_m = 200.0
 
     def __init__(self, prior_weight: float = 1.0,
                  prefix_thrust_n: float = 500.0, prefix_propellant_kg: float = 4.0,
                  divert_gain: float = 1.0, coast_s: float = 6.0, taper_s: float = 10.0,
                  coast_floor: float = 0.0, coast_miss_m: float | None = None,
-                 coast_miss_max_m: float = 200.0,
+                 coast_miss_max_m: float | None = None,
                  slew_n_s: float = 250.0, altitude_gain: float = 0.1,
                  pulse_density: bool = True,
                  tank_kg: float = DEFAULT_TANK_KG, reserve_kg: float = 0.5,
@@ -98,6 +100,8 @@ class FlightLaw(EstimatingGuidance):
                  noise: EstimatorNoise | None = None) -> None:
         check_number("fix_gate_m", fix_gate_m, 0.0, low_open=True)  # the fix detection's too
         coast_miss_m = self.default_coast_miss_m if coast_miss_m is None else coast_miss_m
+        if coast_miss_max_m is None:
+            coast_miss_max_m = self.default_coast_miss_max_m
         super().__init__(control_period_s, max_thrust_n, vehicle, handover_altitude_m, noise,
                          fix_gate_m, canopy_optional=True)
         for name, value, low in (("prior_weight", prior_weight, 0.0),
@@ -213,11 +217,14 @@ class FlightLaw(EstimatingGuidance):
 
 
 class MissionFlightLaw(FlightLaw):
-    """``flight_law_mission``: ``flight_law`` for the mission alone.  No window is held open
-    for a predicted miss (``coast_miss_m`` inf): the thrust tapers and coasts before every
-    hand-over and the lander's divert takes the miss.  ``flight_law`` holds the window open for
-    a predicted miss of 60-200 m, which brings more hand-overs within 100 m and leaves more
-    separations unsafe (the late thrust swings the payload).  Chosen on validation episodes
-    (``agents/catalogue.json``)."""
+    """``flight_law_mission``: ``flight_law`` for the mission.  The window is held open only for
+    a predicted miss beyond ``coast_miss_m`` = 800 m (``coast_miss_max_m`` inf): a miss beyond
+    the lander's divert, which reaches about 610 m from rest (``chute_env.mission``'s defaults:
+    1.9 m/s^2 for 36 s), that thrust to the hand-over can still bring within it.  Below it the
+    thrust tapers and coasts before the hand-over and the divert takes the miss.
+    ``flight_law`` holds the window open for a predicted miss of 60-200 m instead, which brings
+    more hand-overs within 100 m and leaves more separations unsafe (the late thrust swings the
+    payload).  Chosen on validation episodes (``agents/catalogue.json``)."""
 
-    default_coast_miss_m = math.inf
+    default_coast_miss_m = 800.0
+    default_coast_miss_max_m = math.inf

@@ -26,15 +26,21 @@ and the fix's metres after it.  Per episode of the suite's first ``--episodes`` 
   flight: the payload passing the TRN start altitude) its episode is branched and the continuity
   test run from there: *reachable at its own fix*.  Also its success and mission success.
 
+Each reference also has its **mission** reach (:func:`mission_reach`): the episode flown on
+from that moment with the truth at a constant mean thrust, a level of :data:`MISSION_LEVELS`
+(whole pulses), ends in a hand-over that the lander's divert turns into a mission success
+(``chute_env.mission.touchdown``: the separation's safety, the divert's authority and budget,
+the pinpoint radius).  The truth from the start is the union of every reference's (each flies
+with the truth); the side relaxation's fraction is chosen for the mission on its own.
+
 From these, the **gap split** of a policy's success s (shares of the episodes, which sum to
 1 - s): *physics* 1 - R_start (the episodes nobody lands, not even with the truth from t = 0);
 *information* R_start - R_obs, where R_obs is the reach at the fix of the stated observable-only
 law (:data:`LOWER_BRACKET`: drift null and prior lean before the fix, its own divert after it;
 its success is the **lower bracket**: a causal law achieves it); *before-fix guidance* R_obs -
-R_own; *after-fix guidance and estimation* R_own - s.  On the mission, per policy: the share of
-the episodes whose mission it lost although the 100 m circle was reachable at its own fix (what
-the flying after the fix, the separation included, left; an estimate: the continuity test's
-constant thrust does not vouch for a safe separation).  Which figures are bounds: the continuity
+R_own; *after-fix guidance and estimation* R_own - s.  The same split of the mission success on
+the mission's reach (:func:`gap_splits`); its after-fix term credits the truth of the winds to
+come, which no lander has.  Which figures are bounds: the continuity
 test only certifies an episode reachable (a constant thrust level lands it); an episode it does
 not certify is *unresolved*, not unreachable, so each R is a lower bound of its reach, and the
 split's terms are estimates.  R_start with the oracle's landings is the upper bound of any
@@ -50,6 +56,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import sys
 from collections.abc import Callable, Sequence
@@ -61,6 +68,7 @@ import chute_env
 from agents.catalogue import HEADLINE
 from chute_env.envs.core import BODY_NAMES, STATE_KEYS, Descents, EnvSettings, env_settings
 from chute_env.hardware import FLIGHT_NAVIGATION
+from chute_env.mission import PoweredDescent, powered_descent, touchdown
 from chute_env.physics import episode as E
 from chute_env.physics import layout as L
 from chute_env.physics import navigation as N
@@ -87,10 +95,16 @@ PROG = "python -m eval.causal"
 RESULTS_DIR = PROJECT_ROOT / "eval" / "causal_results"
 SHA256_HEX = re.compile(r"[0-9a-f]{64}")  # a learned agent's token: its model file's sha256
 DEFAULT_OUT = PROJECT_ROOT / "reports" / "causal_results"
-FORMAT = 1
+FORMAT = 2  # 2: the mission's reach
 DEFAULT_EPISODES = 300
 SIDE_FRACTIONS = (0.05, 0.1, 0.2, 0.3, 0.5, 1.0)  # of T_max, toward the target before the fix
 LOWER_BRACKET = "flight_law"  # the stated observable-only law
+# the constant mean thrusts (of T_max) the mission test flies from a moment to the hand-over
+MISSION_LEVELS = tuple(round(-1.0 + 0.2 * k, 1) for k in range(11))
+HANDOVER_COLUMNS = ("offset_m", "lateral_speed_m_s", "attitude_deg", "rate_deg_s")
+_PAYLOAD = BODY_NAMES.index("payload") * L.BODY
+PAYLOAD_THETA = _PAYLOAD + STATE_KEYS.index("theta_rad")
+PAYLOAD_OMEGA = _PAYLOAD + STATE_KEYS.index("omega_rad_s")
 QUIET = Conditions()  # the nominal episode, in a slot whose episode has ended
 Snapshot = dict
 
@@ -101,25 +115,42 @@ def settings_of(suite: Suite) -> EnvSettings:
     return env_settings(**{"randomization": "nominal", **suite.env})
 
 
+def descent_of(suite: Suite) -> PoweredDescent:
+    """The lander's powered descent the suite's missions are scored with."""
+    return powered_descent(suite.env.get("powered_descent"))
+
+
 def has_fix(core: Descents) -> np.ndarray:
     """Per slot: whether its navigation has had its first fix (flight-v2: a valid fix taken;
     flight: the payload below the TRN start altitude)."""
     if core.settings.navigation == "flight-v2":
         return core.nav[:, N.FIXES] > 0.0
-    payload = BODY_NAMES.index("payload") * L.BODY + STATE_KEYS.index("z_m")
-    return core.states[:, payload] < core.settings.navigation_sensors.fix_below_altitude_m
+    altitude = _PAYLOAD + STATE_KEYS.index("z_m")
+    return core.states[:, altitude] < core.settings.navigation_sensors.fix_below_altitude_m
 
 
 def ended(core: Descents) -> np.ndarray:
     return core.outcome[:, E.TERMINATED] | core.outcome[:, E.TRUNCATED]
 
 
-def hand_over_offsets(snapshots: Sequence[Snapshot | None], command: Callable[[int], float]
-                      ) -> np.ndarray:
-    """The hand-over offsets [m] of the snapshots' episodes flown on from them at the constant
-    command ``command(i)`` (in [-1, 1]) each; NaN for a missing snapshot or an episode with no
+def pulses(residue: np.ndarray, levels: np.ndarray) -> np.ndarray:
+    """The whole-period pulses (-1, 0, 1) whose running mean is ``levels`` (pulse-density
+    modulation: a pulsed thruster's minimum on-time would swallow a partial-period command);
+    ``residue`` (the level not yet flown) is updated in place."""
+    residue += levels
+    fired = np.clip(np.rint(residue), -1.0, 1.0)
+    residue -= fired
+    return fired
+
+
+def hand_over_states(snapshots: Sequence[Snapshot | None], command: Callable[[int], float]
+                     ) -> np.ndarray:
+    """The hand-over states of the snapshots' episodes flown on from them at the constant mean
+    thrust ``command(i)`` (a fraction of T_max in [-1, 1], flown as whole pulses) each: per
+    row the payload's offset [m], lateral velocity [m/s], attitude from vertical [deg] and swing
+    rate [deg/s] (:data:`HANDOVER_COLUMNS`); NaN for a missing snapshot or an episode with no
     hand-over (cut off or failed)."""
-    offsets = np.full(len(snapshots), np.nan)
+    states = np.full((len(snapshots), len(HANDOVER_COLUMNS)), np.nan)
     present = {i: s for i, s in enumerate(snapshots) if s is not None}
     by_settings: dict[EnvSettings, list[int]] = {}
     for i, snapshot in present.items():
@@ -128,17 +159,23 @@ def hand_over_offsets(snapshots: Sequence[Snapshot | None], command: Callable[[i
         core = Descents(settings, len(indices))
         for slot, i in enumerate(indices):
             core.restore(slot, present[i])
-        actions = np.array([command(i) for i in indices], dtype=float)
+        levels = np.array([command(i) for i in indices], dtype=float)
+        residue = np.zeros(len(indices))
         running = ~ended(core)
         while running.any():
-            core.step(np.where(running, actions, 0.0))
+            core.step(np.where(running, pulses(residue, levels), 0.0))
             stopped = running & ended(core)
             for slot in np.flatnonzero(stopped).tolist():
                 if core.outcome[slot, E.TERMINATED] and not core.outcome[slot, E.FAILED]:
-                    offsets[indices[slot]] = core.book[slot, E.FINAL_Y_M]
+                    theta = core.states[slot, PAYLOAD_THETA]
+                    omega = core.states[slot, PAYLOAD_OMEGA]
+                    states[indices[slot]] = (core.book[slot, E.FINAL_Y_M],
+                                             core.book[slot, E.FINAL_VY_M_S],
+                                             math.degrees(E.attitude_from_vertical(theta)),
+                                             math.degrees(omega))
                 core.load(slot, QUIET)  # flown on unread until every episode has ended
             running &= ~stopped
-    return offsets
+    return states
 
 
 def constant(level: float) -> Callable[[int], float]:
@@ -150,9 +187,22 @@ def continuity(snapshots: Sequence[Snapshot | None], radius_m: float = SUCCESS_R
                ) -> np.ndarray:
     """Per snapshot: reachable by continuity from it (the target within ``radius_m`` of the
     interval between the full-thrust hand-over offsets toward +y and -y); False for None."""
-    plus, minus = (hand_over_offsets(snapshots, constant(d)) for d in (1.0, -1.0))
+    plus, minus = (hand_over_states(snapshots, constant(d))[:, 0] for d in (1.0, -1.0))
     low, high = np.fmin(plus, minus), np.fmax(plus, minus)
     return (low - radius_m <= 0.0) & (0.0 <= high + radius_m)  # NaN compares False
+
+
+def mission_reach(snapshots: Sequence[Snapshot | None], descent: PoweredDescent) -> np.ndarray:
+    """Per snapshot: the mission reachable from it, certified by a constant thrust (a level of
+    :data:`MISSION_LEVELS`, whole pulses, with the truth) whose hand-over the lander's divert
+    turns into a mission success (``chute_env.mission.touchdown``: a safe separation included);
+    False for None."""
+    n = len(snapshots)
+    states = hand_over_states([s for _ in MISSION_LEVELS for s in snapshots],
+                              lambda j: MISSION_LEVELS[j // n])  # every level in one batch
+    wins = [not np.isnan(y) and touchdown(y, vy, attitude, rate, descent).mission_success
+            for y, vy, attitude, rate in states.tolist()]
+    return np.asarray(np.array(wins, dtype=bool).reshape(len(MISSION_LEVELS), n).any(axis=0))
 
 
 def start_snapshots(settings: EnvSettings, episodes: list[Conditions]) -> list[Snapshot]:
@@ -169,8 +219,7 @@ def open_loop_fix_snapshots(settings: EnvSettings, episodes: list[Conditions],
                             level: Callable[[int], float]) -> list[Snapshot | None]:
     """Each episode flown at the mean thrust ``level(i)`` (a fraction of T_max, in [-1, 1])
     until its first fix, as it stands there; None for an episode that ends before one.  The
-    level is flown as whole-period pulses whose running mean it is (pulse-density modulation:
-    a pulsed thruster's minimum on-time would swallow a partial-period command)."""
+    level is flown as whole-period pulses whose running mean it is (:func:`pulses`)."""
     n = len(episodes)
     core = Descents(settings, n)
     for i, conditions in enumerate(episodes):
@@ -180,10 +229,7 @@ def open_loop_fix_snapshots(settings: EnvSettings, episodes: list[Conditions],
     out: list[Snapshot | None] = [None] * n
     running = np.ones(n, dtype=bool)
     while running.any():
-        residue += levels
-        fired = np.clip(np.rint(residue), -1.0, 1.0)
-        residue -= fired
-        core.step(np.where(running, fired, 0.0))
+        core.step(np.where(running, pulses(residue, levels), 0.0))
         fixed = running & has_fix(core) & ~ended(core)
         for i in np.flatnonzero(fixed).tolist():
             out[i] = core.snapshot(i)
@@ -199,7 +245,6 @@ def policy_fix_snapshots(spec: PolicySpec, suite: Suite) -> tuple[list[Snapshot 
     """The policy (flown on the suite as ``python -m eval`` flies it) at each episode's first
     fix (None: it ended before one), and its episodes' metrics rows with the mission figures."""
     from chute_env.envs.vector import MarsParachuteVectorEnv
-    from chute_env.mission import powered_descent
     from eval import mission
     from eval.runner import fly
 
@@ -222,8 +267,7 @@ def policy_fix_snapshots(spec: PolicySpec, suite: Suite) -> tuple[list[Snapshot 
 
     rows, _ = fly(flown.build(), env, obs, list(enumerate(suite.episodes)), observer=observe)
     env.close()
-    mission.add_mission_figures(rows, powered_descent(suite.env.get("powered_descent")),
-                                mission.loaded_propellant_kg(flown, suite))
+    mission.add_mission_figures(rows, descent_of(suite), mission.loaded_propellant_kg(flown, suite))
     return out, rows
 
 
@@ -232,29 +276,47 @@ def references(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
     """The policy-free references per episode (module docstring): 0/1 lists ``start``
     (continuity), ``oracle`` (landed by the shipped oracle; None where not solved),
     ``first_fix`` and ``side`` (at the best fraction ``side_fraction``; each fraction's in
-    ``side_by_fraction``)."""
+    ``side_by_fraction``); and the same for the mission (:func:`mission_reach`):
+    ``mission_start`` (from t = 0, or any of the other references: each flies with the truth),
+    ``mission_first_fix``, ``mission_side`` (at its own best fraction ``mission_side_fraction``;
+    each in ``mission_side_by_fraction``)."""
     from eval.oracle.results import flown_records
 
-    settings = settings_of(suite)
+    settings, descent = settings_of(suite), descent_of(suite)
     episodes = suite.episodes
-    start = continuity(start_snapshots(settings, episodes), radius_m)
+    starts = start_snapshots(settings, episodes)
     records = flown_records(suite) or {}
     oracle = [None if i not in records else int(records[i]["oracle_miss_m"] <= radius_m)
               for i in range(len(episodes))]
-    first_fix = continuity(open_loop_fix_snapshots(settings, episodes, constant(0.0)), radius_m)
-    unguided = hand_over_offsets(start_snapshots(settings, episodes), constant(0.0))
+    first_fix = open_loop_fix_snapshots(settings, episodes, constant(0.0))
+    unguided = hand_over_states(starts, constant(0.0))[:, 0]
     toward = -np.sign(np.nan_to_num(unguided))  # the one bit: the side of the target
-    side_by = {}
+    side_by, mission_side_by = {}, {}
     for fraction in SIDE_FRACTIONS:
         def level(i: int, f: float = fraction) -> float:
             return float(f * toward[i])
 
         snaps = open_loop_fix_snapshots(settings, episodes, level)
         side_by[f"{fraction:g}"] = [int(v) for v in continuity(snaps, radius_m)]
-    best = max(side_by, key=lambda f: (sum(side_by[f]), -float(f)))
-    return {"start": [int(v) for v in start], "oracle": oracle,
-            "first_fix": [int(v) for v in first_fix], "side": side_by[best],
-            "side_fraction": float(best), "side_by_fraction": side_by}
+        mission_side_by[f"{fraction:g}"] = [int(v) for v in mission_reach(snaps, descent)]
+
+    mission_start = mission_reach(starts, descent)
+    mission_first_fix = mission_reach(first_fix, descent)
+
+    def best(by: dict) -> str:
+        return max(by, key=lambda f: (sum(by[f]), -float(f)))
+
+    return {"start": [int(v) for v in continuity(starts, radius_m)], "oracle": oracle,
+            "first_fix": [int(v) for v in continuity(first_fix, radius_m)],
+            "side": side_by[best(side_by)], "side_fraction": float(best(side_by)),
+            "side_by_fraction": side_by,
+            "mission_start": [int(v) for v in np.any(np.array(
+                [mission_start, mission_first_fix, *mission_side_by.values()], dtype=bool),
+                axis=0)],
+            "mission_first_fix": [int(v) for v in mission_first_fix],
+            "mission_side": mission_side_by[best(mission_side_by)],
+            "mission_side_fraction": float(best(mission_side_by)),
+            "mission_side_by_fraction": mission_side_by}
 
 
 def policy_token(spec: PolicySpec) -> str:
@@ -267,15 +329,19 @@ def policy_token(spec: PolicySpec) -> str:
     return f"model:{file_sha256(Path(spec.target) / MODEL_FILE)}"
 
 
-POLICY_FIELDS = {"token", "reachable_at_fix", "fixed", "success", "mission_success"}
+POLICY_FIELDS = {"token", "reachable_at_fix", "mission_reachable_at_fix", "fixed", "success",
+                 "mission_success"}
 
 
 def policy_entry(spec: PolicySpec, suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
-    """A policy's per-episode figures: ``reachable_at_fix``, ``fixed`` (a fix came before the
-    end), ``success`` and ``mission_success`` (0/1 lists) and its ``token``."""
+    """A policy's per-episode figures: ``reachable_at_fix`` and ``mission_reachable_at_fix``
+    (:func:`continuity`, :func:`mission_reach` from its first fix), ``fixed`` (a fix came
+    before the end), ``success`` and ``mission_success`` (0/1 lists) and its ``token``."""
     snapshots, rows = policy_fix_snapshots(spec, suite)
     return {"token": policy_token(spec),
             "reachable_at_fix": [int(v) for v in continuity(snapshots, radius_m)],
+            "mission_reachable_at_fix": [int(v) for v in mission_reach(snapshots,
+                                                                       descent_of(suite))],
             "fixed": [int(s is not None) for s in snapshots],
             "success": [int(bool(r["success"])) for r in rows],
             "mission_success": [int(bool(r["mission_success"])) for r in rows]}
@@ -287,18 +353,34 @@ def truth_start(refs: dict, count: int) -> list[int]:
     return [int(refs["start"][i] or bool(refs["oracle"][i])) for i in range(count)]
 
 
-def gap_split(refs: dict, lower: dict | None, own: list[int], success: list[int]) -> dict:
+def gap_split(start: list[int], lower: list[int] | None, own: list[int], success: list[int]
+              ) -> dict:
     """The split of 1 - success into physics, information, before-fix and after-fix guidance
-    (shares of the episodes; module docstring); ``lower``: the lower bracket's entry (None: its
-    reach is not cached, information and before-fix are None)."""
+    (shares of the episodes; module docstring) from the per-episode reach of the truth from the
+    start, of the lower bracket at its fix (None: not cached, information and before-fix are
+    None) and of the policy at its own fix; the 100 m circle's or the mission's alike."""
     n = len(success)
-    start = float(np.mean(truth_start(refs, n)))
+    start_rate = float(np.mean(start[:n]))
     own_rate, success_rate = float(np.mean(own[:n])), float(np.mean(success))
-    obs = None if lower is None else float(np.mean(lower["reachable_at_fix"][:n]))
-    return {"physics": 1.0 - start,
-            "information": None if obs is None else start - obs,
+    obs = None if lower is None else float(np.mean(lower[:n]))
+    return {"physics": 1.0 - start_rate,
+            "information": None if obs is None else start_rate - obs,
             "before_fix": None if obs is None else obs - own_rate,
             "after_fix": own_rate - success_rate}
+
+
+def gap_splits(refs: dict, lower: dict | None, own: dict, success: list[int],
+               missions: list[int]) -> dict:
+    """A policy's two gap splits: ``success`` (the 100 m circle at the hand-over, its reach with
+    the oracle's landings) and ``mission`` (:func:`mission_reach`); ``own``/``lower``: cached
+    policy entries (``lower`` None: not cached)."""
+    n = len(success)
+    return {"success": gap_split(truth_start(refs, n),
+                                 None if lower is None else lower["reachable_at_fix"],
+                                 own["reachable_at_fix"], success),
+            "mission": gap_split(refs["mission_start"],
+                                 None if lower is None else lower["mission_reachable_at_fix"],
+                                 own["mission_reachable_at_fix"], missions)}
 
 
 # --- the results file --------------------------------------------------------------------------
@@ -328,6 +410,8 @@ def read_results(path: Path) -> dict | None:
             and isinstance(data.get("key"), dict) and isinstance(data.get("references"), dict)
             and isinstance(data.get("policies"), dict)):
         raise ValueError("its command, key, references or policies are not those it writes")
+    if data["key"].get("format") != FORMAT:
+        return data  # an older format of ours: its key is not this one's, it is replaced
     n = data["key"].get("episodes")
     for name, entry in data["policies"].items():
         if not (isinstance(entry, dict) and set(entry) == POLICY_FIELDS
@@ -340,7 +424,8 @@ def read_results(path: Path) -> dict | None:
         if not token_names(entry["token"], str(name)):
             raise ValueError(f"its entry of policy {str(name)[:80]!r} holds another policy's "
                              f"token {entry['token'][:80]!r}")
-        if any(r > f for r, f in zip(entry["reachable_at_fix"], entry["fixed"])):
+        if any(r > f for key in ("reachable_at_fix", "mission_reachable_at_fix")
+               for r, f in zip(entry[key], entry["fixed"])):
             raise ValueError(f"its entry of policy {str(name)[:80]!r} has an episode reachable "
                              "at a fix it never had")
     return data
@@ -380,19 +465,13 @@ def cached(suite: Suite, folder: Path | None = None) -> dict | None:
 
 
 # --- the reports -------------------------------------------------------------------------------
-def missions_lost_reachable(own: list[int], missions: list[int]) -> list[int]:
-    """Per episode: the mission failed although the 100 m circle was reachable at the policy's
-    own fix (lost after the fix: the separation, the divert, the guidance after the fix)."""
-    return [int(bool(r) and not m) for r, m in zip(own, missions)]
-
-
 def report_summary(suite: Suite, specs: list[PolicySpec], by_name: dict[str, list[dict]]
                    ) -> dict:
     """An evaluation summary's ``causal`` entry: ``available`` False with a note on a suite with
     no shipped causal results (or not a flight suite); else the references' reach over the
-    flown episodes and, per policy, its reach at its own fix (where its identity is cached), the
-    gap split of its success as flown and its missions lost with the circle reachable at the
-    fix."""
+    flown episodes, the 100 m circle's and the mission's, and per policy (where its identity is
+    cached) its reach at its own fix and the gap splits of its success and its mission success
+    as flown (:func:`gap_splits`)."""
     from eval.stats import wilson_interval
 
     command = f"python -m eval.causal --suite {suite.name} --shipped"
@@ -414,28 +493,34 @@ def report_summary(suite: Suite, specs: list[PolicySpec], by_name: dict[str, lis
            "oracle_solved": sum(v is not None for v in refs["oracle"][:n]),
            "references": {"start": reach(truth_start(refs, n)),
                           "first_fix": reach(refs["first_fix"]),
-                          "side": reach(refs["side"]), "side_fraction": refs["side_fraction"]},
+                          "side": reach(refs["side"]), "side_fraction": refs["side_fraction"],
+                          "mission_start": reach(refs["mission_start"]),
+                          "mission_first_fix": reach(refs["mission_first_fix"]),
+                          "mission_side": reach(refs["mission_side"]),
+                          "mission_side_fraction": refs["mission_side_fraction"]},
+           "mission_levels": list(MISSION_LEVELS),
            "lower_bracket": LOWER_BRACKET, "lower_bracket_cached": lower is not None,
            "policies": summaries}
     for spec in specs:
         entry = data["policies"].get(spec.name)
-        success = [int(bool(r["success"])) for r in by_name[spec.name]]
         if entry is None or entry["token"] != policy_token(spec):
             summaries[spec.name] = None
             continue
-        missions = [int(bool(r["mission_success"])) for r in by_name[spec.name]]
-        summaries[spec.name] = {"reachable_at_fix": reach(entry["reachable_at_fix"]),
-                                "split": gap_split(refs, lower, entry["reachable_at_fix"],
-                                                   success),
-                                "missions_lost_reachable": reach(missions_lost_reachable(
-                                    entry["reachable_at_fix"], missions))}
+        flown = by_name[spec.name]
+        splits = gap_splits(refs, lower, entry, [int(bool(r["success"])) for r in flown],
+                            [int(bool(r["mission_success"])) for r in flown])
+        summaries[spec.name] = {
+            "reachable_at_fix": reach(entry["reachable_at_fix"]),
+            "mission_reachable_at_fix": reach(entry["mission_reachable_at_fix"]),
+            "split": splits["success"], "mission_split": splits["mission"]}
     return out
 
 
 def shipped_references(suite: Suite) -> dict | None:
     """The shipped references of a suite (its first cached episodes): ``episodes`` and, per
     reference (``start``, ``side``, ``first_fix``, ``lower_bracket`` where cached), the 0/1 list
-    of reached episodes; None when none are shipped."""
+    of episodes whose 100 m circle is reached, and under ``mission`` those whose mission is;
+    None when none are shipped."""
     try:
         data = read_results(results_path(suite.name))
     except ValueError:
@@ -447,9 +532,13 @@ def shipped_references(suite: Suite) -> dict | None:
         return None
     refs = data["references"]
     out = {"episodes": n, "start": truth_start(refs, n), "side": refs["side"],
-           "first_fix": refs["first_fix"]}
+           "first_fix": refs["first_fix"],
+           "mission": {"start": refs["mission_start"], "side": refs["mission_side"],
+                       "first_fix": refs["mission_first_fix"]}}
     if LOWER_BRACKET in data["policies"]:
-        out["lower_bracket"] = data["policies"][LOWER_BRACKET]["reachable_at_fix"]
+        lower = data["policies"][LOWER_BRACKET]
+        out["lower_bracket"] = lower["reachable_at_fix"]
+        out["mission"]["lower_bracket"] = lower["mission_reachable_at_fix"]
     return out
 
 
@@ -502,8 +591,8 @@ def validate(args: argparse.Namespace) -> tuple:
     key = results_key(suite, count, SUCCESS_RADIUS_M)
     suite = suite.first(key["episodes"])
     if data is not None and data["key"] != key:
-        print(f"{PROG}: {path} was computed for another suite, env version or episode count "
-              f"({data['key']}); it is replaced", file=sys.stderr)
+        print(f"{PROG}: {path} was computed for another suite, env version, episode count or "
+              f"file format ({data['key']}); it is replaced", file=sys.stderr)
         data = None
     claim_output(path)
     record_results_file(args, path)
@@ -536,21 +625,28 @@ def print_table(data: dict) -> None:
     refs, policies = data["references"], data["policies"]
     n = data["key"]["episodes"]
     solved = sum(v is not None for v in refs["oracle"])
-    print(f"{data['key']['suite']}, {n} episodes: reachable (certified; the rest unresolved)")
-    print(f"  truth from the start        {100 * rate(truth_start(refs, n)):5.1f} %  (continuity "
-          f"{100 * rate(refs['start']):.1f} %, oracle solved {solved})")
-    print(f"  truth from the first fix    {100 * rate(refs['first_fix']):5.1f} %")
-    print(f"  side relaxation (a={refs['side_fraction']:g})  {100 * rate(refs['side']):5.1f} %"
-          "  (upper bracket, estimate)")
+    print(f"{data['key']['suite']}, {n} episodes: reachable, the 100 m circle / the mission "
+          "(certified; the rest unresolved)")
+    print(f"  truth from the start        {100 * rate(truth_start(refs, n)):5.1f} % / "
+          f"{100 * rate(refs['mission_start']):5.1f} %  (continuity {100 * rate(refs['start']):.1f}"
+          f" %, oracle solved {solved})")
+    print(f"  truth from the first fix    {100 * rate(refs['first_fix']):5.1f} % / "
+          f"{100 * rate(refs['mission_first_fix']):5.1f} %")
+    print(f"  side relaxation             {100 * rate(refs['side']):5.1f} % / "
+          f"{100 * rate(refs['mission_side']):5.1f} %  (a={refs['side_fraction']:g} / "
+          f"{refs['mission_side_fraction']:g}; upper bracket, estimate)")
     lower = policies.get(LOWER_BRACKET)
-    print(f"{'policy':<22}{'success':>9}{'mission':>9}{'reach@fix':>11}{'physics':>9}"
-          f"{'inform.':>9}{'pre-fix':>9}{'post-fix':>9}")
+    print(f"{'policy':<26}{'':9}{'rate':>7}{'reach@fix':>11}{'physics':>9}{'inform.':>9}"
+          f"{'pre-fix':>9}{'post-fix':>9}")
     for name, p in policies.items():
-        split = gap_split(refs, lower, p["reachable_at_fix"], p["success"])
-        cells = [f"{100 * rate(p['success']):9.1f}", f"{100 * rate(p['mission_success']):9.1f}",
-                 f"{100 * rate(p['reachable_at_fix']):11.1f}"]
-        cells += ["        —" if v is None else f"{100 * v:9.1f}" for v in split.values()]
-        print(f"{name:<22}{''.join(cells)}")
+        splits = gap_splits(refs, lower, p, p["success"], p["mission_success"])
+        for what, rate_key, reach_key in (("success", "success", "reachable_at_fix"),
+                                          ("mission", "mission_success",
+                                           "mission_reachable_at_fix")):
+            cells = [f"{100 * rate(p[rate_key]):7.1f}", f"{100 * rate(p[reach_key]):11.1f}"]
+            cells += ["        —" if v is None else f"{100 * v:9.1f}"
+                      for v in splits[what].values()]
+            print(f"{name if what == 'success' else '':<26}{what:<9}{''.join(cells)}")
     sys.stdout.flush()
 
 

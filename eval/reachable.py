@@ -49,7 +49,7 @@ def hand_over_offsets(suite: Suite, start: str, direction: float) -> np.ndarray:
     """The hand-over offsets [m] of the suite's episodes flown at full thrust ``direction``
     (+1 or -1) from ``start`` (``"start"`` or ``"first fix"``); NaN for an episode with no
     hand-over (cut off or failed)."""
-    return causal.hand_over_offsets(snapshots(suite, start), causal.constant(direction))
+    return causal.hand_over_states(snapshots(suite, start), causal.constant(direction))[:, 0]
 
 
 def reachable(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:

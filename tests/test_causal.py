@@ -53,17 +53,45 @@ def test_a_snapshot_refuses_other_settings():
 
 def test_references_of_hand_made_episodes(tmp_path):
     # on the target: reachable from anywhere; 300 m off in calm air: from the start and, with
-    # the side known, before the fix; 5 km off: beyond any full-thrust descent
-    suite = _suite(tmp_path, [0.0, 300.0, -5000.0])
+    # the side known, before the fix; 5 km off: beyond any full-thrust descent; 1.5 km off:
+    # the 100 m circle is out of reach, the mission is not (full thrust from the start hands
+    # over ~300 m off, within the lander's divert); 2.5 km off: neither
+    suite = _suite(tmp_path, [0.0, 300.0, -5000.0, 1500.0, 2500.0])
     refs = causal.references(suite)
-    assert refs["start"] == [1, 1, 0]
+    assert refs["start"] == [1, 1, 0, 0, 0]
     assert refs["first_fix"][0] == 1 and refs["first_fix"][2] == 0
     assert refs["side"][:2] == [1, 1] and refs["side"][2] == 0
-    assert refs["oracle"] == [None, None, None]  # no oracle results for a file of our own
-    # the best fraction is the most reaching one of every fraction tried
-    counts = {f: sum(v) for f, v in refs["side_by_fraction"].items()}
-    assert sum(refs["side"]) == max(counts.values())
-    assert set(refs["side_by_fraction"]) == {f"{f:g}" for f in causal.SIDE_FRACTIONS}
+    assert refs["oracle"] == [None] * 5  # no oracle results for a file of our own
+    assert refs["mission_start"] == [1, 1, 0, 1, 0]
+    assert refs["mission_first_fix"][0] == 1 and refs["mission_first_fix"][2] == 0
+    # the best fraction is the most reaching one of every fraction tried, per figure
+    for side, by in (("side", "side_by_fraction"), ("mission_side", "mission_side_by_fraction")):
+        counts = {f: sum(v) for f, v in refs[by].items()}
+        assert sum(refs[side]) == max(counts.values())
+        assert set(refs[by]) == {f"{f:g}" for f in causal.SIDE_FRACTIONS}
+        # the truth from the start covers every reference flown with the truth
+        for reached in (refs["mission_first_fix"], *refs["mission_side_by_fraction"].values()):
+            assert all(s or not r for s, r in zip(refs["mission_start"], reached))
+
+
+def test_the_mission_test_scores_each_levels_hand_over_through_the_divert(tmp_path):
+    """mission_reach is True exactly where some level's hand-over is a mission success of
+    chute_env.mission.touchdown (1.5 km off: full thrust toward the target hands over ~300 m
+    off with ~24 m/s, which the divert lands; at no thrust it is 1.5 km off)."""
+    from chute_env.mission import touchdown
+
+    suite = _suite(tmp_path, [1500.0, 2500.0])
+    snaps = causal.start_snapshots(causal.settings_of(suite), suite.episodes)
+    descent = causal.descent_of(suite)
+    states = {lv: causal.hand_over_states(snaps, causal.constant(lv))
+              for lv in causal.MISSION_LEVELS}
+    assert states[-1.0][0, 0] == pytest.approx(1500.0 - 1188.0, abs=30.0)
+    assert states[0.0][0, 0] == pytest.approx(1500.0, abs=1.0)
+    wins = [[touchdown(*s[i], descent).mission_success for s in states.values()]
+            for i in range(2)]
+    assert wins[0][0] and not wins[0][len(causal.MISSION_LEVELS) // 2] and not any(wins[1])
+    assert causal.mission_reach(snaps, descent).tolist() == [any(w) for w in wins]
+    assert causal.mission_reach([None], descent).tolist() == [False]
 
 
 def test_side_fractions_fly_as_pulses_whose_mean_is_the_level():
@@ -74,7 +102,7 @@ def test_side_fractions_fly_as_pulses_whose_mean_is_the_level():
     shift = {}
     for level in (0.0, 0.1, 0.2):
         snaps = causal.open_loop_fix_snapshots(settings, suite.episodes, lambda i, v=level: v)
-        shift[level] = causal.hand_over_offsets(snaps, lambda i: 0.0)
+        shift[level] = causal.hand_over_states(snaps, lambda i: 0.0)[:, 0]
     one, two = shift[0.1] - shift[0.0], shift[0.2] - shift[0.0]
     assert np.all(one > 10.0)  # toward +y, metres at least
     assert np.allclose(two, 2.0 * one, rtol=0.25)
@@ -92,13 +120,19 @@ def test_zero_reaches_at_its_own_fix_what_the_first_fix_reference_does():
 
 
 def test_the_gap_split_sums_to_the_failures():
-    refs = {"start": [1, 1, 1, 0], "oracle": [None, None, None, 1], "first_fix": [1, 0, 0, 0]}
-    lower = {"reachable_at_fix": [1, 1, 0, 0]}
-    split = causal.gap_split(refs, lower, own=[1, 0, 0, 0], success=[0, 0, 0, 0])
-    assert split == pytest.approx({"physics": 0.0, "information": 0.5, "before_fix": 0.25,
-                                   "after_fix": 0.25})
-    assert sum(split.values()) == pytest.approx(1.0 - 0.0)
-    split = causal.gap_split(refs, None, own=[1, 1, 0, 0], success=[1, 1, 1, 0])
+    refs = {"start": [1, 1, 1, 0], "oracle": [None, None, None, 1], "first_fix": [1, 0, 0, 0],
+            "mission_start": [1, 1, 0, 0]}
+    lower = {"reachable_at_fix": [1, 1, 0, 0], "mission_reachable_at_fix": [1, 0, 0, 0]}
+    own = {"reachable_at_fix": [1, 0, 0, 0], "mission_reachable_at_fix": [1, 0, 0, 0]}
+    splits = causal.gap_splits(refs, lower, own, success=[0, 0, 0, 0], missions=[1, 0, 0, 0])
+    # the 100 m circle: the oracle's landing counts as reached from the start
+    assert splits["success"] == pytest.approx({"physics": 0.0, "information": 0.5,
+                                               "before_fix": 0.25, "after_fix": 0.25})
+    assert splits["mission"] == pytest.approx({"physics": 0.5, "information": 0.25,
+                                               "before_fix": 0.0, "after_fix": 0.0})
+    for split, rate in ((splits["success"], 0.0), (splits["mission"], 0.25)):
+        assert sum(split.values()) == pytest.approx(1.0 - rate)
+    split = causal.gap_split([1, 1, 1, 1], None, own=[1, 1, 0, 0], success=[1, 1, 1, 0])
     assert split["information"] is None and split["before_fix"] is None
     assert split["after_fix"] == pytest.approx(-0.25)  # lands what the test does not certify
 
@@ -127,19 +161,58 @@ def test_command_writes_results_a_report_reads(tmp_path, capsys, monkeypatch):
     summary = causal.report_summary(suite, specs, rows)
     assert summary["available"] and summary["episodes"] == 4
     assert summary["policies"]["pid"] is None  # not cached
-    split = summary["policies"]["zero"]["split"]
-    success = np.mean(data["policies"]["zero"]["success"][:4])
-    assert sum(split.values()) == pytest.approx(1.0 - success)
-    # the missions it lost with the circle reachable at its fix, episode by episode
-    zero = data["policies"]["zero"]
-    lost = sum(bool(r) and not m for r, m in zip(zero["reachable_at_fix"][:4],
-                                                 zero["mission_success"][:4]))
-    assert summary["policies"]["zero"]["missions_lost_reachable"]["rate"] == lost / 4
-    assert causal.missions_lost_reachable([1, 1, 0, 0], [1, 0, 1, 0]) == [0, 1, 0, 0]
+    zero, summarised = data["policies"]["zero"], summary["policies"]["zero"]
+    for split_key, rate_key, reach_key in (
+            ("split", "success", "reachable_at_fix"),
+            ("mission_split", "mission_success", "mission_reachable_at_fix")):
+        assert sum(summarised[split_key].values()) == pytest.approx(
+            1.0 - np.mean(zero[rate_key][:4])), split_key
+        assert summarised[reach_key]["rate"] == np.mean(zero[reach_key][:4])
+    assert summarised["mission_split"]["physics"] == pytest.approx(
+        1.0 - np.mean(data["references"]["mission_start"][:4]))
+    assert summary["references"]["mission_start"]["rate"] == np.mean(
+        data["references"]["mission_start"][:4])
+    # the flight report's section: both reaches per reference, both splits per cached policy
+    from eval.reports.evaluation import causal_blocks
+    from eval.reports.render import render_markdown
+
+    figures = {s.name: {"privileged": False,
+                        "success_rate": float(np.mean([r["success"] for r in rows[s.name]])),
+                        "mission_success_rate": float(np.mean([r["mission_success"]
+                                                               for r in rows[s.name]]))}
+               for s in specs}
+    text = render_markdown("r", causal_blocks([s.name for s in specs],
+                                              {"causal": summary, "policies": figures}))
+    mission = summary["references"]["mission_start"]
+    assert "mission reachable [95 % CI]" in text
+    assert "| truth from the start | the winds from t = 0 | " in text
+    assert f"{100 * mission['rate']:.1f} % [" in text.split("| truth from the start |")[1]
+    zero_rows = [line for line in text.splitlines() if line.startswith("| zero |")
+                 or line.startswith("|  | mission |")]
+    assert len(zero_rows) >= 2 and "| success |" in zero_rows[0]
+    assert "No cached reach at the fix for pid" in text
     assert not causal.report_summary(load_suite("flight-heldout-v2").first(7), specs,
                                      rows)["available"]
     assert causal.report_summary(load_suite("train-heldout").first(2), specs, rows)[
         "note"].startswith("Not a flight suite")
+
+
+def test_a_file_of_an_older_format_is_replaced(tmp_path, capsys):
+    """A results file this command wrote in an older format (its entries lack the mission's
+    reach) is its own: replaced, with a word, and not read by the reports."""
+    out = tmp_path / "results"
+    causal.main(["--suite", "flight-heldout-v2", "--episodes", "2", "--policies", "zero",
+                 "--out", str(out)])
+    path = out / "flight-heldout-v2.json"
+    data = json.loads(path.read_text())
+    data["key"]["format"] = causal.FORMAT - 1
+    del data["policies"]["zero"]["mission_reachable_at_fix"]
+    path.write_text(json.dumps(data))
+    assert causal.cached(load_suite("flight-heldout-v2").first(2), out) is None
+    causal.main(["--suite", "flight-heldout-v2", "--episodes", "2", "--policies", "zero",
+                 "--out", str(out)])
+    assert "file format" in capsys.readouterr().err
+    assert json.loads(path.read_text())["key"]["format"] == causal.FORMAT
 
 
 def test_a_file_not_ours_is_left_as_it_is(tmp_path, refused):
@@ -186,6 +259,12 @@ def test_the_shipped_results_are_current(path):
     for name, p in data["policies"].items():
         assert all(s or not r for s, r in zip(start, p["reachable_at_fix"])), name
     assert sum(refs["side"]) >= sum(refs["first_fix"])
+    # the mission: zero's reach at its fix is the first-fix reference's; the truth from the
+    # start covers every reference flown with the truth
+    assert data["policies"]["zero"]["mission_reachable_at_fix"] == refs["mission_first_fix"]
+    for key in ("mission_first_fix", "mission_side"):
+        assert all(s or not r for s, r in zip(refs["mission_start"], refs[key])), key
+    assert sum(refs["mission_start"]) >= sum(refs["start"])  # the divert widens the target
     # the oracle's landings as shipped now (a newer oracle solve makes the file stale)
     from eval.oracle.results import flown_records
 
@@ -204,6 +283,7 @@ def test_the_readme_table_carries_the_shipped_references():
     rows = publish._causal_rows(published)
     start = next(r for r in rows if "the truth from t = 0" in r)
     assert f"| {100 * np.mean(refs['start']):.1f} [" in start
+    assert f"| {100 * np.mean(refs['mission']['start']):.1f} [" in start
     assert f"first {refs['episodes']}" in start
     assert causal.shipped_references(published.suites["train-heldout"]) is None  # ideal env
 
@@ -302,6 +382,11 @@ def test_descents_refuse_settings_counts_and_threads_in_one_line(settings, slots
      "policy 'zero' holds another policy's token"),
     (lambda d: d["policies"]["zero"].update(fixed=[0, 0, 0], reachable_at_fix=[1, 0, 0]),
      "policy 'zero' has an episode reachable at a fix it never had"),
+    (lambda d: d["policies"]["zero"].update(fixed=[0, 0, 0],
+                                            mission_reachable_at_fix=[0, 1, 0],
+                                            reachable_at_fix=[0, 0, 0]),
+     "policy 'zero' has an episode reachable at a fix it never had"),
+    (lambda d: d["policies"]["zero"].pop("mission_reachable_at_fix"), "policy 'zero'"),
 ])
 def test_a_hand_edited_results_file_is_not_taken_for_its_own(edit, named, tmp_path, refused):
     out = tmp_path / "results"

@@ -223,23 +223,39 @@ def test_a_predicted_miss_in_the_band_holds_the_window_open():
     assert np.all(commands == 0.0) and np.all(wanted == 0.0)
 
 
-def test_the_mission_law_never_holds_the_window_open():
-    """flight_law_mission is flight_law with coast_miss_m inf: 120 m off inside the coast it
-    coasts where flight_law thrusts; an explicit coast_miss_m still holds, and the catalogue
-    builds it for a suite's env as it builds flight_law."""
+def test_the_mission_law_holds_the_window_open_only_beyond_the_divert():
+    """flight_law_mission is flight_law with its window held open for a predicted miss beyond
+    800 m only (the lander's divert reaches ~610 m from rest): inside the coast, 120 m off it
+    coasts where flight_law thrusts, and 1000 m off it thrusts in full where flight_law
+    coasts; an explicit coast_miss_m still holds, and the catalogue builds it for a suite's
+    env as it builds flight_law."""
     from agents.catalogue import baseline_for
+    from chute_env.mission import PoweredDescent, least_miss_m
 
-    at = _far_off(altitude_m=1150.0, offset_m=120.0)
-    law = F.MissionFlightLaw(slew_n_s=1e6)
-    assert law.coast_miss_m == math.inf and law.coast_miss_max_m == 200.0
-    commands, wanted, _ = _fly(law, at, 3)
+    def at(offset_m: float) -> np.ndarray:
+        return _far_off(altitude_m=1150.0, offset_m=offset_m)
+
+    law, flight = F.MissionFlightLaw(slew_n_s=1e6), F.FlightLaw(slew_n_s=1e6)
+    assert law.coast_miss_m == 800.0 and law.coast_miss_max_m == math.inf
+    descent = PoweredDescent()  # 800 m from rest is beyond the divert, 600 m is not
+    assert least_miss_m(800.0, 0.0, descent.divert_time_s,
+                        descent.lateral_acceleration_m_s2) > descent.pinpoint_radius_m
+    assert least_miss_m(600.0, 0.0, descent.divert_time_s,
+                        descent.lateral_acceleration_m_s2) == 0.0
+    commands, wanted, _ = _fly(law, at(120.0), 3)
     assert np.all(commands == 0.0) and np.all(wanted == 0.0)
-    _, wanted, _ = _fly(F.MissionFlightLaw(coast_miss_m=60.0, slew_n_s=1e6), at, 3)
+    _, wanted, _ = _fly(flight, at(120.0), 3)
+    assert np.all(wanted[1:] < -1.0)
+    _, wanted, _ = _fly(law, at(1000.0), 3)
+    assert np.all(wanted[1:] == pytest.approx(-law.max_thrust_n, rel=1e-9))
+    commands, wanted, _ = _fly(flight, at(1000.0), 3)
+    assert np.all(commands == 0.0) and np.all(wanted == 0.0)
+    _, wanted, _ = _fly(F.MissionFlightLaw(coast_miss_m=60.0, slew_n_s=1e6), at(120.0), 3)
     assert np.all(wanted[1:] < -1.0)
     env = {"navigation": "flight-v2", "thrusters": "pulsed", "control_rate_hz": 5.0}
     mission_law, flight_law = (baseline_for(name, env) for name in ("flight_law_mission",
                                                                     "flight_law"))
-    assert type(mission_law) is F.MissionFlightLaw and mission_law.coast_miss_m == math.inf
+    assert type(mission_law) is F.MissionFlightLaw and mission_law.coast_miss_m == 800.0
     for field in ("control_period_s", "pulse_density", "max_thrust_n", "fix_altitude_m"):
         assert getattr(mission_law, field) == getattr(flight_law, field)
 

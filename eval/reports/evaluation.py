@@ -450,8 +450,9 @@ def distribution_blocks(names: list[str], summary: dict) -> list:
 
 
 def causal_blocks(names: list[str], summary: dict) -> list:
-    """The causal references of a flight suite (``eval.causal``): the reach of each reference
-    and, per policy, its reach at its own fix and the gap split of its success."""
+    """The causal references of a flight suite (``eval.causal``): the reach of each reference,
+    the 100 m circle's and the mission's, and per policy its reach at its own fix and the gap
+    splits of its success and its mission success."""
     c = summary.get("causal")
     if c is None or (not c["available"] and c["note"].startswith("Not a flight suite")):
         return []
@@ -464,55 +465,65 @@ def causal_blocks(names: list[str], summary: dict) -> list:
         return _rate_ci(r["rate"], r["ci95"])
 
     lower = c["lower_bracket"]
-    rows = [["truth from the start (oracle's landings and continuity)", "the winds from t = 0",
-             reach(refs["start"]), "upper bound of every policy"],
-            [f"side relaxation (constant {refs['side_fraction']:g} T_max toward the target "
-             "until the fix)", "the side of the target before the fix, the truth after it",
-             reach(refs["side"]), "upper bracket (estimate)"],
+    rows = [["truth from the start", "the winds from t = 0", reach(refs["start"]),
+             reach(refs["mission_start"]), "upper bound of every policy"],
+            [f"side relaxation (a constant {refs['side_fraction']:g} / "
+             f"{refs['mission_side_fraction']:g} T_max toward the target until the fix)",
+             "the side of the target before the fix, the truth after it",
+             reach(refs["side"]), reach(refs["mission_side"]), "upper bracket (estimate)"],
             ["truth from the first fix, no thrust before", "the truth after the fix",
-             reach(refs["first_fix"]), "reference"]]
+             reach(refs["first_fix"]), reach(refs["mission_first_fix"]), "reference"]]
     if c["policies"].get(lower):
         rows.append([f"lower bracket: `{lower}` at its own fix", "what the lander observes",
                      reach(c["policies"][lower]["reachable_at_fix"]),
-                     f"achieved (its success: {100 * policies[lower]['success_rate']:.1f} %)"])
+                     reach(c["policies"][lower]["mission_reachable_at_fix"]),
+                     f"achieved (its success: {100 * policies[lower]['success_rate']:.1f} %, "
+                     f"mission success: {100 * policies[lower]['mission_success_rate']:.1f} %)"])
     blocks += [Para(
         f"What a policy could land with the information it has, on the {c['episodes']} "
         f"episodes flown (`eval/causal_results/`, from `{c['command']}`; oracle solves: "
-        f"{c['oracle_solved']}). Reachable: certified by the continuity test with the truth "
-        "(full thrust toward each side from that moment; the target between the two hand-over "
-        "offsets, within 100 m), or landed by the oracle; an episode neither certifies is "
-        "unresolved, not unreachable, so each reach is a lower bound of its own."),
-        Table(["reference", "what it knows", "reachable [95 % CI]", "kind"], rows)]
+        f"{c['oracle_solved']}). The 100 m circle is reachable where the continuity test with "
+        "the truth certifies it (full thrust toward each side from that moment; the target "
+        "between the two hand-over offsets, within 100 m) or the oracle landed it; the mission "
+        "is reachable where a constant mean thrust (whole pulses, a level of "
+        f"{', '.join(f'{v:g}' for v in c['mission_levels'])} T_max) flown with the truth from that "
+        "moment ends in a hand-over the lander's divert turns into a mission success (the "
+        "separation's safety included). An episode no test certifies is unresolved, not "
+        "unreachable, so each reach is a lower bound of its own; the side relaxation's "
+        "fraction is chosen per figure."),
+        Table(["reference", "what it knows", "100 m circle reachable [95 % CI]",
+               "mission reachable [95 % CI]", "kind"], rows)]
     split_rows = []
     for n in names:
         entry = c["policies"].get(n)
         if entry is None:
             continue
-        split = entry["split"]
-        split_rows.append([label(n, policies), f"{100 * policies[n]['success_rate']:.1f} %",
-                           reach(entry["reachable_at_fix"]),
-                           *("—" if split[k] is None else f"{100 * split[k]:.1f}"
-                             for k in ("physics", "information", "before_fix", "after_fix")),
-                           f"{100 * policies[n]['mission_success_rate']:.1f} %",
-                           reach(entry["missions_lost_reachable"])])
+        for what, rate_key, reach_key, split_key in (
+                ("success", "success_rate", "reachable_at_fix", "split"),
+                ("mission", "mission_success_rate", "mission_reachable_at_fix",
+                 "mission_split")):
+            split = entry[split_key]
+            split_rows.append([label(n, policies) if what == "success" else "", what,
+                               f"{100 * policies[n][rate_key]:.1f} %", reach(entry[reach_key]),
+                               *("—" if split[k] is None else f"{100 * split[k]:.1f}"
+                                 for k in ("physics", "information", "before_fix",
+                                           "after_fix"))])
     missing = [n for n in names if c["policies"].get(n) is None]
     if split_rows:
         blocks += [Heading("Gap split", 3), Para(
             "Where each policy's failures come from, in points of the episodes (the four sum "
-            "to 100 % − success): physics, 100 % − the truth's reach from the start; "
+            "to 100 % − the rate), for its success (the 100 m circle) and its mission success, "
+            "each against its own reach: physics, 100 % − the truth's reach from the start; "
             f"information, that reach − the reach of `{lower}` at its fix (the stated "
             "observable-only law" + ("" if c["lower_bracket_cached"] else
                                      ": not cached, so these two terms are not split") +
             "); before-fix guidance, that − the policy's own reach at its fix; after-fix "
-            "guidance and estimation, its reach at its fix − its success. "
-            "Estimates: a term is negative where a policy lands episodes the continuity test "
-            "does not certify. On the mission: the episodes whose mission the policy lost "
-            "although the 100 m circle was reachable at its fix (what its flying after the "
-            "fix, the separation included, left; an estimate: the test's constant thrust does "
-            "not vouch for a safe separation)."),
-            Table(["policy", "success", "reachable at its own fix", "physics", "information",
-                   "before-fix guidance", "after-fix guidance", "mission success",
-                   "missions lost, reachable at the fix"], split_rows)]
+            "guidance and estimation (the separation included, on the mission), its reach at "
+            "its fix − its rate. Estimates: a term is negative where a policy lands episodes "
+            "the tests do not certify; the after-fix term credits the truth of the winds to "
+            "come, which no lander has."),
+            Table(["policy", "figure", "rate", "reachable at its own fix", "physics",
+                   "information", "before-fix guidance", "after-fix guidance"], split_rows)]
     if missing:
         blocks.append(Para("No cached reach at the fix for " + ", ".join(missing) + f" "
                            f"(`{c['command']} --policies NAME` adds it)."))

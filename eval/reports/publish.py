@@ -138,7 +138,8 @@ CAUSAL_ROWS = (("start", "the truth from t = 0"),
 
 def _causal_rows(published: Published) -> list[str]:
     """The causal references' rows (``eval.causal``): reachable shares of a flight suite's first
-    cached episodes, in its success column."""
+    cached episodes, the 100 m circle's in its success column and the mission's in its mission
+    column."""
     refs = {s: causal.shipped_references(published.suites[s]) for s in HEADLINE_SUITES}
     if not any(refs.values()):
         return []
@@ -148,8 +149,9 @@ def _causal_rows(published: Published) -> list[str]:
             continue
         cells = []
         for suite in HEADLINE_SUITES:
-            r = refs[suite]
-            cells += [_rate(r[key]).text(100.0) if r and key in r else "—", "—", "—", "—"]
+            r = refs[suite] or {}
+            cells += [_rate(reached[key]).text(100.0) if key in reached else "—"
+                      for reached in (r, r.get("mission", {}))] + ["—", "—"]
         counts = " / ".join(str(r["episodes"]) for r in refs.values() if r)
         lines.append(markdown_row([f"reachable: {what}; first {counts}", *cells]))
     return lines
@@ -192,7 +194,9 @@ def headline_table(published: Published) -> str:
             "oracle knows each episode's winds in advance: its success is the share of episodes "
             "any policy could land (a bound, not a policy). The reachable rows are the causal "
             "references (docs/flight.md, `python -m eval.causal`): what could be landed with "
-            "how much information, certified by the continuity test with the truth.")
+            "how much information with the truth: the 100 m circle certified by the "
+            "continuity test or the oracle, the mission by a constant thrust whose hand-over "
+            "the lander's divert lands.")
     pick = markdown_table(["which agent?", "policy", "model card"], [
         [c.question or "", " or ".join(f"`{n}`" for n in (*c.aliases, name)),
          f"[agents/{c.shipped}/{CARD_NAME}](agents/{c.shipped}/{CARD_NAME})"]

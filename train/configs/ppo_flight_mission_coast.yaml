@@ -1,6 +1,6 @@
 # ppo_flight_mission_full.yaml on flight_law_mission (training.residual): the full-authority
-# residual starts from the law that coasts before every hand-over, the classical law with the
-# most missions, and may add thrust back where the payload's swing allows it.
+# residual starts from the classical law with the most missions (it coasts before every
+# hand-over the lander's divert can take) and may add thrust back where the swing allows it.
 # Numbers as YAML floats (3.0e-4, not 3e-4).
 base: ppo_flight_mission_full.yaml
 training:
