@@ -26,7 +26,7 @@ and the fix's metres after it.  Per episode of the suite's first ``--episodes`` 
   flight: the payload passing the TRN start altitude) its episode is branched and the continuity
   test run from there: *reachable at its own fix*.  Also its success and mission success.
 
-Each reference also has its **mission** reach (:func:`mission_reach`): the episode flown on
+Each reference also has its **mission** reach (:func:`reaches`): the episode flown on
 from that moment with the truth at a constant mean thrust, a level of :data:`MISSION_LEVELS`
 (whole pulses), ends in a hand-over that the lander's divert turns into a mission success
 (``chute_env.mission.touchdown``: the separation's safety, the divert's authority and budget,
@@ -183,26 +183,47 @@ def constant(level: float) -> Callable[[int], float]:
     return lambda i: level
 
 
+def within_reach(plus: np.ndarray, minus: np.ndarray, radius_m: float) -> np.ndarray:
+    """The target within ``radius_m`` of the interval between two hand-over offsets (NaN:
+    not)."""
+    low, high = np.fmin(plus, minus), np.fmax(plus, minus)
+    return (low - radius_m <= 0.0) & (0.0 <= high + radius_m)  # NaN compares False
+
+
 def continuity(snapshots: Sequence[Snapshot | None], radius_m: float = SUCCESS_RADIUS_M
                ) -> np.ndarray:
     """Per snapshot: reachable by continuity from it (the target within ``radius_m`` of the
     interval between the full-thrust hand-over offsets toward +y and -y); False for None."""
     plus, minus = (hand_over_states(snapshots, constant(d))[:, 0] for d in (1.0, -1.0))
-    low, high = np.fmin(plus, minus), np.fmax(plus, minus)
-    return (low - radius_m <= 0.0) & (0.0 <= high + radius_m)  # NaN compares False
+    return within_reach(plus, minus, radius_m)
 
 
-def mission_reach(snapshots: Sequence[Snapshot | None], descent: PoweredDescent) -> np.ndarray:
-    """Per snapshot: the mission reachable from it, certified by a constant thrust (a level of
-    :data:`MISSION_LEVELS`, whole pulses, with the truth) whose hand-over the lander's divert
-    turns into a mission success (``chute_env.mission.touchdown``: a safe separation included);
-    False for None."""
-    n = len(snapshots)
-    states = hand_over_states([s for _ in MISSION_LEVELS for s in snapshots],
-                              lambda j: MISSION_LEVELS[j // n])  # every level in one batch
-    wins = [not np.isnan(y) and touchdown(y, vy, attitude, rate, descent).mission_success
-            for y, vy, attitude, rate in states.tolist()]
-    return np.asarray(np.array(wins, dtype=bool).reshape(len(MISSION_LEVELS), n).any(axis=0))
+def reaches(snapshot_sets: Sequence[Sequence[Snapshot | None]], descent: PoweredDescent,
+            radius_m: float = SUCCESS_RADIUS_M) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per set of snapshots, per snapshot: (the 100 m circle reachable by continuity, as
+    :func:`continuity`; the mission reachable: a constant thrust, a level of
+    :data:`MISSION_LEVELS` flown as whole pulses with the truth, whose hand-over the lander's
+    divert turns into a mission success, ``chute_env.mission.touchdown``, a safe separation
+    included); False for None.  Every set at every level flies in one batch (the full-thrust
+    levels are continuity's)."""
+    flat = [s for snapshots in snapshot_sets for s in snapshots]
+    n = len(flat)
+    states = hand_over_states([s for _ in MISSION_LEVELS for s in flat],
+                              lambda j: MISSION_LEVELS[j // n]).reshape(len(MISSION_LEVELS), n,
+                                                                        len(HANDOVER_COLUMNS))
+    circle = np.asarray(within_reach(states[MISSION_LEVELS.index(1.0), :, 0],
+                                     states[MISSION_LEVELS.index(-1.0), :, 0], radius_m))
+    wins = np.array([[not math.isnan(y) and touchdown(y, vy, attitude, rate,
+                                                      descent).mission_success
+                      for y, vy, attitude, rate in level] for level in states.tolist()],
+                    dtype=bool).reshape(len(MISSION_LEVELS), n)
+    mission = np.asarray(wins.any(axis=0))
+    out, start = [], 0
+    for snapshots in snapshot_sets:
+        end = start + len(snapshots)
+        out.append((circle[start:end], mission[start:end]))
+        start = end
+    return out
 
 
 def start_snapshots(settings: EnvSettings, episodes: list[Conditions]) -> list[Snapshot]:
@@ -276,7 +297,7 @@ def references(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
     """The policy-free references per episode (module docstring): 0/1 lists ``start``
     (continuity), ``oracle`` (landed by the shipped oracle; None where not solved),
     ``first_fix`` and ``side`` (at the best fraction ``side_fraction``; each fraction's in
-    ``side_by_fraction``); and the same for the mission (:func:`mission_reach`):
+    ``side_by_fraction``); and the same for the mission (:func:`reaches`):
     ``mission_start`` (from t = 0, or any of the other references: each flies with the truth),
     ``mission_first_fix``, ``mission_side`` (at its own best fraction ``mission_side_fraction``;
     each in ``mission_side_by_fraction``)."""
@@ -291,23 +312,24 @@ def references(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
     first_fix = open_loop_fix_snapshots(settings, episodes, constant(0.0))
     unguided = hand_over_states(starts, constant(0.0))[:, 0]
     toward = -np.sign(np.nan_to_num(unguided))  # the one bit: the side of the target
-    side_by, mission_side_by = {}, {}
+    sides = []
     for fraction in SIDE_FRACTIONS:
         def level(i: int, f: float = fraction) -> float:
             return float(f * toward[i])
 
-        snaps = open_loop_fix_snapshots(settings, episodes, level)
-        side_by[f"{fraction:g}"] = [int(v) for v in continuity(snaps, radius_m)]
-        mission_side_by[f"{fraction:g}"] = [int(v) for v in mission_reach(snaps, descent)]
-
-    mission_start = mission_reach(starts, descent)
-    mission_first_fix = mission_reach(first_fix, descent)
+        sides.append(open_loop_fix_snapshots(settings, episodes, level))
+    (start, mission_start), (fix, mission_first_fix), *side_reach = reaches(
+        [starts, first_fix, *sides], descent, radius_m)
+    side_by = {f"{f:g}": [int(v) for v in circle]
+               for f, (circle, _) in zip(SIDE_FRACTIONS, side_reach)}
+    mission_side_by = {f"{f:g}": [int(v) for v in mission]
+                       for f, (_, mission) in zip(SIDE_FRACTIONS, side_reach)}
 
     def best(by: dict) -> str:
         return max(by, key=lambda f: (sum(by[f]), -float(f)))
 
-    return {"start": [int(v) for v in continuity(starts, radius_m)], "oracle": oracle,
-            "first_fix": [int(v) for v in continuity(first_fix, radius_m)],
+    return {"start": [int(v) for v in start], "oracle": oracle,
+            "first_fix": [int(v) for v in fix],
             "side": side_by[best(side_by)], "side_fraction": float(best(side_by)),
             "side_by_fraction": side_by,
             "mission_start": [int(v) for v in np.any(np.array(
@@ -335,13 +357,13 @@ POLICY_FIELDS = {"token", "reachable_at_fix", "mission_reachable_at_fix", "fixed
 
 def policy_entry(spec: PolicySpec, suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
     """A policy's per-episode figures: ``reachable_at_fix`` and ``mission_reachable_at_fix``
-    (:func:`continuity`, :func:`mission_reach` from its first fix), ``fixed`` (a fix came
+    (:func:`reaches` from its first fix), ``fixed`` (a fix came
     before the end), ``success`` and ``mission_success`` (0/1 lists) and its ``token``."""
     snapshots, rows = policy_fix_snapshots(spec, suite)
+    [(circle, mission)] = reaches([snapshots], descent_of(suite), radius_m)
     return {"token": policy_token(spec),
-            "reachable_at_fix": [int(v) for v in continuity(snapshots, radius_m)],
-            "mission_reachable_at_fix": [int(v) for v in mission_reach(snapshots,
-                                                                       descent_of(suite))],
+            "reachable_at_fix": [int(v) for v in circle],
+            "mission_reachable_at_fix": [int(v) for v in mission],
             "fixed": [int(s is not None) for s in snapshots],
             "success": [int(bool(r["success"])) for r in rows],
             "mission_success": [int(bool(r["mission_success"])) for r in rows]}
@@ -372,7 +394,7 @@ def gap_split(start: list[int], lower: list[int] | None, own: list[int], success
 def gap_splits(refs: dict, lower: dict | None, own: dict, success: list[int],
                missions: list[int]) -> dict:
     """A policy's two gap splits: ``success`` (the 100 m circle at the hand-over, its reach with
-    the oracle's landings) and ``mission`` (:func:`mission_reach`); ``own``/``lower``: cached
+    the oracle's landings) and ``mission`` (:func:`reaches`); ``own``/``lower``: cached
     policy entries (``lower`` None: not cached)."""
     n = len(success)
     return {"success": gap_split(truth_start(refs, n),

@@ -15,6 +15,14 @@ from eval.policies import resolve_policy
 from eval.suites import load_suite
 
 
+@pytest.fixture
+def coarse_levels(monkeypatch):
+    """The mission test at the full-thrust levels and none: the tests of the command's files
+    and of the report need its figures, not its resolution (the shipped results fly every
+    level of causal.MISSION_LEVELS)."""
+    monkeypatch.setattr(causal, "MISSION_LEVELS", (-1.0, 0.0, 1.0))
+
+
 def _suite(tmp_path, offsets, env=None, name="mine"):
     path = tmp_path / f"{name}.json"
     path.write_text(json.dumps({"name": name, "env": env or {"navigation": "flight-v2"},
@@ -75,7 +83,7 @@ def test_references_of_hand_made_episodes(tmp_path):
 
 
 def test_the_mission_test_scores_each_levels_hand_over_through_the_divert(tmp_path):
-    """mission_reach is True exactly where some level's hand-over is a mission success of
+    """reaches' mission is True exactly where some level's hand-over is a mission success of
     chute_env.mission.touchdown (1.5 km off: full thrust toward the target hands over ~300 m
     off with ~24 m/s, which the divert lands; at no thrust it is 1.5 km off)."""
     from chute_env.mission import touchdown
@@ -90,8 +98,10 @@ def test_the_mission_test_scores_each_levels_hand_over_through_the_divert(tmp_pa
     wins = [[touchdown(*s[i], descent).mission_success for s in states.values()]
             for i in range(2)]
     assert wins[0][0] and not wins[0][len(causal.MISSION_LEVELS) // 2] and not any(wins[1])
-    assert causal.mission_reach(snaps, descent).tolist() == [any(w) for w in wins]
-    assert causal.mission_reach([None], descent).tolist() == [False]
+    [(circle, mission), (none_circle, none_mission)] = causal.reaches([snaps, [None]], descent)
+    assert mission.tolist() == [any(w) for w in wins]
+    assert circle.tolist() == causal.continuity(snaps).tolist() == [False, False]
+    assert none_circle.tolist() == none_mission.tolist() == [False]
 
 
 def test_side_fractions_fly_as_pulses_whose_mean_is_the_level():
@@ -108,6 +118,7 @@ def test_side_fractions_fly_as_pulses_whose_mean_is_the_level():
     assert np.allclose(two, 2.0 * one, rtol=0.25)
 
 
+@pytest.mark.usefixtures("coarse_levels")
 def test_zero_reaches_at_its_own_fix_what_the_first_fix_reference_does():
     suite = load_suite("flight-heldout-v2").first(12)
     refs = causal.references(suite)
@@ -137,6 +148,7 @@ def test_the_gap_split_sums_to_the_failures():
     assert split["after_fix"] == pytest.approx(-0.25)  # lands what the test does not certify
 
 
+@pytest.mark.usefixtures("coarse_levels")
 def test_command_writes_results_a_report_reads(tmp_path, capsys, monkeypatch):
     out = tmp_path / "results"
     data = causal.main(["--suite", "flight-heldout-v2", "--episodes", "6", "--policies",
@@ -197,6 +209,7 @@ def test_command_writes_results_a_report_reads(tmp_path, capsys, monkeypatch):
         "note"].startswith("Not a flight suite")
 
 
+@pytest.mark.usefixtures("coarse_levels")
 def test_a_file_of_an_older_format_is_replaced(tmp_path, capsys):
     """A results file this command wrote in an older format (its entries lack the mission's
     reach) is its own: replaced, with a word, and not read by the reports."""
@@ -388,6 +401,7 @@ def test_descents_refuse_settings_counts_and_threads_in_one_line(settings, slots
      "policy 'zero' has an episode reachable at a fix it never had"),
     (lambda d: d["policies"]["zero"].pop("mission_reachable_at_fix"), "policy 'zero'"),
 ])
+@pytest.mark.usefixtures("coarse_levels")
 def test_a_hand_edited_results_file_is_not_taken_for_its_own(edit, named, tmp_path, refused):
     out = tmp_path / "results"
     causal.main(["--suite", "flight-heldout-v2", "--episodes", "3", "--policies", "zero",
