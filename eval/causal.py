@@ -68,7 +68,7 @@ import chute_env
 from agents.catalogue import HEADLINE
 from chute_env.envs.core import BODY_NAMES, STATE_KEYS, Descents, EnvSettings, env_settings
 from chute_env.hardware import FLIGHT_NAVIGATION
-from chute_env.mission import PoweredDescent, powered_descent, touchdown
+from chute_env.mission import PoweredDescent, touchdown
 from chute_env.physics import episode as E
 from chute_env.physics import layout as L
 from chute_env.physics import navigation as N
@@ -87,6 +87,7 @@ from eval.commandline import (
     write_atomic,
 )
 from eval.metrics import SUCCESS_RADIUS_M
+from eval.mission import descent_of
 from eval.options import add_episodes, add_policies, add_suite, parse_policies
 from eval.policies import BATCH_WIDTH, PolicySpec
 from eval.suites import AD_HOC_PREFIXES, Suite, SuiteError, load_suite
@@ -113,11 +114,6 @@ Snapshot = dict
 def settings_of(suite: Suite) -> EnvSettings:
     """The env settings of the suite's episodes (its own env, nominal randomisation)."""
     return env_settings(**{"randomization": "nominal", **suite.env})
-
-
-def descent_of(suite: Suite) -> PoweredDescent:
-    """The lander's powered descent the suite's missions are scored with."""
-    return powered_descent(suite.env.get("powered_descent"))
 
 
 def has_fix(core: Descents) -> np.ndarray:
@@ -216,7 +212,7 @@ def reaches(snapshot_sets: Sequence[Sequence[Snapshot | None]], descent: Powered
     wins = np.array([[not math.isnan(y) and touchdown(y, vy, attitude, rate,
                                                       descent).mission_success
                       for y, vy, attitude, rate in level] for level in states.tolist()],
-                    dtype=bool).reshape(len(MISSION_LEVELS), n)
+                    dtype=bool)
     mission = np.asarray(wins.any(axis=0))
     out, start = [], 0
     for snapshots in snapshot_sets:

@@ -36,7 +36,13 @@ from dataclasses import replace
 import numpy as np
 
 from chute_env.hardware import ThrusterConditions
-from chute_env.mission import PoweredDescent, Touchdown, landed_mass_kg, touchdown
+from chute_env.mission import (
+    PoweredDescent,
+    Touchdown,
+    landed_mass_kg,
+    powered_descent,
+    touchdown,
+)
 
 # The propellant an ideal thruster's tank is loaded with: Trovarelli & Mooij Sec. V, "a tank
 # containing 8 kg of fuel is assumed" (the pulsed thrusters' episodes carry their own load)
@@ -47,6 +53,12 @@ SEPARATION_SENSITIVITY = ((5.0, 5.0), (10.0, 10.0), (15.0, 15.0), (20.0, 20.0), 
 NO_HANDOVER = {"touchdown_miss_m": None, "divert_dv_m_s": None, "divert_feasible": None,
                "separation_safe": None, "total_propellant_kg": None, "landed_mass_kg": None,
                "mission_success": False}
+
+
+def descent_of(suite) -> PoweredDescent:
+    """The lander's powered descent a suite's missions are scored with (its env's
+    ``powered_descent``, else the defaults)."""
+    return powered_descent(suite.env.get("powered_descent"))
 
 
 def has_handover(row: dict) -> bool:

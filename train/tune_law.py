@@ -30,7 +30,6 @@ import numpy as np
 from agents.catalogue import make_baseline
 from agents.flight import FlightLaw
 from chute_env.envs.vector import MarsParachuteVectorEnv
-from chute_env.mission import powered_descent
 from eval import mission
 from eval.commandline import UsageError, check_range, command_main
 from eval.options import whole_number
@@ -77,7 +76,7 @@ def episode_figures(law, setting: str, base_seed: int, episodes: int) -> dict:
     rows, _ = fly(law, env, obs, list(enumerate(suite.episodes)))
     env.close()
     loaded = [c.thrusters.propellant_kg for c in suite.episodes]
-    mission.add_mission_figures(rows, powered_descent(suite.env.get("powered_descent")), loaded)
+    mission.add_mission_figures(rows, mission.descent_of(suite), loaded)
     return {"success": np.array([float(bool(r["success"])) for r in rows]),
             "mission_success": np.array([float(bool(r["mission_success"])) for r in rows]),
             "propellant_kg": np.array([float(r["fuel_kg"]) for r in rows])}
