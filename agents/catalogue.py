@@ -20,6 +20,7 @@ model cards (``python -m eval.cards``) and the tests.  A new agent is one entry 
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import inspect
 import json
@@ -257,6 +258,25 @@ def baseline_for(name: str, env_kwargs: dict):
     law = make_baseline(key, **kw)
     law.observation_size = settings.observation_size
     return law
+
+
+def law_parameters(law) -> dict:
+    """What a built classical law flies with: its public number, flag and text attributes
+    (its constructor's arguments and the class defaults it took, as ``vars(law)`` holds them),
+    with its class; its running state is private (``_``) and left out."""
+    values = {k: v for k, v in sorted(vars(law).items())
+              if not k.startswith("_") and isinstance(v, (bool, int, float, str))}
+    return {"law": f"{type(law).__module__}:{type(law).__qualname__}", **values}
+
+
+def law_identity(name: str, env_kwargs: dict) -> str:
+    """``NAME@DIGEST``: the classical law ``name`` and the sha256 (16 hex digits) of
+    :func:`law_parameters` as :func:`baseline_for` builds it for ``env_kwargs``, so that results
+    cached under it go stale when a default of the law changes (a change to its code that keeps
+    its parameters is not seen)."""
+    parameters = law_parameters(baseline_for(name, env_kwargs))
+    text = json.dumps({k: repr(v) for k, v in parameters.items()}, sort_keys=True)
+    return f"{canonical(name)}@{hashlib.sha256(text.encode()).hexdigest()[:16]}"
 
 
 def policy_help() -> str:

@@ -89,12 +89,13 @@ from eval.commandline import (
 from eval.metrics import SUCCESS_RADIUS_M
 from eval.mission import descent_of
 from eval.options import add_episodes, add_policies, add_suite, parse_policies
-from eval.policies import BATCH_WIDTH, PolicySpec
+from eval.policies import BATCH_WIDTH, PolicySpec, law_token
 from eval.suites import AD_HOC_PREFIXES, Suite, SuiteError, load_suite
 
 PROG = "python -m eval.causal"
 RESULTS_DIR = PROJECT_ROOT / "eval" / "causal_results"
 SHA256_HEX = re.compile(r"[0-9a-f]{64}")  # a learned agent's token: its model file's sha256
+LAW_DIGEST = re.compile(r"[0-9a-f]{16}")  # a law's token: agents.catalogue.law_identity's digest
 DEFAULT_OUT = PROJECT_ROOT / "reports" / "causal_results"
 FORMAT = 2  # 2: the mission's reach
 DEFAULT_EPISODES = 300
@@ -337,10 +338,11 @@ def references(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
             "mission_side_by_fraction": mission_side_by}
 
 
-def policy_token(spec: PolicySpec) -> str:
-    """The policy's identity in the cache: ``law:NAME`` or ``model:SHA256`` of its model."""
+def policy_token(spec: PolicySpec, suite: Suite) -> str:
+    """The policy's identity in the cache: a law's ``eval.policies.law_token`` on ``suite``
+    (``law:NAME@DIGEST``), or ``model:SHA256`` of its model."""
     if spec.kind == "baseline":
-        return f"law:{spec.name}"
+        return law_token(spec, suite.env)
     from eval.benchmark import MODEL_FILE
     from eval.benchmark.manifest import file_sha256
 
@@ -357,7 +359,7 @@ def policy_entry(spec: PolicySpec, suite: Suite, radius_m: float = SUCCESS_RADIU
     before the end), ``success`` and ``mission_success`` (0/1 lists) and its ``token``."""
     snapshots, rows = policy_fix_snapshots(spec, suite)
     [(circle, mission)] = reaches([snapshots], descent_of(suite), radius_m)
-    return {"token": policy_token(spec),
+    return {"token": policy_token(spec, suite),
             "reachable_at_fix": [int(v) for v in circle],
             "mission_reachable_at_fix": [int(v) for v in mission],
             "fixed": [int(s is not None) for s in snapshots],
@@ -451,12 +453,13 @@ def read_results(path: Path) -> dict | None:
 
 def token_names(token: str, name: str) -> bool:
     """Whether ``token`` (:func:`policy_token`) can be the policy ``name``'s: a law's is
-    ``law:NAME``; a learned agent's is ``model:`` and its model's sha256, under a name that is
-    no law's."""
+    ``law:NAME@DIGEST``; a learned agent's is ``model:`` and its model's sha256, under a name
+    that is no law's."""
     from agents.catalogue import classical_laws
 
     if token.startswith("law:"):
-        return token == f"law:{name}"
+        digest = token.removeprefix(f"law:{name}@")
+        return digest != token and LAW_DIGEST.fullmatch(digest) is not None
     digest = token.removeprefix("model:")
     return (token.startswith("model:") and SHA256_HEX.fullmatch(digest) is not None
             and name not in classical_laws())
@@ -521,7 +524,7 @@ def report_summary(suite: Suite, specs: list[PolicySpec], by_name: dict[str, lis
            "policies": summaries}
     for spec in specs:
         entry = data["policies"].get(spec.name)
-        if entry is None or entry["token"] != policy_token(spec):
+        if entry is None or entry["token"] != policy_token(spec, suite):
             summaries[spec.name] = None
             continue
         flown = by_name[spec.name]

@@ -101,6 +101,17 @@ class PolicySpec:
         return replace(self, env_kwargs={**own, **suite_env})
 
 
+def law_token(spec: PolicySpec, suite_env: dict) -> str:
+    """A classical law's identity in the caches of results (``eval.benchmark``,
+    ``eval.causal``): ``law:`` and ``agents.catalogue.law_identity`` of the law as it flies a
+    suite of ``suite_env``."""
+    from agents.catalogue import law_identity
+
+    if spec.kind != "baseline":
+        raise ValueError(f"law_token: {spec.name!r} is not a classical law ({spec.kind})")
+    return f"law:{law_identity(spec.target, spec.flown_on(suite_env).env_kwargs)}"
+
+
 def _learned_spec(name: str, run_dir: Path, description: str) -> PolicySpec:
     from agents.learned import LearnedAgent, RunFolderError
 

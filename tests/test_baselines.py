@@ -417,6 +417,29 @@ def test_baseline_for_refuses_a_setting_the_env_does_not_have(env_kwargs):
         baseline_for("zem", env_kwargs)
 
 
+def test_a_law_s_identity_follows_its_parameters_as_built(monkeypatch):
+    from agents import flight
+    from agents.catalogue import law_identity, law_parameters
+
+    flight_v2 = {"navigation": "flight-v2", "thrusters": "pulsed", "control_rate_hz": 10.0}
+    identity = law_identity("flight_law_mission", flight_v2)
+    assert identity.startswith("flight_law_mission@") and len(identity.split("@")[1]) == 16
+    assert law_identity("flight_law_mission", dict(flight_v2)) == identity  # deterministic
+    assert law_identity("flight-law-mission", flight_v2) == identity  # an alias: the same law
+    # what the law flies with, its class included; not its running state
+    parameters = law_parameters(B.PID())
+    assert parameters["law"] == "agents.baselines:PID" and parameters["kp_n_m"] > 0
+    assert not any(k.startswith("_") for k in parameters)
+    # another control rate, another class default: another law
+    assert law_identity("flight_law_mission", {**flight_v2, "control_rate_hz": 5.0}) != identity
+    monkeypatch.setattr(flight.MissionFlightLaw, "default_coast_miss_m", 700.0)
+    assert law_identity("flight_law_mission", flight_v2) != identity
+    with pytest.raises(ValueError, match="unknown baseline 'nope'"):
+        law_identity("nope", {})
+    with pytest.raises(ValueError, match=re.escape("unknown MarsParachute-v0 setting(s) ['x']")):
+        law_identity("pd", {"x": 1})
+
+
 class _FakeModel:
     """The little of an SB3 model that ModelPolicy uses: its observation space and predict."""
 

@@ -15,6 +15,8 @@ import pytest
 import yaml
 
 import chute_env
+from agents import baselines
+from agents.gains import PDGains
 from chute_env.envs.mars_parachute import MarsParachuteEnv
 from eval import api, benchmark
 from eval.benchmark import cache as bench_cache
@@ -24,7 +26,7 @@ from eval.benchmark import tables as bench_tables
 from eval.benchmark.cache import cache_key
 from eval.benchmark.manifest import Configuration, ManifestError, Run, load_manifest
 from eval.benchmark.tables import Plan, build_tables
-from eval.policies import resolve_policy
+from eval.policies import law_token, resolve_policy
 from eval.reports.benchmark import markdown
 from eval.stats import (
     bootstrap_iqms,
@@ -298,6 +300,12 @@ def test_end_to_end_tables_and_cache(workspace, monkeypatch, capsys):
     benchmark_cli.main(_argv(workspace))
     assert counting.flown == []
     assert (workspace / "BENCHMARK.md").read_text() == text
+    # a law whose defaults change is a law the cache has not flown
+    with monkeypatch.context() as changed:
+        changed.setattr(baselines, "default_pd_gains", lambda vehicle: PDGains(20.0, 600.0))
+        benchmark_cli.main(_argv(workspace))
+    assert counting.flown == [("pd", "paper")]
+    counting.flown.clear()
     # another comparator flies only that law; more episodes fly everything again
     benchmark_cli.main(_with(_argv(workspace), "--classical", "pd,pid"))
     assert counting.flown == [("pid", "paper")]
@@ -399,7 +407,7 @@ def test_three_seeds_render_with_their_statistics(tmp_path):
     for name, figures, privileged in (("pd", _figures(0.6, 0.5, 80.0, 4.0), []),
                                       ("zem", _figures(0.8, 0.7, 30.0, 3.5), []),
                                       ("ff_pid", _figures(0.99, 0.9, 5.0, 2.0), ["wind"])):
-        entries[cache_key(f"law:{name}", suite, 11)] = {
+        entries[cache_key(law_token(resolve_policy(name), suite.env), suite, 11)] = {
             "figures": figures, "privileged": privileged, "distribution": None,
             "per_episode": {"success": landed["law"]}}
     tables = build_tables(plan, entries)
@@ -440,7 +448,8 @@ def test_a_suite_without_oracle_results_shows_no_reachable_figure(tmp_path):
     entries = {cache_key(policy, suite, 3): {
         "figures": _figures(1.0, 1.0, 5.0, 2.0), "privileged": [],
         "per_episode": {"success": [1, 1, 1]}}
-        for policy in (*(f"model:{r.model_sha256}" for r in runs), "law:pd")}
+        for policy in (*(f"model:{r.model_sha256}" for r in runs),
+                       law_token(resolve_policy("pd"), suite.env))}
     tables = build_tables(plan, entries)
     (table,) = tables["configurations"][0]["suites"]
     assert [r["reachable_success_rate"] for r in table["rows"]] == [None, None]

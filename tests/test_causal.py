@@ -11,7 +11,7 @@ import pytest
 
 from chute_env.envs.core import Descents
 from eval import causal
-from eval.policies import resolve_policy
+from eval.policies import law_token, resolve_policy
 from eval.suites import load_suite
 
 
@@ -124,7 +124,8 @@ def test_zero_reaches_at_its_own_fix_what_the_first_fix_reference_does():
     refs = causal.references(suite)
     entry = causal.policy_entry(resolve_policy("zero"), suite)
     assert entry["reachable_at_fix"] == refs["first_fix"]
-    assert entry["token"] == "law:zero" and len(entry["success"]) == 12
+    assert entry["token"] == law_token(resolve_policy("zero"), suite.env)
+    assert entry["token"].startswith("law:zero@") and len(entry["success"]) == 12
     # a policy cannot be certified reachable at its fix where the truth is not from the start
     pid = causal.policy_entry(resolve_policy("pid"), suite)
     assert all(s or not p for s, p in zip(refs["start"], pid["reachable_at_fix"]))
@@ -388,7 +389,7 @@ def test_descents_refuse_settings_counts_and_threads_in_one_line(settings, slots
     (lambda d: d["policies"]["zero"].update(success=[1] * 2 + [2]), "policy 'zero'"),
     (lambda d: d["policies"]["zero"].update(success=[1]), "policy 'zero'"),
     (lambda d: d["policies"].update(pd=d["policies"]["zero"]),
-     "policy 'pd' holds another policy's token 'law:zero'"),
+     "policy 'pd' holds another policy's token 'law:zero@"),
     (lambda d: d["policies"]["zero"].update(token="model:" + "0" * 64),
      "policy 'zero' holds another policy's token"),
     (lambda d: d["policies"]["zero"].update(token="model:xyz"),

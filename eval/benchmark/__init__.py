@@ -17,13 +17,15 @@ Each run and each classical law of ``--classical`` (the comparators, flown once 
 the same episodes of each suite of ``--suites`` (``eval.api.evaluate``: common random numbers).
 Each (policy, suite) result, its summary figures and per-episode success, mission success, miss
 and total propellant, is cached in ``benchmark.json`` beside ``--out`` (``--cache``), keyed by
-the run's model sha256 (a classical law: its name), the suite's sha256 (and its env settings),
+the run's model sha256 (a classical law: its name and the digest of the parameters it flies the
+suite with, ``eval.policies.law_token``), the suite's sha256 (and its env settings),
 ``chute_env.__version__``, the mission model (:func:`mission_model`) and the number of
 episodes flown; the file is rewritten (atomically)
 after each result, so an interrupted run resumes where it stopped and a rerun flies only what is
 new.  Entries of another ``chute_env`` version are dropped when the file is rewritten.  A change
-to a classical law's code or to a run folder's config without a new model is not seen by the
-key: delete ``benchmark.json`` (or its entries) to fly them again.
+to a classical law's defaults makes another key; a change to its code that keeps its parameters,
+or to a run folder's config without a new model, is not seen by the key: delete
+``benchmark.json`` (or its entries) to fly them again.
 
 ``BENCHMARK.md`` has, per configuration and suite, one row per run (its seed from ``run.json``)
 with ``success_rate``, ``mission_success_rate``, ``miss_p50_m`` and

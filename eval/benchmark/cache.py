@@ -51,7 +51,8 @@ def mission_model() -> str:
 
 
 def cache_key(policy: str, suite: Suite, episodes: int) -> str:
-    """``policy`` (``model:SHA256`` of a run, ``law:NAME`` of a classical law), the suite's
+    """``policy`` (``model:SHA256`` of a run, ``eval.policies.law_token`` of a classical law:
+    ``law:NAME@DIGEST``), the suite's
     identity, the env version, the mission model and the episodes flown."""
     return f"{policy}|{suite.name}:{suite_identity(suite)}|chute_env {chute_env.__version__}|" \
            f"mission {mission_model()}|{episodes} episodes"

@@ -37,7 +37,7 @@ from eval.commandline import (
     write_atomic,
 )
 from eval.options import add_episodes, add_workers
-from eval.policies import PolicySpec, resolve_policy
+from eval.policies import PolicySpec, law_token, resolve_policy
 from eval.reports.benchmark import markdown
 from eval.suites import SUITE_NAMES, Suite, SuiteError, load_suite
 
@@ -207,7 +207,7 @@ def run(plan: Plan, args: argparse.Namespace, command: str) -> dict:
         for configuration in plan.configurations:
             for r in configuration.runs:
                 jobs.append((f"model:{r.model_sha256}", plan.specs[str(r.path.resolve())], suite))
-        jobs += [(f"law:{spec.name}", spec, suite) for spec in plan.classical]
+        jobs += [(law_token(spec, suite.env), spec, suite) for spec in plan.classical]
     flown = 0
     start = time.perf_counter()
     for k, (policy, spec, suite) in enumerate(jobs, 1):

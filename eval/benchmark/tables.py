@@ -15,7 +15,7 @@ from eval.benchmark.manifest import Configuration, Run
 from eval.commandline import (
     PROJECT_ROOT,
 )
-from eval.policies import PolicySpec
+from eval.policies import PolicySpec, law_token
 from eval.stats import (
     median_index,
     seed_sd,
@@ -84,7 +84,7 @@ def build_tables(plan: Plan, entries: dict) -> dict:
                                    "mean": float(np.mean(values)) if values else None,
                                    "ci95": t_interval(values), "sd": seed_sd(values)}
             median = median_index([r["success_rate"] for r in rows])
-            classical = {f"{s.name}": entry(f"law:{s.name}", suite) for s in plan.classical}
+            classical = {s.name: entry(law_token(s, suite.env), suite) for s in plan.classical}
             laws = {n: {**e["figures"], "privileged": e["privileged"]}
                     for n, e in classical.items()}
             best = metrics.best_classical(laws)
@@ -115,11 +115,11 @@ def build_tables(plan: Plan, entries: dict) -> dict:
         aggregates.append({"name": configuration.name, "runs": len(configuration.runs),
                            **{key: stratified_bootstrap_iqm(v) for key, v in strata.items()}})
     for spec in plan.classical:
-        strata = {key: [[entry(f"law:{spec.name}", s)["figures"][key]] for s in plan.suites]
+        strata = {key: [[entry(law_token(spec, s.env), s)["figures"][key]] for s in plan.suites]
                   for key in ("success_rate", "mission_success_rate")}
         aggregates.append({"name": spec.name, "runs": 1, "classical": True,
                            **{key: stratified_bootstrap_iqm(v) for key, v in strata.items()}})
-    classical_rows = {spec.name: {s.name: entry(f"law:{spec.name}", s)["figures"]
+    classical_rows = {spec.name: {s.name: entry(law_token(spec, s.env), s)["figures"]
                                   for s in plan.suites} for spec in plan.classical}
     return {"chute_env": chute_env.__version__, "manifest": _shown(plan.manifest),
             "cache": _shown(plan.cache),

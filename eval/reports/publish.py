@@ -43,6 +43,7 @@ from eval.benchmark.cache import cache_key, read_cache
 from eval.benchmark.manifest import file_sha256
 from eval.commandline import PROJECT_ROOT, UsageError, command_main, description, parse_json
 from eval.oracle.results import oracle_metrics
+from eval.policies import law_token, resolve_policy
 from eval.reports.render import markdown_row, markdown_separator, markdown_table
 from eval.stats import mean_interval, median_interval, wilson_interval
 from eval.suites import SUITE_NAMES, Suite, load_suite
@@ -119,6 +120,9 @@ class Published:
     def run_entry(self, folder: Path, suite: str) -> dict:
         return self.entry(f"model:{file_sha256(folder / MODEL_FILE)}", suite)
 
+    def law_entry(self, law: str, suite: str) -> dict:
+        return self.entry(law_token(resolve_policy(law), self.suites[suite].env), suite)
+
 
 def _oracle_row(suite: Suite) -> list[str]:
     records = oracle_metrics(suite)
@@ -165,7 +169,7 @@ def headline_table(published: Published) -> str:
     lines = [markdown_row(head), markdown_separator(len(head))]
     rows: list[tuple[str, list[dict]]] = [
         (f"`{law}`" + (" (unguided + divert)" if law == "zero" else ""),
-         [published.entry(f"law:{law}", suite) for suite in HEADLINE_SUITES])
+         [published.law_entry(law, suite) for suite in HEADLINE_SUITES])
         for law in (UNGUIDED, *comparators())]
     rows += [(f"`{name}` ({c.setting} agent)",
               [published.run_entry(c.folder, suite) for suite in HEADLINE_SUITES])
