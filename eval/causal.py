@@ -49,7 +49,9 @@ that lands episodes the constant-thrust test does not certify.
 
 ``--shipped`` writes ``eval/causal_results/SUITE.json`` (read by ``python -m eval``'s flight
 report; nothing is recomputed there); ``--out DIR`` writes ``DIR/SUITE.json``.  A file of this
-command for the same suite, version and episodes keeps its other policies' entries.
+command for the same suite, version, episodes and mission model keeps its other policies'
+entries, and its references while the shipped oracle results it took are the same (a run for
+one more policy flies only that policy).
 """
 
 from __future__ import annotations
@@ -87,7 +89,7 @@ from eval.commandline import (
     write_atomic,
 )
 from eval.metrics import SUCCESS_RADIUS_M
-from eval.mission import descent_of
+from eval.mission import descent_of, mission_model
 from eval.options import add_episodes, add_policies, add_suite, parse_policies
 from eval.policies import BATCH_WIDTH, PolicySpec, law_token
 from eval.suites import AD_HOC_PREFIXES, Suite, SuiteError, load_suite
@@ -290,6 +292,16 @@ def policy_fix_snapshots(spec: PolicySpec, suite: Suite) -> tuple[list[Snapshot 
 
 
 # --- the references ----------------------------------------------------------------------------
+def oracle_landed(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> list:
+    """Per episode, whether the shipped oracle lands within ``radius_m`` (0/1; None where it is
+    not solved)."""
+    from eval.oracle.results import flown_records
+
+    records = flown_records(suite) or {}
+    return [None if i not in records else int(records[i]["oracle_miss_m"] <= radius_m)
+            for i in range(len(suite.episodes))]
+
+
 def references(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
     """The policy-free references per episode (module docstring): 0/1 lists ``start``
     (continuity), ``oracle`` (landed by the shipped oracle; None where not solved),
@@ -298,14 +310,10 @@ def references(suite: Suite, radius_m: float = SUCCESS_RADIUS_M) -> dict:
     ``mission_start`` (from t = 0, or any of the other references: each flies with the truth),
     ``mission_first_fix``, ``mission_side`` (at its own best fraction ``mission_side_fraction``;
     each in ``mission_side_by_fraction``)."""
-    from eval.oracle.results import flown_records
-
     settings, descent = settings_of(suite), descent_of(suite)
     episodes = suite.episodes
     starts = start_snapshots(settings, episodes)
-    records = flown_records(suite) or {}
-    oracle = [None if i not in records else int(records[i]["oracle_miss_m"] <= radius_m)
-              for i in range(len(episodes))]
+    oracle = oracle_landed(suite, radius_m)
     first_fix = open_loop_fix_snapshots(settings, episodes, constant(0.0))
     unguided = hand_over_states(starts, constant(0.0))[:, 0]
     toward = -np.sign(np.nan_to_num(unguided))  # the one bit: the side of the target
@@ -410,10 +418,12 @@ def results_path(suite_name: str, folder: Path = RESULTS_DIR) -> Path:
 
 def results_key(suite: Suite, episodes: int, radius_m: float) -> dict:
     """The identity of a results file: the whole suite's, the env version's, the episodes (its
-    first ``episodes``) and the radius."""
+    first ``episodes``), the radius and the mission model its missions are scored with
+    (``eval.mission.mission_model``)."""
     return {"suite": suite.name, "suite_version": suite.version, "suite_sha256": suite.sha256,
             "chute_env_version": chute_env.__version__, "episodes": episodes,
-            "radius_m": radius_m, "format": FORMAT}
+            "radius_m": radius_m, "format": FORMAT,
+            "mission_model": mission_model(descent_of(suite))}
 
 
 def read_results(path: Path) -> dict | None:
@@ -433,6 +443,8 @@ def read_results(path: Path) -> dict | None:
     if data["key"].get("format") != FORMAT:
         return data  # an older format of ours: its key is not this one's, it is replaced
     n = data["key"].get("episodes")
+    if not references_whole(data["references"], n):
+        raise ValueError("its references are not those it writes")
     for name, entry in data["policies"].items():
         if not (isinstance(entry, dict) and set(entry) == POLICY_FIELDS
                 and isinstance(entry["token"], str)
@@ -449,6 +461,30 @@ def read_results(path: Path) -> dict | None:
             raise ValueError(f"its entry of policy {str(name)[:80]!r} has an episode reachable "
                              "at a fix it never had")
     return data
+
+
+REFERENCE_LISTS = ("start", "first_fix", "side", "mission_start", "mission_first_fix",
+                   "mission_side")
+
+
+def references_whole(refs: dict, n) -> bool:
+    """Whether ``refs`` has every reference :func:`references` writes, each a 0/1 list of ``n``
+    episodes (the oracle's may hold None)."""
+    def zero_one(values, missing_allowed: bool = False) -> bool:
+        return isinstance(values, list) and len(values) == n and all(
+            (v is None and missing_allowed) or (v in (0, 1) and isinstance(v, int)
+                                                and not isinstance(v, bool)) for v in values)
+
+    def by_fraction(value) -> bool:
+        return isinstance(value, dict) and len(value) > 0 and all(
+            zero_one(v) for v in value.values())
+
+    return (isinstance(n, int) and all(zero_one(refs.get(k)) for k in REFERENCE_LISTS)
+            and zero_one(refs.get("oracle"), missing_allowed=True)
+            and all(isinstance(refs.get(k), float) for k in ("side_fraction",
+                                                              "mission_side_fraction"))
+            and by_fraction(refs.get("side_by_fraction"))
+            and by_fraction(refs.get("mission_side_by_fraction")))
 
 
 def token_names(token: str, name: str) -> bool:
@@ -480,6 +516,7 @@ def cached(suite: Suite, folder: Path | None = None) -> dict | None:
     n = len(suite.episodes)
     if not (key.get("suite_sha256") == whole.sha256 and key.get("format") == FORMAT
             and key.get("chute_env_version") == chute_env.__version__
+            and key.get("mission_model") == mission_model(descent_of(whole))
             and suite.episodes == whole.episodes[:n] and key.get("episodes", 0) >= n):
         return None
     return data
@@ -623,8 +660,14 @@ def validate(args: argparse.Namespace) -> tuple:
 def run(suite: Suite, specs: list[PolicySpec], path: Path, data: dict | None, key: dict,
         args: argparse.Namespace, command: str) -> dict:
     n = len(suite.episodes)
-    print(f"{command}\n{suite.name}, {n} episodes: the references", file=sys.stderr, flush=True)
-    refs = references(suite)
+    if data is not None and data["references"]["oracle"] == oracle_landed(suite):
+        refs = data["references"]  # the file's key is this run's: its references are too
+        print(f"{command}\n{suite.name}, {n} episodes: the references of {path}", file=sys.stderr,
+              flush=True)
+    else:
+        print(f"{command}\n{suite.name}, {n} episodes: the references", file=sys.stderr,
+              flush=True)
+        refs = references(suite)
     data = {"command": command, "key": key, "references": refs,
             "policies": {} if data is None else data["policies"]}
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -31,6 +31,7 @@ same missions on more landed mass (:func:`pays`).
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import replace
 
 import numpy as np
@@ -59,6 +60,16 @@ def descent_of(suite) -> PoweredDescent:
     """The lander's powered descent a suite's missions are scored with (its env's
     ``powered_descent``, else the defaults)."""
     return powered_descent(suite.env.get("powered_descent"))
+
+
+def mission_model(descent: PoweredDescent | None = None) -> str:
+    """The identity of a mission model (the default ``PoweredDescent`` when None): the sha256
+    (16 hex digits) of its parameters, so that results scored under another one are seen as
+    stale."""
+    from eval.suites import canonical_json
+
+    descent = PoweredDescent() if descent is None else descent
+    return hashlib.sha256(canonical_json(descent.to_dict()).encode()).hexdigest()[:16]
 
 
 def has_handover(row: dict) -> bool:

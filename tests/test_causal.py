@@ -159,9 +159,11 @@ def test_command_writes_results_a_report_reads(tmp_path, capsys, monkeypatch):
     assert set(data["policies"]) == {"zero", "flight_law"}
     stored = json.loads((out / "flight-heldout-v2.json").read_text())
     assert stored["key"]["episodes"] == 6 and stored["references"] == data["references"]
-    # a second run for one policy keeps the other's entry
-    causal.main(["--suite", "flight-heldout-v2", "--episodes", "6", "--policies", "zero",
-                 "--out", str(out)])
+    # a second run for one policy keeps the other's entry and the references of its key
+    with monkeypatch.context() as second:
+        second.setattr(causal, "references", lambda *a, **k: pytest.fail("flown again"))
+        causal.main(["--suite", "flight-heldout-v2", "--episodes", "6", "--policies", "zero",
+                     "--out", str(out)])
     assert set(json.loads((out / "flight-heldout-v2.json").read_text())["policies"]) == {
         "zero", "flight_law"}
     # the report's summary reads it for these episodes and their first ones, not more
@@ -227,6 +229,32 @@ def test_a_file_of_an_older_format_is_replaced(tmp_path, capsys):
                  "--out", str(out)])
     assert "file format" in capsys.readouterr().err
     assert json.loads(path.read_text())["key"]["format"] == causal.FORMAT
+
+
+@pytest.mark.parametrize("edit, stale", [
+    (lambda d: d["key"].update(mission_model="0" * 16), True),  # another mission model
+    (lambda d: d["references"].update(oracle=[None, None]), False),  # other oracle results
+])
+@pytest.mark.usefixtures("coarse_levels")
+def test_references_of_another_model_or_oracle_are_computed_again(edit, stale, tmp_path, capsys,
+                                                                 monkeypatch):
+    out = tmp_path / "results"
+    argv = ["--suite", "flight-heldout-v2", "--episodes", "2", "--policies", "zero", "--out",
+            str(out)]
+    first = causal.main(argv)
+    path = out / "flight-heldout-v2.json"
+    data = json.loads(path.read_text())
+    edit(data)
+    path.write_text(json.dumps(data))
+    assert (causal.cached(load_suite("flight-heldout-v2").first(2), out) is None) == stale
+    computed = []
+    references = causal.references
+    monkeypatch.setattr(causal, "references",
+                        lambda *a, **k: computed.append(1) or references(*a, **k))
+    again = causal.main(argv)
+    assert computed == [1] and again["references"] == first["references"]
+    assert ("computed for another" in capsys.readouterr().err) == stale
+    assert json.loads(path.read_text())["key"] == first["key"]
 
 
 def test_a_file_not_ours_is_left_as_it_is(tmp_path, refused):
@@ -401,6 +429,12 @@ def test_descents_refuse_settings_counts_and_threads_in_one_line(settings, slots
                                             reachable_at_fix=[0, 0, 0]),
      "policy 'zero' has an episode reachable at a fix it never had"),
     (lambda d: d["policies"]["zero"].pop("mission_reachable_at_fix"), "policy 'zero'"),
+    (lambda d: d["references"].pop("mission_side"), "its references"),
+    (lambda d: d["references"]["start"].append(1), "its references"),
+    (lambda d: d["references"]["first_fix"].__setitem__(0, 2), "its references"),
+    (lambda d: d["references"].update(side_fraction="0.5"), "its references"),
+    (lambda d: d["references"]["side_by_fraction"].update(x=[1]), "its references"),
+    (lambda d: d["references"].update(mission_side_by_fraction={}), "its references"),
 ])
 @pytest.mark.usefixtures("coarse_levels")
 def test_a_hand_edited_results_file_is_not_taken_for_its_own(edit, named, tmp_path, refused):

@@ -11,7 +11,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import chute_env
-from chute_env.mission import PoweredDescent
 from eval import api
 from eval.benchmark import PROG
 from eval.commandline import (
@@ -19,7 +18,7 @@ from eval.commandline import (
     parse_json,
     write_atomic,
 )
-from eval.mission import has_handover
+from eval.mission import has_handover, mission_model
 from eval.policies import PolicySpec, flies_alike
 from eval.suites import Suite, canonical_json
 
@@ -42,12 +41,6 @@ def suite_identity(suite: Suite) -> str:
         return suite.sha256
     env = hashlib.sha256(canonical_json(suite.env).encode()).hexdigest()
     return f"{suite.sha256}+env:{env}"
-
-
-def mission_model() -> str:
-    """The identity of the mission model the cached mission figures were scored with (the
-    default ``chute_env.mission.PoweredDescent``): a change to it makes them stale."""
-    return hashlib.sha256(canonical_json(PoweredDescent().to_dict()).encode()).hexdigest()[:16]
 
 
 def cache_key(policy: str, suite: Suite, episodes: int) -> str:
