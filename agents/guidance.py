@@ -286,11 +286,7 @@ class WindEstimator:
             self.gain_without_canopy[:, :, :2] = self._gains(q, r[:2, :2], self.h[:2])
 
     def _gains(self, q: np.ndarray, r: np.ndarray, h: np.ndarray) -> np.ndarray:
-        gains = []
-        for ad in self.ad:
-            p = solve_discrete_are(ad.T, h.T, q, r)  # prior covariance
-            gains.append(p @ h.T @ np.linalg.inv(h @ p @ h.T + r))
-        return np.array(gains)
+        return np.array([steady_state_gain(ad, h, q, r) for ad in self.ad])
 
     def initial(self, obs: np.ndarray) -> np.ndarray:
         """Estimate of a fresh episode: the measured state, no wind."""
@@ -311,6 +307,23 @@ class WindEstimator:
         unobserved = (obs[:, 4] == 0.0) & (obs[:, 7] == 0.0)
         gain = np.where(unobserved[:, None, None], self.gain_without_canopy[k], self.gain[k])
         return prior + np.einsum("nij,nj->ni", gain, innovation)
+
+
+def steady_state_gain(ad: np.ndarray, h: np.ndarray, q: np.ndarray, r: np.ndarray
+                      ) -> np.ndarray:
+    """The steady-state Kalman gain of x' = ad x + w (cov q), z = h x + v (cov r): the prior
+    covariance from the discrete algebraic Riccati equation.  A pure function of the numbers,
+    kept per process (every law built for the same descent and noise solves the same
+    equations)."""
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in (ad, h, q, r)]
+    return _steady_state_gain(*((a.tobytes(), a.shape) for a in arrays)).copy()
+
+
+@lru_cache(maxsize=4096)
+def _steady_state_gain(*arrays: tuple[bytes, tuple]) -> np.ndarray:
+    ad, h, q, r = (np.frombuffer(data, dtype=float).reshape(shape) for data, shape in arrays)
+    p = solve_discrete_are(ad.T, h.T, q, r)  # prior covariance
+    return p @ h.T @ np.linalg.inv(h @ p @ h.T + r)
 
 
 class EstimatingGuidance(Baseline):

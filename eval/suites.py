@@ -118,7 +118,14 @@ class Suite:
 
     @property
     def sha256(self) -> str:
-        return suite_hash(self.episodes)
+        """:func:`suite_hash` of the episodes, kept while the list holds the same records
+        (each frozen): the caches key every result by it."""
+        held = tuple(map(id, self.episodes))
+        kept = self.__dict__.get("_sha256")
+        if kept is None or kept[0] != held:
+            kept = (held, suite_hash(self.episodes))
+            object.__setattr__(self, "_sha256", kept)
+        return kept[1]
 
     def head(self, n: int | None) -> Suite:
         """The first ``n`` episodes (all when None); the identity records the subset."""

@@ -86,6 +86,16 @@ def test_shipped_suites_equal_their_generator():
     assert {len(load_suite(n).episodes) for n in ("nominal", "stress", "ood")} == {500}
 
 
+def test_a_suite_s_identity_follows_its_episodes():
+    suite = load_suite("nominal", 5)
+    assert suite.sha256 == suite_hash(suite.episodes) == suite.sha256
+    suite.episodes[0] = suite.episodes[1]  # the list edited in place: another identity
+    assert suite.sha256 == suite_hash(suite.episodes) != load_suite("nominal", 5).sha256
+    suite.episodes.pop()
+    assert suite.sha256 == suite_hash(suite.episodes)
+    assert suite.head(2).sha256 == suite_hash(suite.episodes[:2])
+
+
 def test_suite_files_follow_the_published_schema():
     """The shipped schema is the one generated from the record; every shipped episode, and the
     record's dict form of every kind of gust and turbulence, validate against it; the schema

@@ -105,3 +105,21 @@ def test_each_lands_what_the_pid_lands():
         landed = [r["success"] for r in rows]
         assert all(b for a, b in zip(pid, landed) if a), spec.name
         assert np.median([r["miss_distance_m"] for r in rows]) < 10.0, spec.name
+
+
+def test_the_steady_state_gain_is_the_riccati_equation_s_and_kept_apart_from_its_callers():
+    from scipy.linalg import solve_discrete_are
+
+    from agents.guidance import steady_state_gain
+
+    ad = np.array([[1.0, 0.1], [0.0, 1.0]])
+    h, q, r = np.eye(2)[:1], np.diag([1e-4, 1e-2]), np.array([[4.0]])
+    p = solve_discrete_are(ad.T, h.T, q, r)
+    gain = steady_state_gain(ad, h, q, r)
+    assert np.array_equal(gain, p @ h.T @ np.linalg.inv(h @ p @ h.T + r))
+    # a filter's position gain: between trusting the prediction (0) and the measurement (1)
+    assert 0.0 < gain[0, 0] < 1.0
+    gain[:] = 0.0  # a caller's copy: the next law built gets the equation's gain again
+    assert np.array_equal(steady_state_gain(ad, h, q, r), p @ h.T @ np.linalg.inv(
+        h @ p @ h.T + r))
+    assert not np.array_equal(steady_state_gain(ad, h, 2.0 * q, r), gain)
