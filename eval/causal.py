@@ -448,9 +448,7 @@ def read_results(path: Path) -> dict | None:
     for name, entry in data["policies"].items():
         if not (isinstance(entry, dict) and set(entry) == POLICY_FIELDS
                 and isinstance(entry["token"], str)
-                and all(isinstance(entry[k], list) and len(entry[k]) == n
-                        and all(v in (0, 1) and not isinstance(v, float) for v in entry[k])
-                        for k in POLICY_FIELDS - {"token"})):
+                and all(zero_one_list(entry[k], n) for k in POLICY_FIELDS - {"token"})):
             raise ValueError(f"its entry of policy {str(name)[:80]!r} is not one this command "
                              "writes")
         if not token_names(entry["token"], str(name)):
@@ -467,20 +465,22 @@ REFERENCE_LISTS = ("start", "first_fix", "side", "mission_start", "mission_first
                    "mission_side")
 
 
+def zero_one_list(values, n, missing_allowed: bool = False) -> bool:
+    """Whether ``values`` is a list of ``n`` episodes' 0/1 (None too, with ``missing_allowed``)."""
+    return isinstance(values, list) and len(values) == n and all(
+        (v is None and missing_allowed) or (v in (0, 1) and not isinstance(v, float))
+        for v in values)
+
+
 def references_whole(refs: dict, n) -> bool:
     """Whether ``refs`` has every reference :func:`references` writes, each a 0/1 list of ``n``
     episodes (the oracle's may hold None)."""
-    def zero_one(values, missing_allowed: bool = False) -> bool:
-        return isinstance(values, list) and len(values) == n and all(
-            (v is None and missing_allowed) or (v in (0, 1) and isinstance(v, int)
-                                                and not isinstance(v, bool)) for v in values)
-
     def by_fraction(value) -> bool:
         return isinstance(value, dict) and len(value) > 0 and all(
-            zero_one(v) for v in value.values())
+            zero_one_list(v, n) for v in value.values())
 
-    return (isinstance(n, int) and all(zero_one(refs.get(k)) for k in REFERENCE_LISTS)
-            and zero_one(refs.get("oracle"), missing_allowed=True)
+    return (isinstance(n, int) and all(zero_one_list(refs.get(k), n) for k in REFERENCE_LISTS)
+            and zero_one_list(refs.get("oracle"), n, missing_allowed=True)
             and all(isinstance(refs.get(k), float) for k in ("side_fraction",
                                                               "mission_side_fraction"))
             and by_fraction(refs.get("side_by_fraction"))

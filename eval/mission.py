@@ -44,6 +44,7 @@ from chute_env.mission import (
     powered_descent,
     touchdown,
 )
+from eval.suites import canonical_json
 
 # The propellant an ideal thruster's tank is loaded with: Trovarelli & Mooij Sec. V, "a tank
 # containing 8 kg of fuel is assumed" (the pulsed thrusters' episodes carry their own load)
@@ -66,8 +67,6 @@ def mission_model(descent: PoweredDescent | None = None) -> str:
     """The identity of a mission model (the default ``PoweredDescent`` when None): the sha256
     (16 hex digits) of its parameters, so that results scored under another one are seen as
     stale."""
-    from eval.suites import canonical_json
-
     descent = PoweredDescent() if descent is None else descent
     return hashlib.sha256(canonical_json(descent.to_dict()).encode()).hexdigest()[:16]
 
