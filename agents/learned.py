@@ -32,7 +32,7 @@ with requires_extra("eval"):  # a learned agent loads with SB3 (torch) and its Y
     from agents.run_config import ALGORITHMS, ConfigError, load_yaml, parse_config
 
 from agents.policy import check_observation
-from agents.residual import add_residual, residual_law
+from agents.residual import ADD, residual_command, residual_law
 
 STATS_FILES = {"best": "best_vecnormalize.pkl", "final": "vecnormalize.pkl"}
 
@@ -63,16 +63,18 @@ class ModelPolicy:
     ``predict`` (a recurrent model's LSTM state carried in ``state`` with the history), plus
     ``residual_on``'s action (a classical law, ``training.residual``; it sees the raw
     observation and keeps its own state) with the model's correction within
-    ``±residual_bound``, actions clipped to [-1, 1].  ``state``: None at the
+    ``±residual_bound`` (or, ``residual_mode`` "scale", times the model's gain),
+    actions clipped to [-1, 1].  ``state``: None at the
     first call, then what the last call returned.  A policy with a state (an LSTM, a history of
     frames, a stateful law under a residual) called again with neither ``state`` nor
     ``episode_start`` starts afresh at every call, which flies it wrong without an error: it
     warns, once."""
 
     def __init__(self, model, frame_stack: int = 1, normalizer=None, residual_on=None,
-                 residual_bound: float = 1.0) -> None:
+                 residual_bound: float = 1.0, residual_mode: str = ADD) -> None:
         self.model, self.frame_stack, self._normalizer = model, frame_stack, normalizer
         self.residual_on, self.residual_bound = residual_on, residual_bound
+        self.residual_mode = residual_mode
         self._stateless_calls = 0  # calls without state or episode_start that returned one
 
     @property
@@ -102,7 +104,8 @@ class ModelPolicy:
         if self.residual_on is not None:  # as agents.residual.ResidualVecEnv trained it
             law_actions, law_state = self.residual_on.predict(raw, law_state, episode_start,
                                                               deterministic=True)
-            actions = add_residual(law_actions, actions, self.residual_bound)
+            actions = residual_command(law_actions, actions, self.residual_bound,
+                                       self.residual_mode)
         # a policy trained with training.action_bound > 1 acts beyond ±1; the env would clip
         # it, and clipping here keeps every agent's predict() within the env's action space
         carried = (history, recurrent, law_state)
@@ -194,7 +197,8 @@ class LearnedAgent(ModelPolicy):
                                  f"config says training.{training.policy_action_field} {bound}")
         super().__init__(self.model, frames, self._load_stats(
             run_dir / STATS_FILES[model], obs_shape, training.normalize_observations),
-            residual_law(training.residual, self.env_kwargs), training.residual_bound)
+            residual_law(training.residual, self.env_kwargs), training.residual_bound,
+            training.residual_mode)
         self.run_dir = run_dir
         self.name = run_dir.name
 

@@ -116,6 +116,9 @@ class TrainingSection:
     # the largest correction a residual agent adds to its law's action, a fraction of T_max
     # (agents.residual); 1 = full authority
     residual_bound: float = 1.0
+    # how a residual agent's action meets its law's (agents.residual): "add" (added to it) or
+    # "scale" (a gain 1 + action on it, from 0: a coast, to 2)
+    residual_mode: str = "add"
     # what the best model is chosen on: "success" (the success rate within 100 m at the
     # hand-over, then the mean reward) or "mission" (the mission success rate, then the success
     # rate, then the mean reward; train.run's evaluation then flies the preset's validation
@@ -310,13 +313,28 @@ def _check_env(config: Config) -> None:
         MarsParachuteEnv(**config.env_kwargs())
     except ValueError as error:
         raise ConfigError(f"config section 'env': {error}") from None
-    from agents.residual import NO_RESIDUAL, check_residual, check_residual_bound
+    from agents.residual import (
+        ADD,
+        NO_RESIDUAL,
+        check_residual,
+        check_residual_bound,
+        check_residual_mode,
+    )
 
     try:
         check_residual(config.training.residual)
         check_residual_bound(config.training.residual_bound)
+        check_residual_mode(config.training.residual_mode)
     except ValueError as error:
         raise ConfigError(str(error)) from None
+    if config.training.residual_mode != ADD and (config.training.residual == NO_RESIDUAL
+                                                 or config.training.bounded_residual
+                                                 or config.training.action_bound != 1.0):
+        raise ConfigError(f"'training.residual_mode' {config.training.residual_mode!r} sets a "
+                          "gain on a residual agent's law: it needs a training.residual law "
+                          f"(got {config.training.residual!r}), training.residual_bound 1 (got "
+                          f"{config.training.residual_bound:g}) and training.action_bound 1 "
+                          f"(got {config.training.action_bound:g})")
     if config.training.bounded_residual and (config.training.residual == NO_RESIDUAL
                                              or config.training.action_bound != 1.0):
         raise ConfigError(f"'training.residual_bound' {config.training.residual_bound:g} "

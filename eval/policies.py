@@ -114,6 +114,7 @@ def law_token(spec: PolicySpec, suite_env: dict) -> str:
 
 def _learned_spec(name: str, run_dir: Path, description: str) -> PolicySpec:
     from agents.learned import LearnedAgent, RunFolderError
+    from agents.residual import SCALE
 
     # Loaded once here so that a broken run folder is refused before anything flies (the
     # workers load their own copy).
@@ -126,6 +127,7 @@ def _learned_spec(name: str, run_dir: Path, description: str) -> PolicySpec:
     law = agent.config["training"]["residual"]
     bound = agent.residual_bound
     residual = "" if agent.residual_on is None else (
+        f" (a gain on {law})" if agent.residual_mode == SCALE else
         f" (a residual on {law}" + ("" if bound == 1.0 else f", within ±{bound:g} T_max") + ")")
     return PolicySpec(name, "learned", str(run_dir.resolve()), env_kwargs,
                       f"{agent.algo.upper()} agent{residual}, run folder {description}",

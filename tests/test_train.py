@@ -759,6 +759,41 @@ def test_a_bounded_residual_corrects_its_law_by_at_most_its_bound():
         np.testing.assert_array_equal(obs, ref)
 
 
+def test_a_gain_residual_scales_its_law_from_a_coast_to_twice_its_command():
+    """training.residual_mode scale: the env flies clip((1 + a) law, -1, 1), a clipped to ±1
+    (scale_law, residual_command, ResidualVecEnv): a -1 cuts the law's thrust (the env flies
+    exactly the unguided descent), 0 flies the law bit for bit; add stays the default."""
+    from agents.catalogue import baseline_for
+    from agents.residual import ResidualVecEnv, residual_command, scale_law
+
+    law = np.array([[0.9], [0.4], [-0.6], [0.3]], dtype=np.float32)
+    agent = np.array([[0.5], [-1.0], [3.0], [-0.5]], dtype=np.float32)
+    np.testing.assert_allclose(scale_law(law, agent), [[1.0], [0.0], [-1.0], [0.15]], atol=1e-7)
+    np.testing.assert_array_equal(residual_command(law, agent, mode="scale"),
+                                  scale_law(law, agent))
+    np.testing.assert_allclose(residual_command(law, agent), [[1.0], [-0.6], [0.4], [-0.2]],
+                               atol=1e-7)
+    kwargs = {"randomization": "train", "control_rate_hz": 2.0}
+    for gain_action, by_hand_action in ((-1.0, lambda law_action: 0.0 * law_action),
+                                        (0.0, lambda law_action: law_action)):
+        scaled = ResidualVecEnv(NativeVecEnv(2, seed=3, **kwargs), "pd", kwargs, mode="scale")
+        assert scaled.action_space.high[0] == np.float32(1.0)
+        by_hand, pd = NativeVecEnv(2, seed=3, **kwargs), baseline_for("pd", kwargs)
+        obs, ref = scaled.reset(), by_hand.reset()
+        starts, state, thrusts = np.ones(2, dtype=bool), None, []
+        for _ in range(30):
+            action, state = pd.predict(ref, state, starts)
+            thrusts.append(np.abs(action).max())
+            ref, _, starts, _ = by_hand.step(np.clip(by_hand_action(action), -1.0, 1.0))
+            obs, _, _, _ = scaled.step(np.full((2, 1), gain_action, np.float32))
+            np.testing.assert_array_equal(obs, ref)
+        assert max(thrusts) > 0.1  # the law did command thrust: the gain mattered
+    with pytest.raises(ValueError, match="takes no bound"):
+        ResidualVecEnv(NativeVecEnv(2, seed=3, **kwargs), "pd", kwargs, bound=0.5, mode="scale")
+    with pytest.raises(ValueError, match=r"residual_mode must be one of \['add', 'scale'\]"):
+        ResidualVecEnv(NativeVecEnv(2, seed=3, **kwargs), "pd", kwargs, mode="multiply")
+
+
 @pytest.mark.parametrize("training, message", [
     ({"residual": "zem", "residual_bound": 0.0}, r"residual_bound must be in \[0.05, 1\]"),
     ({"residual": "zem", "residual_bound": 0.01}, r"residual_bound must be in \[0.05, 1\]"),
@@ -767,6 +802,13 @@ def test_a_bounded_residual_corrects_its_law_by_at_most_its_bound():
     ({"residual": "zem", "residual_bound": "a quarter"}, "training.residual_bound"),
     ({"residual_bound": 0.25}, "needs a training.residual law"),
     ({"residual": "zem", "residual_bound": 0.25, "action_bound": 1.25}, "action_bound 1"),
+    ({"residual": "zem", "residual_mode": "multiply"}, r"residual_mode must be one of"),
+    ({"residual": "zem", "residual_mode": 1}, "training.residual_mode"),
+    ({"residual_mode": "scale"}, "needs a training.residual law"),
+    ({"residual": "zem", "residual_mode": "scale", "residual_bound": 0.25},
+     r"training.residual_bound 1 \(got 0.25\)"),
+    ({"residual": "zem", "residual_mode": "scale", "action_bound": 1.25},
+     r"training.action_bound 1 \(got 1.25\)"),
 ])
 def test_a_bad_residual_bound_is_refused_naming_it(training, message):
     with pytest.raises(ConfigError, match=message):
@@ -835,6 +877,35 @@ def test_a_bounded_residual_agent_acts_within_its_bound(tmp_path):
     _rewrite_config(out, yaml.safe_dump(raw))
     with pytest.raises(RunFolderError, match="training.residual_bound 0.5"):
         LearnedAgent(out)
+
+
+def test_a_gain_residual_agent_trains_loads_and_flies_a_gain_on_its_law(tmp_path):
+    """training.residual_mode scale: the folder's agent flies its law times its gain (within 0
+    and 2 of the law's command, 0 where the law commands none), and its description, its RL Zoo
+    wrapper and its reloaded config say so."""
+    from agents.catalogue import baseline_for
+    from eval.policies import resolve_policy
+    from train import zoo
+
+    out = tiny_run(tmp_path, "ppo", timesteps=256,
+                   extra=["--set", "training.residual=zem", "--set", "env.control_rate_hz=5.0",
+                          "--set", "training.residual_mode=scale",
+                          "--set", "algorithm.policy_kwargs={log_std_init: 1.0}"])
+    agent = LearnedAgent(out)
+    assert agent.residual_mode == "scale"
+    env = gym.make("MarsParachute-v0", **agent.env_kwargs)
+    obs = np.stack([env.reset(seed=s)[0] for s in range(8)])
+    obs[:4, 0] = 0.0  # no offset: ZEM's command is the velocity's alone
+    starts = np.ones(8, dtype=bool)
+    action, _ = agent.predict(obs, episode_start=starts, deterministic=False)
+    law_action, _ = baseline_for("zem", agent.env_kwargs).predict(obs, None, starts)
+    law_action = np.clip(law_action, -1, 1)
+    assert np.all(action * law_action >= 0.0)  # a gain never turns the law's thrust around
+    assert np.all(np.abs(action) <= np.minimum(2 * np.abs(law_action), 1.0) + 1e-6)
+    assert "PPO agent (a gain on zem)" in resolve_policy(str(out)).description
+    config = load_config(out / "config.yaml")
+    assert zoo.vec_env_wrappers(config)[0] == {
+        zoo.RESIDUAL: {"law": "zem", "env_kwargs": config.env_kwargs(), "mode": "scale"}}
 
 
 def test_ctrl_c_says_what_is_kept_as_it_is(tmp_path, monkeypatch, capsys):

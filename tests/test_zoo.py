@@ -19,7 +19,7 @@ import pytest
 
 import chute_env  # noqa: F401  (registers MarsParachute-v0)
 from agents.catalogue import classical_laws
-from agents.residual import NO_RESIDUAL, ResidualVecEnv, add_residual, residual_law
+from agents.residual import NO_RESIDUAL, ResidualVecEnv, residual_command, residual_law
 from agents.run_config import ALGORITHMS, Config
 from chute_env.envs.core import env_settings
 from chute_env.envs.sb3 import MONITOR_KEYWORDS, NativeVecEnv
@@ -167,7 +167,8 @@ def zoo_train(name: str, tmp_path: Path) -> tuple[Path, float]:
 
 def fly(model, vecnormalize, config: Config, seed: int) -> tuple[float, int]:
     """One deterministic episode of ``model`` on MarsParachute-v0 with ``config``'s settings (and
-    its residual law's action added, as ResidualVecEnv does): its return and length."""
+    its residual law's action combined with the agent's, as ResidualVecEnv does): its return and
+    length."""
     env_kwargs = config.env_kwargs()
     law = residual_law(config.training.residual, env_kwargs)
     env = gym.make(zoo.ENV_ID, **env_kwargs)
@@ -177,7 +178,7 @@ def fly(model, vecnormalize, config: Config, seed: int) -> tuple[float, int]:
         action, _ = model.predict(vecnormalize.normalize_obs(obs), deterministic=True)
         if law is not None:
             law_action, state = law.predict(obs, state, np.array([steps == 0]))
-            action = add_residual(law_action, action)
+            action = residual_command(law_action, action, mode=config.training.residual_mode)
         obs, reward, terminated, truncated, _ = env.step(action)
         total, steps, done = total + float(reward), steps + 1, terminated or truncated
     env.close()

@@ -78,7 +78,8 @@ class TrainingPolicy(ModelPolicy):
     def __init__(self, model, config: Config) -> None:
         super().__init__(model, config.training.frame_stack, residual_on=residual_law(
             config.training.residual, config.env_kwargs()),
-            residual_bound=config.training.residual_bound)
+            residual_bound=config.training.residual_bound,
+            residual_mode=config.training.residual_mode)
 
     @property
     def normalizer(self):
@@ -261,10 +262,12 @@ def trained_steps(budget: int, unit: int) -> int:
 
 
 def residual(env, config: Config):
-    """``env`` flying the agent's actions added to the config's residual law, or as it is."""
+    """``env`` flying the agent's actions added to (or as a gain on) the config's residual law,
+    or as it is."""
     law = config.training.residual
     return env if law == NO_RESIDUAL else ResidualVecEnv(env, law, config.env_kwargs(),
-                                                         config.training.residual_bound)
+                                                         config.training.residual_bound,
+                                                         config.training.residual_mode)
 
 
 def stacked(env, config: Config):

@@ -50,7 +50,7 @@ from typing import Any
 import yaml
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
-from agents.residual import NO_RESIDUAL, ResidualVecEnv
+from agents.residual import ADD, NO_RESIDUAL, SCALE, ResidualVecEnv
 from agents.run_config import ALGORITHMS, Config
 from chute_env.envs.core import env_settings
 from chute_env.envs.sb3 import MONITOR_KEYWORDS, WideActionVecEnv
@@ -73,7 +73,7 @@ ZOO_ALGOS = {"ppo": ("ppo", "MlpPolicy"), "sac": ("sac", "MlpPolicy"),
 # until it is mapped, instead of being left out of the zoo files unsaid
 TRAINING_KEYS = {"total_timesteps", "eval_freq", "eval_episodes", "eval_seed", "checkpoint_freq",
                  "normalize_observations", "normalize_reward", "action_bound", "frame_stack",
-                 "residual", "residual_bound", "select_on", "torch_threads",
+                 "residual", "residual_bound", "residual_mode", "select_on", "torch_threads",
                  "separation_shaping"}
 
 
@@ -119,8 +119,10 @@ def vec_env_wrappers(config: Config) -> list[dict[str, dict]]:
     if config.training.residual != NO_RESIDUAL:
         bound = ({"bound": config.training.residual_bound}
                  if config.training.bounded_residual else {})
+        mode = ({} if config.training.residual_mode == ADD
+                else {"mode": config.training.residual_mode})
         wrappers.append({RESIDUAL: {"law": config.training.residual,
-                                    "env_kwargs": config.env_kwargs(), **bound}})
+                                    "env_kwargs": config.env_kwargs(), **bound, **mode}})
     if config.training.action_bound != 1.0:
         wrappers.append({WIDE_ACTIONS: {"bound": config.training.action_bound}})
     frames = getattr(config.training, "frame_stack", 1)
@@ -263,9 +265,12 @@ def render(name: str) -> str:
     if config.training.residual != NO_RESIDUAL:
         header += comment([
             f"training.residual {config.training.residual}: vec_env_wrapper {RESIDUAL}, the "
-            "wrapper python -m train uses (the env flies the law's action plus the agent's"
-            + (f", the agent's within ±{config.training.residual_bound:g})."
-               if config.training.bounded_residual else ")."),
+            "wrapper python -m train uses (the env flies "
+            + ("the law's action times the gain 1 + the agent's)."
+               if config.training.residual_mode == SCALE else
+               "the law's action plus the agent's"
+               + (f", the agent's within ±{config.training.residual_bound:g})."
+                  if config.training.bounded_residual else ").")),
         ])
     if config.training.separation_shaping > 0.0:
         header += comment([
