@@ -371,9 +371,15 @@ def test_snapshot_restore_and_step_refuse_what_is_not_theirs():
                           ({"obs": np.full_like(snapshot["obs"], np.inf)},
                            "obs are not finite in a descent still flying"),
                           ({"_history": np.full_like(snapshot["_history"], np.nan)},
-                           "_history are not finite in a descent still flying")):
+                           "_history are not finite in a descent still flying"),
+                          *(({name: np.full_like(snapshot[name], np.nan)},
+                             f"{name} hold NaN in a descent still flying")
+                            for name in ("nav", "book", "params", "wind_params", "_fuel_kg"))):
         with pytest.raises(ValueError, match=f"^the snapshot's {message}$"):
             core.restore(1, {**snapshot, **edit})
+    nav_unobserved = {**snapshot, "navigation_error": np.full_like(
+        snapshot["navigation_error"], np.nan)}  # the canopy's error is NaN when unobserved
+    core.restore(1, nav_unobserved)
     for index in (2, -1, 1.5, None):
         with pytest.raises(ValueError, match=r"slot must be an integer in \[0, 1\]"):
             core.load(index, suite.episodes[0])
