@@ -34,7 +34,8 @@ def spawn_pool(function, tasks: list[tuple], workers: int):
     The workers are started inside this call (the pool spawns them as tasks are submitted) with
     one thread per library in their environment and SIGINT ignored, which a spawned interpreter
     inherits from its first instruction (Ctrl-C is the parent's: it terminates the pool, with no
-    traceback from a worker still importing); the parent's environment and handler are
+    traceback from a worker still importing; a Ctrl-C in the instant the workers start is
+    therefore lost, the parent ignoring it too); the parent's environment and handler are
     restored at once (numba refuses a changed NUMBA_NUM_THREADS once its own threads run, at its
     next compilation)."""
     import multiprocessing

@@ -284,10 +284,13 @@ def test_ctrl_c_while_loading_names_the_command(module, argv, tmp_path):
 
 
 def test_ctrl_c_early_in_a_command_is_never_a_traceback(tmp_path):
-    """Ctrl-C half a second in (the modules still loading) and two seconds in."""
+    """Ctrl-C half a second in (the modules still loading) and two seconds in, in one process
+    (the pool's instant of starting its workers, which ignores Ctrl-C, is not this test's: a
+    signal there would be lost and the command end normally)."""
     for delay in (0.5, 2.0):
         returncode, err, _ = _ctrl_c(["--policies", "pd", "--suite", "paper", "--no-progress",
-                                      "--out", str(tmp_path / "report")], delay, 60)
+                                      "--workers", "1", "--out", str(tmp_path / "report")],
+                                     delay, 60)
         assert returncode == 130, err
         assert "interrupted" in err and "Traceback" not in err, err
     assert list(tmp_path.iterdir()) == []
