@@ -432,15 +432,14 @@ class Descents:
             raise ValueError("the snapshot's conditions are not a Conditions")
         if not isinstance(snapshot["noise_rng"], np.random.Generator):
             raise ValueError("the snapshot's noise_rng is not a numpy Generator")
-        flying = snapshot["status"] == kernel.OK
-        for name in ("states", "obs", "_history"):  # nav, book hold infinities of their own
-            if flying and not np.all(np.isfinite(snapshot[name])):
+        # a flying descent: finite states and observations; nav, book hold infinities of their
+        # own, and only the navigation error a NaN (the canopy's unobserved attitude)
+        for name in self.SLOT_ARRAYS if snapshot["status"] == kernel.OK else ():
+            value = snapshot[name]
+            if name in ("states", "obs", "_history") and not np.all(np.isfinite(value)):
                 raise ValueError(f"the snapshot's {name} are not finite in a descent still "
                                  "flying")
-        for name in self.SLOT_ARRAYS:  # a flying descent's NaN: the canopy's unobserved error
-            value = snapshot[name]
-            if (flying and name != "navigation_error" and value.dtype.kind == "f"
-                    and np.isnan(value).any()):
+            if name != "navigation_error" and value.dtype.kind == "f" and np.isnan(value).any():
                 raise ValueError(f"the snapshot's {name} hold NaN in a descent still flying")
         if self._aero is None:
             from chute_env.aerodynamics import coefficient_table
