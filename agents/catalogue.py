@@ -215,7 +215,11 @@ def make_baseline(name: str, **kw):
     return law_class(**kw)
 
 
-def baseline_for(name: str, env_kwargs: dict):
+# the constructor arguments baseline_for sets from the env settings a law flies with
+ENV_SET_ARGUMENTS = ("control_period_s", "fix_altitude_m", "pulse_density", "max_thrust_n")
+
+
+def baseline_for(name: str, env_kwargs: dict, arguments: dict | None = None):
     """A classical law by name (:func:`make_baseline`) built for the env settings it flies with,
     once the env's own validation (``chute_env.envs.core.env_settings``, with the law's own
     ``env_kwargs`` beneath them) has taken them, so that a law is never built for settings
@@ -226,7 +230,9 @@ def baseline_for(name: str, env_kwargs: dict):
     the start); a law that can modulate its pulses (``pulse_density``) does so on the pulsed
     thrusters only; a law with a thrust level takes their ``vehicle``'s
     ``thrusters.max_thrust_n`` (the hardware its designers fly); and every law takes their
-    observation size (its ``predict`` refuses another)."""
+    observation size (its ``predict`` refuses another).  ``arguments``: constructor arguments
+    (numbers, flags or text) in place of the law's defaults, e.g. a residual agent's law as it
+    trained (``training.residual_parameters``); none of :data:`ENV_SET_ARGUMENTS`."""
     from chute_env.envs.core import env_settings
 
     _check_law_name(name)
@@ -240,6 +246,7 @@ def baseline_for(name: str, env_kwargs: dict):
     unknown = sorted(map(str, set(env_kwargs) - set(inspect.signature(env_settings).parameters)))
     if unknown:  # the env itself raises Python's TypeError for an unknown keyword
         raise ValueError(f"env_kwargs: unknown MarsParachute-v0 setting(s) {unknown}"[:300])
+    arguments = check_law_arguments(key, arguments)
     law_class = laws[key].law_class()
     settings = env_settings(**{**getattr(law_class, "env_kwargs", {}), **env_kwargs})
     parameters = inspect.signature(law_class).parameters
@@ -255,9 +262,31 @@ def baseline_for(name: str, env_kwargs: dict):
         kw["pulse_density"] = settings.thrusters == "pulsed"
     if env_kwargs.get("vehicle") is not None and "max_thrust_n" in parameters:
         kw["max_thrust_n"] = settings.vehicle.thrusters.max_thrust_n
-    law = make_baseline(key, **kw)
+    law = make_baseline(key, **arguments, **kw)
     law.observation_size = settings.observation_size
     return law
+
+
+def check_law_arguments(name: str, arguments: dict | None) -> dict:
+    """``arguments`` for :func:`baseline_for`'s law ``name`` (a canonical name): a mapping of
+    its constructor's argument names to numbers, flags or text, none set from the env
+    (:data:`ENV_SET_ARGUMENTS`); ValueError naming the argument otherwise.  Unknown names are
+    refused when the law is built (:func:`make_baseline` lists the accepted ones)."""
+    if arguments is None:
+        return {}
+    if not isinstance(arguments, dict):
+        raise ValueError(f"{name}'s arguments must be a mapping of its constructor's arguments "
+                         f"to values, got {type(arguments).__name__}")
+    for argument, value in arguments.items():
+        if not isinstance(argument, str):
+            raise ValueError(f"{name}: an argument's name must be text, got {argument!r}")
+        if argument in ENV_SET_ARGUMENTS:
+            raise ValueError(f"{name}: {argument!r} is set from the env settings it flies with, "
+                             f"not an argument to give (those are {list(ENV_SET_ARGUMENTS)})")
+        if not isinstance(value, (bool, int, float, str)):
+            raise ValueError(f"{name}: argument {argument!r} must be a number, a flag or text, "
+                             f"got {type(value).__name__} ({value!r})"[:300])
+    return dict(arguments)
 
 
 def law_parameters(law) -> dict:

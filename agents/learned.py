@@ -197,7 +197,8 @@ class LearnedAgent(ModelPolicy):
                                  f"config says training.{training.policy_action_field} {bound}")
         super().__init__(self.model, frames, self._load_stats(
             run_dir / STATS_FILES[model], obs_shape, training.normalize_observations),
-            residual_law(training.residual, self.env_kwargs), training.residual_bound,
+            residual_law(training.residual, self.env_kwargs, training.residual_parameters),
+            training.residual_bound,
             training.residual_mode)
         self.run_dir = run_dir
         self.name = run_dir.name

@@ -45,11 +45,27 @@ def check_residual(name: str) -> None:
         raise ValueError(f"training.residual must be one of {list(RESIDUAL_LAWS)}, got {name!r}")
 
 
-def residual_law(name: str, env_kwargs: dict):
+def residual_law(name: str, env_kwargs: dict, arguments: dict | None = None):
     """The law of ``training.residual`` built for the env settings the agent flies (its control
-    period), or None for ``"none"``."""
+    period) with ``training.residual_parameters`` in place of its defaults (the law the agent
+    trained on, when a default has moved since), or None for ``"none"``."""
     check_residual(name)
-    return None if name == NO_RESIDUAL else baseline_for(name, env_kwargs)
+    if name == NO_RESIDUAL:
+        if arguments:
+            raise ValueError(f"training.residual_parameters {arguments!r} set a residual law's "
+                             f"arguments, but training.residual is {NO_RESIDUAL!r}"[:300])
+        return None
+    return baseline_for(name, env_kwargs, arguments)
+
+
+def law_text(name: str, arguments: dict | None = None) -> str:
+    """How a residual law reads in descriptions: its name, with its arguments in place of the
+    defaults (``training.residual_parameters``) after it: ``flight_law_mission (coast_s 6)``."""
+    if not arguments:
+        return name
+    shown = (f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
+             for k, v in sorted(arguments.items()))
+    return f"{name} ({', '.join(shown)})"
 
 
 def check_residual_bound(bound: float) -> None:
@@ -92,14 +108,16 @@ def residual_command(law_actions: np.ndarray, actions: np.ndarray, bound: float 
 class ResidualVecEnv(VecEnvWrapper):
     """A vector env whose actions are added to ``law``'s (``training.residual``; the law named
     by ``law`` and built for the env settings ``env_kwargs`` it flies, as the trained agent's
-    law is: ``agents.catalogue.baseline_for``), its action space ``[-bound, bound]``
-    (``training.residual_bound``), or whose actions set a gain on the law's (``mode`` "scale",
-    ``training.residual_mode``; bound 1): each step the law predicts from the last
-    observations, its state reset where an episode just began (every env after ``reset``, the
-    envs that were done after a step: their observation is the next episode's first)."""
+    law is: ``agents.catalogue.baseline_for``, with ``arguments``,
+    ``training.residual_parameters``, in place of its defaults), its action space
+    ``[-bound, bound]`` (``training.residual_bound``), or whose actions set a gain on the
+    law's (``mode`` "scale", ``training.residual_mode``; bound 1): each step the law predicts
+    from the last observations, its state reset where an episode just began (every env after
+    ``reset``, the envs that were done after a step: their observation is the next episode's
+    first)."""
 
     def __init__(self, venv: VecEnv, law: str, env_kwargs: dict, bound: float = 1.0,
-                 mode: str = ADD) -> None:
+                 mode: str = ADD, arguments: dict | None = None) -> None:
         check_residual_bound(bound)
         check_residual_mode(mode)
         if mode == SCALE and bound != 1.0:
@@ -108,7 +126,7 @@ class ResidualVecEnv(VecEnvWrapper):
         super().__init__(venv, action_space=spaces.Box(-bound, bound, venv.action_space.shape,
                                                        dtype=np.float32))
         self.bound, self.mode = bound, mode
-        self.law = residual_law(law, env_kwargs)
+        self.law = residual_law(law, env_kwargs, arguments)
         if self.law is None:
             raise ValueError(f"ResidualVecEnv needs a law of {list(RESIDUAL_LAWS[1:])}, got "
                              f"{law!r}")

@@ -119,6 +119,10 @@ class TrainingSection:
     # how a residual agent's action meets its law's (agents.residual): "add" (added to it) or
     # "scale" (a gain 1 + action on it, from 0: a coast, to 2)
     residual_mode: str = "add"
+    # the residual law's constructor arguments in place of its defaults (agents.catalogue.
+    # baseline_for), e.g. {coast_s: 6.0}: a run keeps flying the law it trained on when a
+    # default of that law moves
+    residual_parameters: dict = field(default_factory=dict)
     # what the best model is chosen on: "success" (the success rate within 100 m at the
     # hand-over, then the mean reward) or "mission" (the mission success rate, then the success
     # rate, then the mean reward; train.run's evaluation then flies the preset's validation
@@ -319,6 +323,7 @@ def _check_env(config: Config) -> None:
         check_residual,
         check_residual_bound,
         check_residual_mode,
+        residual_law,
     )
 
     try:
@@ -327,6 +332,11 @@ def _check_env(config: Config) -> None:
         check_residual_mode(config.training.residual_mode)
     except ValueError as error:
         raise ConfigError(str(error)) from None
+    try:  # the law built once: an unknown or bad argument fails before training
+        residual_law(config.training.residual, config.env_kwargs(),
+                     config.training.residual_parameters)
+    except ValueError as error:
+        raise ConfigError(f"'training.residual_parameters': {error}"[:400]) from None
     if config.training.residual_mode != ADD and (config.training.residual == NO_RESIDUAL
                                                  or config.training.bounded_residual
                                                  or config.training.action_bound != 1.0):

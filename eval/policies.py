@@ -114,7 +114,7 @@ def law_token(spec: PolicySpec, suite_env: dict) -> str:
 
 def _learned_spec(name: str, run_dir: Path, description: str) -> PolicySpec:
     from agents.learned import LearnedAgent, RunFolderError
-    from agents.residual import SCALE
+    from agents.residual import SCALE, law_text
 
     # Loaded once here so that a broken run folder is refused before anything flies (the
     # workers load their own copy).
@@ -124,7 +124,8 @@ def _learned_spec(name: str, run_dir: Path, description: str) -> PolicySpec:
         raise ValueError(f"policy {name!r}: {error}") from None
     env_kwargs = dict(agent.env_kwargs)
     trained_on = env_kwargs.pop("randomization")
-    law = agent.config["training"]["residual"]
+    training = agent.config["training"]
+    law = law_text(training["residual"], training.get("residual_parameters"))
     bound = agent.residual_bound
     residual = "" if agent.residual_on is None else (
         f" (a gain on {law})" if agent.residual_mode == SCALE else

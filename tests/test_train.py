@@ -815,6 +815,27 @@ def test_a_bad_residual_bound_is_refused_naming_it(training, message):
         parse_config({"algo": "ppo", "training": training})
 
 
+@pytest.mark.parametrize("training, message", [
+    ({"residual": "zem", "residual_parameters": {"gian": 2.0}},
+     r"training.residual_parameters.*zem: unknown argument\(s\) \['gian'\]; it takes"),
+    ({"residual": "zem", "residual_parameters": {"control_period_s": 0.2}},
+     "'control_period_s' is set from the env settings"),
+    ({"residual": "zem", "residual_parameters": {"vehicle": {"mass_kg": 1.0}}},
+     "argument 'vehicle' must be a number, a flag or text, got dict"),
+    ({"residual": "zem", "residual_parameters": {"gain": -2.0}}, "residual_parameters.*gain"),
+    ({"residual": "zem", "residual_parameters": {1: 2.0}}, "an argument's name must be text"),
+    ({"residual_parameters": {"gain": 2.0}}, "but training.residual is 'none'"),
+    ({"residual": "zem", "residual_parameters": [2.0]}, "training.residual_parameters"),
+])
+def test_a_bad_residual_law_argument_is_refused_naming_it(training, message):
+    """training.residual_parameters: the residual law is built once when the config is read, so
+    an unknown argument, one the env sets, a value that is no scalar or out of the law's range,
+    a name that is no text, arguments without a law and a section that is no mapping are each
+    refused naming the setting, before anything trains."""
+    with pytest.raises(ConfigError, match=message):
+        parse_config({"algo": "ppo", "env": {"control_rate_hz": 5.0}, "training": training})
+
+
 @pytest.mark.parametrize("law", ["mpc_wind", "ff_pid", "PID", "", 3])
 def test_a_residual_law_outside_the_list_is_refused(law):
     """Only the non-privileged laws (agents.residual.RESIDUAL_LAWS), by their exact names."""
@@ -906,6 +927,31 @@ def test_a_gain_residual_agent_trains_loads_and_flies_a_gain_on_its_law(tmp_path
     config = load_config(out / "config.yaml")
     assert zoo.vec_env_wrappers(config)[0] == {
         zoo.RESIDUAL: {"law": "zem", "env_kwargs": config.env_kwargs(), "mode": "scale"}}
+
+
+def test_a_residual_agent_flies_its_law_with_the_arguments_it_trained_on(tmp_path):
+    """training.residual_parameters: the law the agent trains on, the law its folder loads with
+    (agents.learned.LearnedAgent), its description and its RL Zoo wrapper take
+    the arguments in place of the law's defaults (a run keeps its law when a default moves)."""
+    from agents.catalogue import make_baseline
+    from agents.residual import law_text
+    from eval.policies import resolve_policy
+    from train import zoo
+
+    out = tiny_run(tmp_path, "ppo", timesteps=256,
+                   extra=["--set", "training.residual=zem", "--set", "env.control_rate_hz=5.0",
+                          "--set", "training.residual_parameters={gain: 2.5}"])
+    agent = LearnedAgent(out)
+    assert agent.residual_on.gain == 2.5 and make_baseline("zem").gain != 2.5
+    assert "PPO agent (a residual on zem (gain 2.5))" in resolve_policy(str(out)).description
+    config = load_config(out / "config.yaml")
+    assert config.training.residual_parameters == {"gain": 2.5}
+    wrapper = zoo.vec_env_wrappers(config)[0][zoo.RESIDUAL]
+    assert wrapper["arguments"] == {"gain": 2.5}
+    assert zoo.ResidualVecEnv(NativeVecEnv(1, seed=0, **config.env_kwargs()),
+                              **wrapper).law.gain == 2.5
+    assert law_text("flight_law_mission", {"coast_s": 6.0, "taper_s": 10}) == (
+        "flight_law_mission (coast_s 6, taper_s 10)")
 
 
 def test_ctrl_c_says_what_is_kept_as_it_is(tmp_path, monkeypatch, capsys):

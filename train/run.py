@@ -77,7 +77,7 @@ class TrainingPolicy(ModelPolicy):
 
     def __init__(self, model, config: Config) -> None:
         super().__init__(model, config.training.frame_stack, residual_on=residual_law(
-            config.training.residual, config.env_kwargs()),
+            config.training.residual, config.env_kwargs(), config.training.residual_parameters),
             residual_bound=config.training.residual_bound,
             residual_mode=config.training.residual_mode)
 
@@ -264,10 +264,10 @@ def trained_steps(budget: int, unit: int) -> int:
 def residual(env, config: Config):
     """``env`` flying the agent's actions added to (or as a gain on) the config's residual law,
     or as it is."""
-    law = config.training.residual
-    return env if law == NO_RESIDUAL else ResidualVecEnv(env, law, config.env_kwargs(),
-                                                         config.training.residual_bound,
-                                                         config.training.residual_mode)
+    training = config.training
+    return env if training.residual == NO_RESIDUAL else ResidualVecEnv(
+        env, training.residual, config.env_kwargs(), training.residual_bound,
+        training.residual_mode, training.residual_parameters)
 
 
 def stacked(env, config: Config):

@@ -20,6 +20,7 @@ How a config maps onto the RL Zoo (:func:`hyperparams`, :func:`command`):
 ``training.action_bound`` (above 1)       ``vec_env_wrapper``: ``WideActionVecEnv`` with ``bound``
 ``training.frame_stack`` (above 1)        ``vec_env_wrapper``: ``VecFrameStack``, below VecNormalize
 ``training.residual`` (not ``none``)      ``vec_env_wrapper``: ``ResidualVecEnv``, innermost
+                                          (``residual_parameters``: its ``arguments``)
 ``training.separation_shaping`` (above 0) ``vec_env_wrapper``: ``SeparationShapingVecEnv``,
                                           inside the residual
 ``algo``                                  ``--algo`` (``recurrent_ppo``: ``ppo_lstm``), ``policy``
@@ -50,7 +51,7 @@ from typing import Any
 import yaml
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
-from agents.residual import ADD, NO_RESIDUAL, SCALE, ResidualVecEnv
+from agents.residual import ADD, NO_RESIDUAL, SCALE, ResidualVecEnv, law_text
 from agents.run_config import ALGORITHMS, Config
 from chute_env.envs.core import env_settings
 from chute_env.envs.sb3 import MONITOR_KEYWORDS, WideActionVecEnv
@@ -73,8 +74,8 @@ ZOO_ALGOS = {"ppo": ("ppo", "MlpPolicy"), "sac": ("sac", "MlpPolicy"),
 # until it is mapped, instead of being left out of the zoo files unsaid
 TRAINING_KEYS = {"total_timesteps", "eval_freq", "eval_episodes", "eval_seed", "checkpoint_freq",
                  "normalize_observations", "normalize_reward", "action_bound", "frame_stack",
-                 "residual", "residual_bound", "residual_mode", "select_on", "torch_threads",
-                 "separation_shaping"}
+                 "residual", "residual_bound", "residual_mode", "residual_parameters",
+                 "select_on", "torch_threads", "separation_shaping"}
 
 
 def config_names() -> list[str]:
@@ -121,8 +122,11 @@ def vec_env_wrappers(config: Config) -> list[dict[str, dict]]:
                  if config.training.bounded_residual else {})
         mode = ({} if config.training.residual_mode == ADD
                 else {"mode": config.training.residual_mode})
+        arguments = ({"arguments": dict(config.training.residual_parameters)}
+                     if config.training.residual_parameters else {})
         wrappers.append({RESIDUAL: {"law": config.training.residual,
-                                    "env_kwargs": config.env_kwargs(), **bound, **mode}})
+                                    "env_kwargs": config.env_kwargs(), **bound, **mode,
+                                    **arguments}})
     if config.training.action_bound != 1.0:
         wrappers.append({WIDE_ACTIONS: {"bound": config.training.action_bound}})
     frames = getattr(config.training, "frame_stack", 1)
@@ -264,7 +268,9 @@ def render(name: str) -> str:
     ])
     if config.training.residual != NO_RESIDUAL:
         header += comment([
-            f"training.residual {config.training.residual}: vec_env_wrapper {RESIDUAL}, the "
+            f"training.residual "
+            f"{law_text(config.training.residual, config.training.residual_parameters)}: "
+            f"vec_env_wrapper {RESIDUAL}, the "
             "wrapper python -m train uses (the env flies "
             + ("the law's action times the gain 1 + the agent's)."
                if config.training.residual_mode == SCALE else

@@ -36,6 +36,7 @@ from agents.catalogue import (
     learned_configurations,
     shipped_agents,
 )
+from agents.residual import law_text
 from agents.run_config import parse_config
 from eval import causal, metrics
 from eval.benchmark import CACHE_NAME, MODEL_FILE, PRETRAINED_DIR
@@ -297,7 +298,8 @@ def model_card(c: LearnedConfiguration, published: Published) -> str:
               f"- training distribution: the `{config.env.randomization}` randomisation "
               f"(`chute_env.conditions.PRESETS`)",
               f"- env settings: `{env}`",
-              f"- residual: {config.training.residual}"
+              "- residual: "
+              + law_text(config.training.residual, config.training.residual_parameters)
               + ("" if config.training.residual == "none"
                  else f" (bound ±{config.training.residual_bound:g} T_max)"),
               f"- reward: {config.env.reward}, weights {config.env.reward_weights or 'default'}",
