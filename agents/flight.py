@@ -19,15 +19,15 @@ phases, switched per env row:
    least-energy thrust history that nulls the hand-over miss predicted by the scheduled rigid
    model with the estimated wind), with a thrust window that closes before the hand-over: the
    blocks whose time to go is below ``coast_s`` + ``taper_s`` carry a weight falling linearly to
-   zero at ``coast_s``, so the command tapers off and the payload's swing settles before the
-   separation (the separation-safety limits of ``chute_env.mission``).  Two exceptions keep
-   late gusts corrected: the window never falls below ``coast_floor`` (a fraction of the
-   thrust, in [0, 1]; 0: a full coast), and a row whose predicted miss lies beyond
-   ``coast_miss_m`` and within ``coast_miss_max_m`` keeps the whole window (no taper, no coast)
-   while it does: a miss outside the 100 m radius that thrust can still bring in, where a miss
-   beyond the band is left to the lander's divert and the coast keeps the separation safe
-   (defaults 60 m and 200 m; ``coast_miss_m=inf``: the window alone).  And within the tank:
-   no thrust once ``tank_kg`` less ``reserve_kg`` has been burned (the law integrates its own
+   zero at ``coast_s`` (defaults 6 s and 10 s), so the command tapers off and the payload's
+   swing settles before the separation (the separation-safety limits of ``chute_env.mission``).
+   Two exceptions keep late gusts corrected: the window never falls below ``coast_floor`` (a
+   fraction of the thrust, in [0, 1]; 0: a full coast), and a row whose predicted miss lies
+   beyond ``coast_miss_m`` and within ``coast_miss_max_m`` keeps the whole window (no taper, no
+   coast) while it does: a miss outside the 100 m radius that thrust can still bring in, where a
+   miss beyond the band is left to the lander's divert and the coast keeps the separation safe
+   (defaults 60 m and 200 m; ``coast_miss_m=inf``: the window alone). And within the tank: no
+   thrust once ``tank_kg`` less ``reserve_kg`` has been burned (the law integrates its own
    commands at ``isp_s``).
 
 The canopy is optional in the observation (flight-v2 leaves it out): a row whose canopy reads
@@ -81,12 +81,15 @@ class FlightLaw(EstimatingGuidance):
     extra_state = 7
     # the band of predicted misses whose thrust window is held open (coast_miss_m and
     # coast_miss_max_m None)
+    default_coast_s = 6.0
+    default_taper_s = 10.0
     default_coast_miss_m = 60.0
     default_coast_miss_max_m = 200.0
 
     def __init__(self, prior_weight: float = 1.0,
                  prefix_thrust_n: float = 500.0, prefix_propellant_kg: float = 4.0,
-                 divert_gain: float = 1.0, coast_s: float = 6.0, taper_s: float = 10.0,
+                 divert_gain: float = 1.0, coast_s: float | None = None,
+                 taper_s: float | None = None,
                  coast_floor: float = 0.0, coast_miss_m: float | None = None,
                  coast_miss_max_m: float | None = None,
                  slew_n_s: float = 250.0, altitude_gain: float = 0.1,
@@ -99,6 +102,9 @@ class FlightLaw(EstimatingGuidance):
                  handover_altitude_m: float = DEFAULT_HANDOVER_ALTITUDE_M,
                  noise: EstimatorNoise | None = None) -> None:
         check_number("fix_gate_m", fix_gate_m, 0.0, low_open=True)  # the fix detection's too
+        # None: the class's default (MissionFlightLaw's differ from FlightLaw's)
+        coast_s = self.default_coast_s if coast_s is None else coast_s
+        taper_s = self.default_taper_s if taper_s is None else taper_s
         coast_miss_m = self.default_coast_miss_m if coast_miss_m is None else coast_miss_m
         if coast_miss_max_m is None:
             coast_miss_max_m = self.default_coast_miss_max_m
@@ -221,10 +227,13 @@ class MissionFlightLaw(FlightLaw):
     a predicted miss beyond ``coast_miss_m`` = 800 m (``coast_miss_max_m`` inf): a miss beyond
     the lander's divert, which reaches about 610 m from rest (``chute_env.mission``'s defaults:
     1.9 m/s^2 for 36 s), that thrust to the hand-over can still bring within it.  Below it the
-    thrust tapers and coasts before the hand-over and the divert takes the miss.
-    ``flight_law`` holds the window open for a predicted miss of 60-200 m instead, which brings
-    more hand-overs within 100 m and leaves more separations unsafe (the late thrust swings the
-    payload).  Chosen on validation episodes (``agents/catalogue.json``)."""
+    thrust tapers from 17 s to go and coasts from 12 s (``taper_s`` 5 s, ``coast_s`` 12 s) and
+    the divert takes the miss.  ``flight_law`` holds the window open for a predicted miss of
+    60-200 m and coasts from 6 s to go instead, which brings more hand-overs within 100 m and
+    leaves more separations unsafe (the late thrust swings the payload).  Chosen on validation
+    episodes (``agents/catalogue.json``)."""
 
+    default_coast_s = 12.0
+    default_taper_s = 5.0
     default_coast_miss_m = 800.0
     default_coast_miss_max_m = math.inf

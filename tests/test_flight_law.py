@@ -224,11 +224,11 @@ def test_a_predicted_miss_in_the_band_holds_the_window_open():
 
 
 def test_the_mission_law_holds_the_window_open_only_beyond_the_divert():
-    """flight_law_mission is flight_law with its window held open for a predicted miss beyond
-    800 m only (the lander's divert reaches ~610 m from rest): inside the coast, 120 m off it
-    coasts where flight_law thrusts, and 1000 m off it thrusts in full where flight_law
-    coasts; an explicit coast_miss_m still holds, and the catalogue builds it for a suite's
-    env as it builds flight_law."""
+    """flight_law_mission is flight_law with a window closing earlier (a coast from 12 s to
+    go, not 6 s) and held open for a predicted miss beyond 800 m only (the lander's divert
+    reaches ~610 m from rest): inside the coast, 120 m off it coasts where flight_law thrusts,
+    and 1000 m off it thrusts in full where flight_law coasts; an explicit coast_miss_m still
+    holds, and the catalogue builds it for a suite's env as it builds flight_law."""
     from agents.catalogue import baseline_for
     from chute_env.mission import PoweredDescent, least_miss_m
 
@@ -237,6 +237,10 @@ def test_the_mission_law_holds_the_window_open_only_beyond_the_divert():
 
     law, flight = F.MissionFlightLaw(slew_n_s=1e6), F.FlightLaw(slew_n_s=1e6)
     assert law.coast_miss_m == 800.0 and law.coast_miss_max_m == math.inf
+    # its window tapers from 17 s to go to a coast at 12 s; flight_law's from 16 s to 6 s
+    to_go_s = np.array([20.0, 17.0, 14.0, 12.0, 8.0, 6.0])
+    assert law.window(to_go_s) == pytest.approx([1.0, 1.0, 0.4, 0.0, 0.0, 0.0])
+    assert flight.window(to_go_s) == pytest.approx([1.0, 1.0, 0.8, 0.6, 0.2, 0.0])
     descent = PoweredDescent()  # 800 m from rest is beyond the divert, 600 m is not
     assert least_miss_m(800.0, 0.0, descent.divert_time_s,
                         descent.lateral_acceleration_m_s2) > descent.pinpoint_radius_m
@@ -401,6 +405,9 @@ HOSTILE = ["abc", None, 2 + 0j, [1.0], {}, np.array([1.0, 2.0])]
     (G.EstimatorPD, "zeta"), (G.EstimatorPD, "control_period_s"),
     (G.GatedZEMGuidance, "handover_altitude_m")])
 def test_a_number_of_the_wrong_kind_is_refused_by_name(law, field, value):
+    if value is None and (law, field) == (F.FlightLaw, "coast_s"):
+        assert law(coast_s=None).coast_s == law.default_coast_s  # None: the class's default
+        return
     with pytest.raises(ValueError, match=field):
         law(**{field: value})
 

@@ -7,3 +7,4 @@
 base: ppo_flight_mission_gain.yaml
 training:
   residual: flight_law
+  residual_parameters: {}  # flight_law's own defaults

@@ -15,8 +15,9 @@
 # differ from the env's defaults (--eval-env-kwargs): RL Zoo 2.8 to 2.9.2 build the evaluation env
 # from the command line's env kwargs, never from env_kwargs here (it would evaluate the default
 # env; a --env-kwargs given on the command line replaces env_kwargs here).
-# training.residual flight_law_mission: vec_env_wrapper agents.residual.ResidualVecEnv, the
-# wrapper python -m train uses (the env flies the law's action times the gain 1 + the agent's).
+# training.residual flight_law_mission (coast_s 6, taper_s 10): vec_env_wrapper
+# agents.residual.ResidualVecEnv, the wrapper python -m train uses (the env flies the law's action
+# times the gain 1 + the agent's).
 #
 # No RL Zoo equivalent:
 # - training.eval_seed 10000000: ours draws the evaluation episodes from held-out seeds; the RL
@@ -68,6 +69,9 @@ MarsParachute-v0:
           thrusters:
             isp_s: 217.5
       mode: scale
+      arguments:
+        coast_s: 6.0
+        taper_s: 10.0
   learning_rate: 0.0003
   n_steps: 512
   batch_size: 512
