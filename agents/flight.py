@@ -79,8 +79,9 @@ class FlightLaw(EstimatingGuidance):
     tapering predicted-miss divert within the tank after it (module docstring)."""
 
     extra_state = 7
-    # the band of predicted misses whose thrust window is held open (coast_miss_m and
-    # coast_miss_max_m None)
+    # the defaults of the arguments given as None: the window's coast and taper (coast_s,
+    # taper_s) and the band of predicted misses whose window is held open (coast_miss_m,
+    # coast_miss_max_m)
     default_coast_s = 6.0
     default_taper_s = 10.0
     default_coast_miss_m = 60.0

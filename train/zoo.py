@@ -267,11 +267,10 @@ def render(name: str) -> str:
            if eval_env_kwargs(config) else "."),
     ])
     if config.training.residual != NO_RESIDUAL:
+        law = law_text(config.training.residual, config.training.residual_parameters)
         header += comment([
-            f"training.residual "
-            f"{law_text(config.training.residual, config.training.residual_parameters)}: "
-            f"vec_env_wrapper {RESIDUAL}, the "
-            "wrapper python -m train uses (the env flies "
+            f"training.residual {law}: "
+            f"vec_env_wrapper {RESIDUAL}, the wrapper python -m train uses (the env flies "
             + ("the law's action times the gain 1 + the agent's)."
                if config.training.residual_mode == SCALE else
                "the law's action plus the agent's"
